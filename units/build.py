@@ -1,0 +1,174 @@
+"""Build ``fmus/<unit>.fmu`` from the adapters in ``units/``.
+
+    python -m units.build [--force] [UNIT ...]      (also: ``master build``)
+
+pythonfmu packs the adapter script and the ``units`` package into the FMU. We then
+rewrite its modelDescription.xml, because pythonfmu 0.7.0 writes no units and an
+empty ModelStructure/InitialUnknowns (which ``fmpy validate`` rejects):
+
+* ``UnitDefinitions`` with SI base units and a ``unit`` attribute on every Real;
+* ``ModelStructure`` with every output in ``Outputs`` and in ``InitialUnknowns``;
+* the sha256 of the ``units`` sources in ``resources/units_source.sha256``, so a stale
+  FMU (built from other sources) is detected by :func:`stale_units` and rebuilt.
+"""
+from __future__ import annotations
+
+import argparse
+import hashlib
+import importlib
+import io
+import shutil
+import sys
+import tempfile
+import zipfile
+from pathlib import Path
+from typing import Dict, Iterable, List
+from xml.etree import ElementTree as ET
+
+import pythonfmu
+from pythonfmu.builder import FmuBuilder
+
+from units.fmu_base import UNIT_BASE, UnitSlave
+
+UNITS_DIR = Path(__file__).resolve().parent
+PROJECT_DIR = UNITS_DIR.parent
+FMU_DIR = PROJECT_DIR / "fmus"
+HASH_MEMBER = "resources/units_source.sha256"
+
+#: unit name -> adapter module in units/ (one FMU each)
+ADAPTERS: Dict[str, str] = {
+    "coupling": "coupling_fmu",
+}
+
+
+def source_hash() -> str:
+    """sha256 over the units package sources and the pythonfmu version."""
+    digest = hashlib.sha256(pythonfmu.__version__.encode())
+    for path in sorted(UNITS_DIR.rglob("*.py")):
+        digest.update(path.relative_to(UNITS_DIR).as_posix().encode())
+        digest.update(path.read_bytes())
+    return digest.hexdigest()
+
+
+def fmu_path(unit: str, dest: Path = FMU_DIR) -> Path:
+    return Path(dest) / f"{unit}.fmu"
+
+
+def built_hash(fmu: Path) -> str | None:
+    """The source hash stored in a built FMU, or None if absent or unreadable."""
+    try:
+        with zipfile.ZipFile(fmu) as archive:
+            return archive.read(HASH_MEMBER).decode().strip()
+    except (OSError, KeyError, zipfile.BadZipFile):
+        return None
+
+
+def stale_units(dest: Path = FMU_DIR) -> List[str]:
+    """Units whose FMU is missing or was built from other sources."""
+    current = source_hash()
+    return [u for u in ADAPTERS if built_hash(fmu_path(u, dest)) != current]
+
+
+def adapter_class(unit: str) -> type:
+    module = importlib.import_module(f"units.{ADAPTERS[unit]}")
+    classes = [c for c in vars(module).values()
+               if isinstance(c, type) and issubclass(c, UnitSlave) and c is not UnitSlave
+               and c.__module__ == module.__name__]
+    if len(classes) != 1:
+        raise RuntimeError(f"units/{ADAPTERS[unit]}.py must define exactly one UnitSlave, found {classes}")
+    return classes[0]
+
+
+def _fix_model_description(xml: bytes, ports_by_name: dict) -> bytes:
+    root = ET.fromstring(xml)
+    variables = root.find("ModelVariables")
+    used_units = []
+    outputs = []
+    for index, sv in enumerate(variables.findall("ScalarVariable"), start=1):
+        port = ports_by_name[sv.get("name")]
+        real = sv.find("Real")
+        if real is not None:
+            real.set("unit", port.unit)
+            if port.unit not in used_units:
+                used_units.append(port.unit)
+        if sv.get("causality") == "output":
+            outputs.append(index)
+
+    # FMI 2.0 order: UnitDefinitions comes before LogCategories/DefaultExperiment/ModelVariables
+    unit_defs = ET.Element("UnitDefinitions")
+    for unit in used_units:
+        node = ET.SubElement(unit_defs, "Unit", name=unit)
+        ET.SubElement(node, "BaseUnit", {k: str(v) for k, v in UNIT_BASE[unit].items()})
+    position = list(root).index(root.find("CoSimulation")) + 1
+    root.insert(position, unit_defs)
+
+    old = root.find("ModelStructure")
+    root.remove(old)
+    structure = ET.SubElement(root, "ModelStructure")
+    if outputs:
+        out_node = ET.SubElement(structure, "Outputs")
+        init_node = ET.SubElement(structure, "InitialUnknowns")
+        for index in outputs:
+            ET.SubElement(out_node, "Unknown", index=str(index))
+            ET.SubElement(init_node, "Unknown", index=str(index))
+    ET.indent(root)
+    return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
+
+
+def build_unit(unit: str, dest: Path = FMU_DIR) -> Path:
+    """Build one unit's FMU into dest and return its path."""
+    cls = adapter_class(unit)
+    script = UNITS_DIR / f"{ADAPTERS[unit]}.py"
+    dest = Path(dest)
+    dest.mkdir(parents=True, exist_ok=True)
+    target = fmu_path(unit, dest)
+    with tempfile.TemporaryDirectory(prefix=f"build_{unit}_") as tmp:
+        raw = FmuBuilder.build_FMU(
+            script, dest=Path(tmp) / f"{unit}.fmu", project_files=[UNITS_DIR],
+            canGetAndSetFMUstate=True, canSerializeFMUstate=True,
+        )
+        ports = {p.name: p for p in cls.PORTS}
+        out = io.BytesIO()
+        with zipfile.ZipFile(raw) as src, zipfile.ZipFile(out, "w", zipfile.ZIP_DEFLATED) as dst:
+            for item in src.infolist():
+                data = src.read(item.filename)
+                if item.filename == "modelDescription.xml":
+                    data = _fix_model_description(data, ports)
+                dst.writestr(item.filename, data)
+            dst.writestr(HASH_MEMBER, source_hash() + "\n")
+        tmp_target = target.with_suffix(".fmu.tmp")
+        tmp_target.write_bytes(out.getvalue())
+        tmp_target.replace(target)  # atomic: a reader never sees half an FMU
+    return target
+
+
+def build(units: Iterable[str] | None = None, dest: Path = FMU_DIR, force: bool = False,
+          log=print) -> List[Path]:
+    """Build the given units (default all); unless force, only the stale ones."""
+    names = list(units) if units else list(ADAPTERS)
+    unknown = [u for u in names if u not in ADAPTERS]
+    if unknown:
+        raise SystemExit(f"unknown unit(s) {unknown}; known: {sorted(ADAPTERS)}")
+    stale = set(stale_units(dest))
+    built = []
+    for unit in names:
+        if force or unit in stale:
+            built.append(build_unit(unit, dest))
+            log(f"built {built[-1]}")
+        else:
+            log(f"up to date {fmu_path(unit, dest)}")
+    return built
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m units.build", description=__doc__.splitlines()[0])
+    parser.add_argument("units", nargs="*", help=f"units to build (default all: {', '.join(ADAPTERS)})")
+    parser.add_argument("--force", action="store_true", help="rebuild even if up to date")
+    parser.add_argument("--dest", type=Path, default=FMU_DIR, help="output folder (default fmus/)")
+    args = parser.parse_args(argv)
+    build(args.units, args.dest, args.force)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

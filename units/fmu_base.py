@@ -1,0 +1,145 @@
+"""Shared base of the thin pythonfmu adapters.
+
+An adapter declares its interface as a tuple of :class:`Port` (name, causality, SI unit,
+description, start) and implements two hooks:
+
+* ``initialize(self)``: called at fmi2ExitInitializationMode, after parameters and start
+  values have been set; builds the physics object and computes the first outputs.
+* ``advance(self, t, h)``: called by fmi2DoStep; integrates the physics from t to t + h
+  and copies outputs into the output attributes.
+
+Everything else (variable registration, FMU state save/restore of the *whole* instance,
+pickle serialisation) lives here, so adapters only copy values in and out.
+
+The unit strings of the ports are written into modelDescription.xml by ``units.build``
+(pythonfmu itself writes no units); keep them in :data:`UNIT_BASE`.
+"""
+from __future__ import annotations
+
+import copy
+import pickle
+from dataclasses import dataclass
+from typing import Any, ClassVar, Dict, Tuple
+
+from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real, Integer, Boolean, String
+from pythonfmu.enums import Fmi2Initial
+
+#: SI base-unit exponents of every unit string used by our ports (FMI 2.0 BaseUnit
+#: attributes: kg, m, s, A, K, mol, cd, rad). "1" is dimensionless.
+UNIT_BASE: Dict[str, Dict[str, int]] = {
+    "1": {},
+    "s": {"s": 1},
+    "m": {"m": 1},
+    "m/s": {"m": 1, "s": -1},
+    "m/s2": {"m": 1, "s": -2},
+    "m2": {"m": 2},
+    "m3": {"m": 3},
+    "m3/s": {"m": 3, "s": -1},
+    "rad": {"rad": 1},
+    "rad/s": {"rad": 1, "s": -1},
+    "rad/s2": {"rad": 1, "s": -2},
+    "Pa": {"kg": 1, "m": -1, "s": -2},
+    "Pa.s": {"kg": 1, "m": -1, "s": -1},
+    "Pa.s^n": {"kg": 1, "m": -1, "s": -2},  # Herschel-Bulkley m; exponent n is a parameter
+    "Pa.s/m3": {"kg": 1, "m": -4, "s": -1},
+    "m3/(s.Pa)": {"kg": -1, "m": 4, "s": 1},
+    "N": {"kg": 1, "m": 1, "s": -2},
+    "N.m": {"kg": 1, "m": 2, "s": -2},
+    "N.m/rad": {"kg": 1, "m": 2, "s": -2, "rad": -1},
+    "N.m.s/rad": {"kg": 1, "m": 2, "s": -1, "rad": -1},
+    "kg": {"kg": 1},
+    "kg.m2": {"kg": 1, "m": 2},
+    "1/s": {"s": -1},
+}
+
+_CAUSALITY = {
+    "parameter": Fmi2Causality.parameter,
+    "input": Fmi2Causality.input,
+    "output": Fmi2Causality.output,
+    "local": Fmi2Causality.local,
+}
+_VARIABLE_CLASS = {float: Real, int: Integer, bool: Boolean, str: String}
+
+
+@dataclass(frozen=True)
+class Port:
+    """One FMI variable of an adapter.
+
+    name: FMI name (also the adapter attribute). causality: parameter | input | output |
+    local. unit: key of :data:`UNIT_BASE` ("1" dimensionless; ignored for non-Real).
+    start: start value; its Python type picks the FMI type (float Real, int Integer,
+    bool Boolean, str String).
+    """
+
+    name: str
+    causality: str
+    unit: str
+    description: str
+    start: Any = 0.0
+
+    def __post_init__(self):
+        if self.causality not in _CAUSALITY:
+            raise ValueError(f"port {self.name!r}: causality {self.causality!r} not in {sorted(_CAUSALITY)}")
+        if type(self.start) is float and self.unit not in UNIT_BASE:
+            raise ValueError(f"port {self.name!r}: unit {self.unit!r} is not in UNIT_BASE")
+
+    @property
+    def fmi_type(self) -> type:
+        return _VARIABLE_CLASS[type(self.start)]
+
+
+class UnitSlave(Fmi2Slave):
+    """Base of our FMU adapters: registers :attr:`PORTS`, saves and restores all state."""
+
+    PORTS: ClassVar[Tuple[Port, ...]] = ()
+    #: attributes of Fmi2Slave itself, never part of the saved FMU state
+    _NOT_STATE = frozenset({"vars", "log_queue", "instance_name", "resources", "visible", "guid"})
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        for port in self.PORTS:
+            setattr(self, port.name, port.start)
+            self.register_variable(self._make_variable(port))
+
+    @staticmethod
+    def _make_variable(port: Port):
+        cls = port.fmi_type
+        kwargs = dict(causality=_CAUSALITY[port.causality], description=f"{port.description} [{port.unit}]")
+        if port.causality == "parameter":
+            kwargs["variability"] = Fmi2Variability.fixed
+        elif port.causality == "output" and cls in (Real,):
+            kwargs["variability"] = Fmi2Variability.continuous
+        elif cls is not Real:
+            kwargs["variability"] = Fmi2Variability.discrete
+        if port.causality == "local":
+            kwargs["initial"] = Fmi2Initial.calculated
+        return cls(port.name, **kwargs)
+
+    # -- FMI call order: instantiate, set parameters/starts, enter/exit init, do_step ---------
+    def exit_initialization_mode(self):
+        self.initialize()
+
+    def do_step(self, current_time: float, step_size: float) -> bool:
+        self.advance(current_time, step_size)
+        return True  # a falsy return becomes fmi2Discard; errors are raised instead
+
+    def initialize(self) -> None:  # pragma: no cover - every adapter overrides
+        raise NotImplementedError
+
+    def advance(self, t: float, h: float) -> None:  # pragma: no cover - every adapter overrides
+        raise NotImplementedError
+
+    # -- FMU state: the whole instance, not only the registered variables -------------------
+    def _get_fmu_state(self) -> Dict[str, Any]:
+        return copy.deepcopy({k: v for k, v in self.__dict__.items() if k not in self._NOT_STATE})
+
+    def _set_fmu_state(self, state: Dict[str, Any]):
+        self.__dict__.update(copy.deepcopy(state))
+
+    @staticmethod
+    def _fmu_state_to_bytes(state: Dict[str, Any]) -> bytes:
+        return pickle.dumps(state, protocol=pickle.HIGHEST_PROTOCOL)
+
+    @staticmethod
+    def _fmu_state_from_bytes(state: bytes) -> Dict[str, Any]:
+        return pickle.loads(state)
