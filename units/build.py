@@ -28,6 +28,7 @@ from xml.etree import ElementTree as ET
 import pythonfmu
 from pythonfmu.builder import FmuBuilder
 
+from units import cfmu, native
 from units.fmu_base import UNIT_BASE, UnitSlave
 
 UNITS_DIR = Path(__file__).resolve().parent
@@ -38,13 +39,17 @@ HASH_MEMBER = "resources/units_source.sha256"
 #: unit name -> adapter module in units/ (one FMU each)
 ADAPTERS: Dict[str, str] = {
     "coupling": "coupling_fmu",
+    "path": "path_fmu",
+    "extruder": "extruder_fmu",
+    "flow_controller": "flow_controller_fmu",
+    "arm": "arm_fmu",
 }
 
 
 def source_hash() -> str:
     """sha256 over the units package sources and the pythonfmu version."""
     digest = hashlib.sha256(pythonfmu.__version__.encode())
-    for path in sorted(UNITS_DIR.rglob("*.py")):
+    for path in sorted([*UNITS_DIR.rglob("*.py"), native.SHIM_SOURCE]):
         digest.update(path.relative_to(UNITS_DIR).as_posix().encode())
         digest.update(path.read_bytes())
     return digest.hexdigest()
@@ -66,7 +71,8 @@ def built_hash(fmu: Path) -> str | None:
 def stale_units(dest: Path = FMU_DIR) -> List[str]:
     """Units whose FMU is missing or was built from other sources."""
     current = source_hash()
-    return [u for u in ADAPTERS if built_hash(fmu_path(u, dest)) != current]
+    return ([u for u in ADAPTERS if built_hash(fmu_path(u, dest)) != current]
+            + [u for u in cfmu.C_UNITS if built_hash(fmu_path(u, dest)) != cfmu.c_unit_hash(u)])
 
 
 def adapter_class(unit: str) -> type:
@@ -138,6 +144,7 @@ def build_unit(unit: str, dest: Path = FMU_DIR) -> Path:
             dst.writestr(HASH_MEMBER, source_hash() + "\n")
         tmp_target = target.with_suffix(".fmu.tmp")
         tmp_target.write_bytes(out.getvalue())
+        native.make_host_independent(tmp_target)  # loads in non-Python hosts too
         tmp_target.replace(target)  # atomic: a reader never sees half an FMU
     return target
 
@@ -145,15 +152,17 @@ def build_unit(unit: str, dest: Path = FMU_DIR) -> Path:
 def build(units: Iterable[str] | None = None, dest: Path = FMU_DIR, force: bool = False,
           log=print) -> List[Path]:
     """Build the given units (default all); unless force, only the stale ones."""
-    names = list(units) if units else list(ADAPTERS)
-    unknown = [u for u in names if u not in ADAPTERS]
+    known = [*ADAPTERS, *cfmu.C_UNITS]  # Python adapters, then units written in C
+    names = list(units) if units else known
+    unknown = [u for u in names if u not in known]
     if unknown:
-        raise SystemExit(f"unknown unit(s) {unknown}; known: {sorted(ADAPTERS)}")
+        raise SystemExit(f"unknown unit(s) {unknown}; known: {sorted(known)}")
     stale = set(stale_units(dest))
     built = []
     for unit in names:
         if force or unit in stale:
-            built.append(build_unit(unit, dest))
+            built.append(build_unit(unit, dest) if unit in ADAPTERS
+                         else cfmu.build_c_unit(unit, fmu_path(unit, dest)))
             log(f"built {built[-1]}")
         else:
             log(f"up to date {fmu_path(unit, dest)}")

@@ -1,0 +1,243 @@
+"""The run: the FMI 2.0 call order, the stepping loop, and what happens on failure.
+
+Call order (every status checked; an error names unit, function, time, FMU log):
+
+1. load every FMU (extract, dlopen) and build the exchange banks (:class:`System`);
+2. ``fmi2Instantiate`` every unit;
+3. ``fmi2SetupExperiment(startTime=t0, stopTime=stop)``;
+4. set parameters, then start values (scenario overrides, FMU units);
+5. ``fmi2EnterInitializationMode``;
+6. propagate outputs to inputs in dependency order (strongly connected components in
+   topological order; a component with a loop is swept until its outputs stop changing,
+   relative change below ``INIT_RTOL``, at most ``INIT_MAX_SWEEPS`` sweeps);
+7. ``fmi2ExitInitializationMode`` unit by unit in the same dependency order, each
+   unit's inputs set from the outputs of the units that exited before it and its outputs
+   read right after its exit (FMUs may compute outputs only on exit, as our pythonfmu
+   units do); finally every connected input is set once more from the outputs at t0;
+8. observers ``start`` (they record t0), the algorithm's ``initialize``;
+9. for k = 0 .. n-1: ``algorithm.step(k, t0 + k h, h)`` then each observer's
+   ``observe(k + 1, t0 + (k + 1) h)``;
+10. ``fmi2Terminate`` (units that have not failed), ``fmi2FreeInstance`` (all).
+
+Failures of several units in one phase (instantiate, setup, initialisation, terminate)
+are gathered and raised once as :class:`RunError`. Observers always get ``finish``
+(also on Ctrl-C and errors), so results computed so far are flushed.
+"""
+from __future__ import annotations
+
+import signal
+import threading
+import time
+from dataclasses import dataclass, field
+from typing import Any, Dict, List, Optional, Sequence
+
+import numpy as np
+
+from master import algorithms
+from master.fmi import FmiCallError, FmiError
+from master.scenario import Scenario, dependency_order
+from master.system import System
+
+INIT_RTOL = 1e-12
+INIT_MAX_SWEEPS = 100
+
+
+class RunError(Exception):
+    """One or more FMI failures; ``errors`` holds the :class:`FmiCallError` (or FmiError)."""
+
+    def __init__(self, phase: str, errors: Sequence[Exception]):
+        self.phase = phase
+        self.errors = list(errors)
+        super().__init__(f"{phase} failed: " + "; ".join(str(e) for e in self.errors))
+
+
+@dataclass
+class RunResult:
+    """What a run did. status: ok | error | interrupted."""
+
+    scenario: Scenario
+    status: str = "ok"
+    steps_taken: int = 0
+    time_reached: float = 0.0
+    wall_time: float = 0.0
+    init_time: float = 0.0
+    stepping_time: float = 0.0   # wall time of the stepping loop alone [s]
+    dostep_ns: Dict[str, int] = field(default_factory=dict)
+    error: Optional[dict] = None
+    warnings: List[str] = field(default_factory=list)
+    algorithm_stats: Dict[str, Any] = field(default_factory=dict)
+    fmu_warnings: Dict[str, int] = field(default_factory=dict)
+    init_sweeps: Dict[str, int] = field(default_factory=dict)
+
+
+def _each(units, phase: str, fn):
+    errors = []
+    for u in units:
+        try:
+            fn(u)
+        except FmiError as exc:
+            errors.append(exc)
+    if errors:
+        raise RunError(phase, errors)
+
+
+def initialize(system: System, scenario: Scenario) -> Dict[str, int]:
+    """Steps 2-7 of the call order; returns the number of sweeps per loop component."""
+    units = system.units
+    _each(units, "fmi2Instantiate", lambda u: u.inst.instantiate())
+    system.bind()
+    _each(units, "fmi2SetupExperiment", lambda u: u.inst.setup_experiment(scenario.start, scenario.stop))
+
+    def set_values(u):
+        spec = scenario.unit(u.name)
+        for section in (spec.parameters, spec.start):
+            for var, value in section.items():
+                v = u.info.variables[var]
+                u.inst.set(v.type, [v.vr], [value])
+    _each(units, "setting parameters and start values", set_values)
+    _each(units, "fmi2EnterInitializationMode", lambda u: u.inst.enter_initialization_mode())
+
+    sweeps = {}
+    t0 = scenario.start
+    try:
+        comps = dependency_order([u.name for u in units],
+                                 [(c.src_unit, c.dst_unit) for c in scenario.connections])
+        for comp in comps:
+            members = [system.unit(n) for n in comp]
+            loop = len(comp) > 1 or any(c.src_unit == c.dst_unit == comp[0] for c in scenario.connections)
+            for sweep in range(1, (INIT_MAX_SWEEPS if loop else 1) + 1):
+                before = [system.out_bank[k].copy() for k in ("real", "int", "bool")] if loop else None
+                for u in members:
+                    system.gather_unit(u)
+                    system.set_inputs(u, t0)
+                    system.get_outputs(u, t0)
+                if not loop:
+                    break
+                after = [system.out_bank[k] for k in ("real", "int", "bool")]
+                if all(np.allclose(a, b, rtol=INIT_RTOL, atol=0.0) for a, b in zip(after, before)):
+                    break
+            if loop:
+                sweeps["+".join(comp)] = sweep
+    except FmiError as exc:
+        raise RunError("initialisation (propagating outputs to inputs)", [exc])
+    # exit in dependency order, each unit's inputs taken from the outputs of the units that
+    # exited before it: FMUs that compute outputs on exit (our pythonfmu units do) then
+    # hand consistent values downstream (e.g. the arm starts on the path's first command)
+    errors = []
+    for comp in comps:
+        for u in (system.unit(n) for n in comp):
+            try:
+                system.gather_unit(u)
+                system.set_inputs(u, t0)
+                u.inst.exit_initialization_mode()
+                system.get_outputs(u, t0)
+            except FmiError as exc:
+                errors.append(exc)
+    if errors:
+        raise RunError("fmi2ExitInitializationMode", errors)
+    # loop members that exited before their upstream units see the final values too
+    system.gather()
+    _each(units, "setting inputs after initialisation", lambda u: system.set_inputs(u, t0))
+    return sweeps
+
+
+def shutdown(system: System, terminate: bool) -> List[Exception]:
+    """fmi2Terminate (unless the run failed in that unit), then fmi2FreeInstance; errors returned."""
+    errors: List[Exception] = []
+    for u in system.units:
+        if terminate and u.inst.component is not None and not u.inst.failed:
+            try:
+                u.inst.terminate()
+            except FmiError as exc:
+                errors.append(exc)
+    for u in system.units:
+        try:
+            u.inst.free()
+        except Exception as exc:  # a crashing free must not hide the run's own error
+            errors.append(exc)
+    return errors
+
+
+def run(scenario: Scenario, observers: Sequence = (), logging_on: bool = True) -> RunResult:
+    """Run a checked scenario. Never raises for FMU failures or Ctrl-C: the returned
+    :class:`RunResult` has status error/interrupted and the error details; observers have
+    been finished (results flushed)."""
+    result = RunResult(scenario, warnings=list(scenario.warnings))
+    # Ctrl-C sets a flag checked between steps: a KeyboardInterrupt raised inside a
+    # pythonfmu unit's Python code would otherwise come back as an fmi2Fatal status.
+    stop_flag: List[bool] = []
+    previous_handler = None
+    if threading.current_thread() is threading.main_thread():
+        previous_handler = signal.signal(signal.SIGINT, lambda *_: stop_flag.append(True))
+    wall0 = time.perf_counter()
+    system = None
+    algorithm = None
+    started: List = []
+    loop0 = None
+    try:
+        system = System(scenario, logging_on=logging_on)
+        result.init_sweeps = initialize(system, scenario)
+        cls = algorithms.REGISTRY[scenario.algorithm.name]
+        algorithm = cls(system, scenario.algorithm.options)
+        t0, h, n = scenario.start, scenario.step, scenario.n_steps
+        algorithm.initialize(t0, h)
+        for obs in observers:
+            obs.start(system, scenario)
+            started.append(obs)
+        result.init_time = time.perf_counter() - wall0
+        observe = tuple(obs.observe for obs in observers)
+        step = algorithm.step
+        loop0 = time.perf_counter()
+        for k in range(n):
+            if stop_flag:
+                raise KeyboardInterrupt
+            step(k, t0 + k * h, h)
+            result.steps_taken = k + 1
+            t = t0 + (k + 1) * h
+            for fn in observe:
+                fn(k + 1, t)
+        result.stepping_time = time.perf_counter() - loop0
+    except KeyboardInterrupt:
+        result.status = "interrupted"
+        result.error = {"message": "interrupted (Ctrl-C)", "time": scenario.time(result.steps_taken)}
+    except RunError as exc:
+        result.status = "error"
+        result.error = {"message": str(exc), "phase": exc.phase,
+                        "errors": [e.to_dict() if isinstance(e, FmiCallError) else {"message": str(e)}
+                                   for e in exc.errors]}
+        if len(exc.errors) == 1 and isinstance(exc.errors[0], FmiCallError):
+            result.error.update({k_: v for k_, v in exc.errors[0].to_dict().items() if k_ != "message"})
+    except FmiCallError as exc:
+        result.status = "error"
+        result.error = exc.to_dict()
+        result.error["phase"] = "stepping"
+    except FmiError as exc:
+        result.status = "error"
+        result.error = {"message": str(exc), "phase": "loading"}
+    finally:
+        if loop0 is not None and not result.stepping_time:
+            result.stepping_time = time.perf_counter() - loop0
+        if previous_handler is not None:
+            signal.signal(signal.SIGINT, previous_handler)
+        if stop_flag and result.status == "error":  # the FMU saw the signal first
+            result.status = "interrupted"
+        result.time_reached = scenario.time(result.steps_taken)
+        if algorithm is not None:
+            try:
+                result.algorithm_stats = algorithm.stats()
+            finally:
+                algorithm.finish()
+        if system is not None:
+            result.dostep_ns = {u.name: u.step_ns for u in system.units}
+            result.fmu_warnings = {u.name: u.inst.warnings for u in system.units if u.inst.warnings}
+            errors = shutdown(system, terminate=result.status == "ok")
+            if errors and result.status == "ok":
+                result.status = "error"
+                result.error = {"message": "; ".join(str(e) for e in errors), "phase": "fmi2Terminate"}
+        result.wall_time = time.perf_counter() - wall0
+        for obs in started:
+            obs.finish(result)
+        for obs in observers:
+            if obs not in started:
+                obs.finish(result)
+    return result

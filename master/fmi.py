@@ -1,0 +1,343 @@
+"""Thin layer over fmpy's FMI 2.0 co-simulation interface (``fmpy.fmi2.FMU2Slave``).
+
+Contract (kept stable for the algorithms and the study/exchange work):
+
+* :class:`FmuInfo` reads an FMU's modelDescription.xml once (``fmpy.read_model_description``)
+  and resolves variables by *name* (never by value-reference order).
+* :class:`Instance` is one running FMU instance. It owns the fmpy ``FMU2Slave`` and keeps
+  the raw ctypes functions (``fmi2GetReal``, ``fmi2SetReal``, ``fmi2DoStep``, ...) that fmpy
+  loaded, so the hot loop calls C directly with prebuilt ctypes arrays: no per-step
+  allocation, no fmpy wrapper, no name lookup.
+* Every FMI status is checked. Anything worse than fmi2Warning raises
+  :class:`FmiCallError` naming the unit, the FMI function, the status, the simulation time
+  and the FMU's recent log messages (captured through the logger callback).
+* Warnings are counted per instance and their messages kept in :attr:`Instance.log`.
+
+The FMI 2.0 logger callback is variadic, so fmpy routes it through a small C proxy
+(``fmpy.logging.addLoggerProxy``) that formats the message and calls *one* process-wide
+Python callback; ours dispatches on the componentEnvironment pointer to the instance's log.
+"""
+from __future__ import annotations
+
+import collections
+import ctypes
+import os
+import shutil
+import tempfile
+import threading
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Deque, Dict, List, Optional, Sequence, Tuple
+
+import fmpy
+from fmpy import fmi2
+from fmpy.logging import addLoggerProxy
+
+STATUS_NAMES = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
+
+#: FMI type name -> (ctypes element type, Get function, Set function)
+CTYPES = {
+    "Real": (fmi2.fmi2Real, "fmi2GetReal", "fmi2SetReal"),
+    "Integer": (fmi2.fmi2Integer, "fmi2GetInteger", "fmi2SetInteger"),
+    "Enumeration": (fmi2.fmi2Integer, "fmi2GetInteger", "fmi2SetInteger"),
+    "Boolean": (fmi2.fmi2Boolean, "fmi2GetBoolean", "fmi2SetBoolean"),
+    "String": (fmi2.fmi2String, "fmi2GetString", "fmi2SetString"),
+}
+
+#: how many log messages an instance keeps (oldest dropped first)
+LOG_KEEP = 200
+
+
+class FmiError(Exception):
+    """Base of the errors raised by the FMI layer."""
+
+
+class FmiLoadError(FmiError):
+    """An FMU that cannot be read, extracted or loaded."""
+
+
+class FmiCallError(FmiError):
+    """An fmi2 function returned fmi2Discard, fmi2Error or fmi2Fatal (or instantiate failed).
+
+    unit: instance name; function: FMI function name; status: fmi2Status (int, -1 when a
+    call returned NULL); time: simulation time of the call [s] (None before the run);
+    log_messages: the FMU's recent log messages, oldest first.
+    """
+
+    def __init__(self, unit: str, function: str, status: int, time: Optional[float],
+                 log_messages: Sequence[str] = ()):
+        self.unit = unit
+        self.function = function
+        self.status = status
+        self.time = time
+        self.log_messages = list(log_messages)
+        label = STATUS_NAMES[status] if 0 <= status < len(STATUS_NAMES) else "failed"
+        where = "" if time is None else f" at t = {time:.9g} s"
+        text = f"unit '{unit}': {function} returned {label}{where}"
+        if self.log_messages:
+            text += "; FMU log: " + " | ".join(m.strip() for m in self.log_messages[-5:])
+        super().__init__(text)
+
+    def to_dict(self) -> dict:
+        return {"unit": self.unit, "function": self.function,
+                "status": STATUS_NAMES[self.status] if 0 <= self.status < 6 else str(self.status),
+                "time": self.time, "log_messages": self.log_messages, "message": str(self)}
+
+
+# --------------------------------------------------------------------------- logging
+_LOGS: Dict[int, Deque[str]] = {}
+_LOG_LOCK = threading.Lock()
+_ORPHAN_LOG: Deque[str] = collections.deque(maxlen=LOG_KEEP)
+
+
+def _logger(env, instance_name, status, category, message):
+    """Process-wide FMI logger: appends 'STATUS [category] message' to the instance's log."""
+    try:
+        text = (f"{STATUS_NAMES[status] if 0 <= status < 6 else status} "
+                f"[{(category or b'').decode(errors='replace')}] "
+                f"{(message or b'').decode(errors='replace')}")
+    except Exception:  # never let an exception cross the C boundary
+        text = repr(message)
+    _LOGS.get(env or 0, _ORPHAN_LOG).append(text)
+
+
+_LOGGER_C = fmi2.fmi2CallbackLoggerTYPE(_logger)
+_next_env = [1]
+
+
+def _make_callbacks(log: Deque[str]) -> Tuple[fmi2.fmi2CallbackFunctions, int]:
+    with _LOG_LOCK:
+        env = _next_env[0]
+        _next_env[0] += 1
+        _LOGS[env] = log
+    callbacks = fmi2.fmi2CallbackFunctions()
+    callbacks.logger = _LOGGER_C
+    callbacks.allocateMemory = fmi2.fmi2CallbackAllocateMemoryTYPE(fmpy.calloc)
+    callbacks.freeMemory = fmi2.fmi2CallbackFreeMemoryTYPE(fmpy.free)
+    callbacks.componentEnvironment = env
+    addLoggerProxy(ctypes.byref(callbacks))  # formats the variadic message in C
+    return callbacks, env
+
+
+# --------------------------------------------------------------------------- model description
+@dataclass(frozen=True)
+class Variable:
+    """One scalar variable as the master sees it (names, not indices)."""
+
+    name: str
+    vr: int
+    type: str          # Real | Integer | Enumeration | Boolean | String
+    causality: str     # parameter | calculatedParameter | input | output | local | independent
+    variability: str   # constant | fixed | tunable | discrete | continuous
+    initial: Optional[str]
+    start: Optional[str]
+    unit: Optional[str]
+    description: Optional[str]
+
+    @property
+    def settable_start(self) -> bool:
+        """May be set before fmi2EnterInitializationMode (FMI 2.0 sec. 3.2.3)."""
+        return (self.variability != "constant"
+                and (self.causality in ("parameter", "input") or self.initial in ("exact", "approx")))
+
+
+class FmuInfo:
+    """What modelDescription.xml says about one FMU, read once with fmpy."""
+
+    def __init__(self, path: os.PathLike):
+        self.path = Path(path)
+        if not self.path.exists():
+            raise FmiLoadError(f"FMU file {self.path} does not exist")
+        try:
+            self.md = fmpy.read_model_description(str(self.path), validate=False)
+        except Exception as exc:  # fmpy raises plain Exceptions with a message
+            raise FmiLoadError(f"cannot read modelDescription.xml of {self.path}: {exc}") from exc
+        if self.md.fmiVersion != "2.0":
+            raise FmiLoadError(f"{self.path}: FMI version {self.md.fmiVersion}, only 2.0 is supported")
+        if self.md.coSimulation is None:
+            raise FmiLoadError(f"{self.path}: not a co-simulation FMU (no <CoSimulation> element)")
+        self.cs = self.md.coSimulation
+        self.variables: Dict[str, Variable] = {}
+        for v in self.md.modelVariables:
+            unit = v.unit or (v.declaredType.unit if v.declaredType is not None
+                              and getattr(v.declaredType, "unit", None) else None)
+            self.variables[v.name] = Variable(
+                v.name, v.valueReference, v.type, v.causality, v.variability, v.initial,
+                v.start, unit, v.description)
+        #: unit name -> fmpy BaseUnit (exponents, factor, offset) from <UnitDefinitions>
+        self.unit_definitions = {u.name: u.baseUnit for u in self.md.unitDefinitions
+                                 if u.baseUnit is not None}
+
+    @property
+    def model_name(self) -> str:
+        return self.md.modelName
+
+    @property
+    def default_step(self) -> Optional[float]:
+        de = self.md.defaultExperiment
+        return float(de.stepSize) if de is not None and de.stepSize is not None else None
+
+    @property
+    def variable_step(self) -> bool:
+        return bool(self.cs.canHandleVariableCommunicationStepSize)
+
+    @property
+    def can_get_set_state(self) -> bool:
+        return bool(self.cs.canGetAndSetFMUstate)
+
+    def by_causality(self, *causalities: str) -> List[Variable]:
+        return [v for v in self.variables.values() if v.causality in causalities]
+
+
+# --------------------------------------------------------------------------- extraction cache
+_EXTRACTED: Dict[Path, str] = {}
+_TMP_ROOT: List[str] = []
+
+
+def extracted(path: Path) -> str:
+    """Folder where the FMU at path is unpacked (once per process and file)."""
+    key = Path(path).resolve()
+    if key not in _EXTRACTED:
+        if not _TMP_ROOT:
+            _TMP_ROOT.append(tempfile.mkdtemp(prefix="master_fmus_"))
+            import atexit
+            atexit.register(shutil.rmtree, _TMP_ROOT[0], True)
+        target = tempfile.mkdtemp(prefix=key.stem + "_", dir=_TMP_ROOT[0])
+        try:
+            _EXTRACTED[key] = fmpy.extract(str(key), unzipdir=target)
+        except Exception as exc:
+            raise FmiLoadError(f"cannot extract {key}: {exc}") from exc
+    return _EXTRACTED[key]
+
+
+# --------------------------------------------------------------------------- instance
+class Instance:
+    """One instantiated FMU. Method names follow the FMI functions they call.
+
+    The attributes ``get_real``, ``set_real``, ``do_step_c`` (and the Integer/Boolean
+    variants) are the raw ctypes functions; hot code calls e.g.
+    ``st = inst.do_step_c(inst.component, t, h, 1)`` and passes a non-zero status to
+    :meth:`check`. Everything else goes through the checked methods below.
+    """
+
+    def __init__(self, name: str, info: FmuInfo, logging_on: bool = True):
+        self.name = name
+        self.info = info
+        self.log: Deque[str] = collections.deque(maxlen=LOG_KEEP)
+        self.warnings = 0
+        self.time: Optional[float] = None   # last communication point, for error messages
+        self.component = None
+        self.failed = False
+        unzip = extracted(info.path)
+        try:
+            self.fmu = fmi2.FMU2Slave(guid=info.md.guid, unzipDirectory=unzip,
+                                      modelIdentifier=info.cs.modelIdentifier, instanceName=name)
+        except Exception as exc:
+            raise FmiLoadError(f"unit '{name}': cannot load the binary of {info.path}: {exc}") from exc
+        f = self.fmu._functions
+        self._f = f
+        self.get_real, self.set_real = f["fmi2GetReal"], f["fmi2SetReal"]
+        self.get_integer, self.set_integer = f["fmi2GetInteger"], f["fmi2SetInteger"]
+        self.get_boolean, self.set_boolean = f["fmi2GetBoolean"], f["fmi2SetBoolean"]
+        self.do_step_c = f["fmi2DoStep"]
+        self._callbacks, self._env = _make_callbacks(self.log)
+        self.logging_on = logging_on
+
+    # -- status ---------------------------------------------------------------------------
+    def check(self, function: str, status: int, time: Optional[float] = None) -> None:
+        """Raise FmiCallError for Discard/Error/Fatal; count a Warning."""
+        if status == 0:
+            return
+        if status == 1:
+            self.warnings += 1
+            return
+        self.failed = self.failed or status >= 3
+        raise FmiCallError(self.name, function, status, time if time is not None else self.time,
+                           list(self.log))
+
+    def _call(self, function: str, *args, time=None) -> int:
+        status = self._f[function](*args)
+        self.check(function, status, time)
+        return status
+
+    # -- life cycle -----------------------------------------------------------------------
+    def instantiate(self) -> None:
+        resource = Path(self.fmu.unzipDirectory, "resources").as_uri()
+        self.component = self._f["fmi2Instantiate"](
+            self.name.encode(), fmi2.fmi2CoSimulation, self.info.md.guid.encode(),
+            resource.encode(), ctypes.byref(self._callbacks), fmi2.fmi2False,
+            fmi2.fmi2True if self.logging_on else fmi2.fmi2False)
+        if not self.component:
+            self.component = None
+            raise FmiCallError(self.name, "fmi2Instantiate", -1, None, list(self.log))
+        self.fmu.component = self.component
+
+    def setup_experiment(self, start: float, stop: Optional[float], tolerance: Optional[float] = None):
+        self.time = start
+        self._call("fmi2SetupExperiment", self.component,
+                   fmi2.fmi2True if tolerance is not None else fmi2.fmi2False, tolerance or 0.0,
+                   start, fmi2.fmi2True if stop is not None else fmi2.fmi2False, stop or 0.0)
+
+    def enter_initialization_mode(self):
+        self._call("fmi2EnterInitializationMode", self.component)
+
+    def exit_initialization_mode(self):
+        self._call("fmi2ExitInitializationMode", self.component)
+
+    def do_step(self, t: float, h: float) -> None:
+        """Checked fmi2DoStep (slow path; the algorithms call :attr:`do_step_c`)."""
+        self.time = t
+        self._call("fmi2DoStep", self.component, t, h, fmi2.fmi2True, time=t)
+
+    def terminate(self):
+        self._call("fmi2Terminate", self.component)
+
+    def free(self) -> None:
+        """fmi2FreeInstance (the shared library stays loaded until the process ends)."""
+        if self.component is not None:
+            self._f["fmi2FreeInstance"](self.component)
+            self.component = None
+        _LOGS.pop(self._env, None)
+
+    # -- values by value reference (slow path: setup, recording of extras, info) ----------
+    def get(self, vtype: str, vrs: Sequence[int]) -> list:
+        ctype, getter, _ = CTYPES[vtype]
+        n = len(vrs)
+        vr = (fmi2.fmi2ValueReference * n)(*vrs)
+        out = (ctype * n)()
+        self._call(getter, self.component, vr, n, out)
+        if vtype == "String":
+            return [s.decode() if s is not None else "" for s in out]
+        if vtype == "Boolean":
+            return [bool(x) for x in out]
+        return list(out)
+
+    def set(self, vtype: str, vrs: Sequence[int], values: Sequence) -> None:
+        ctype, _, setter = CTYPES[vtype]
+        n = len(vrs)
+        vr = (fmi2.fmi2ValueReference * n)(*vrs)
+        if vtype == "String":
+            vals = (ctype * n)(*[str(x).encode() for x in values])
+        elif vtype == "Real":
+            vals = (ctype * n)(*[float(x) for x in values])
+        else:
+            vals = (ctype * n)(*[int(x) for x in values])
+        self._call(setter, self.component, vr, n, vals)
+
+    # -- FMU state (for rollback algorithms) ----------------------------------------------
+    def get_state(self) -> ctypes.c_void_p:
+        """fmi2GetFMUstate: a new state handle (free it with :meth:`free_state`)."""
+        state = fmi2.fmi2FMUstate()
+        self._call("fmi2GetFMUstate", self.component, ctypes.byref(state))
+        return state
+
+    def set_state(self, state) -> None:
+        self._call("fmi2SetFMUstate", self.component, state)
+
+    def free_state(self, state) -> None:
+        self._call("fmi2FreeFMUstate", self.component, ctypes.byref(state))
+
+
+def vr_array(vrs: Sequence[int]):
+    """A prebuilt ctypes fmi2ValueReference array."""
+    return (fmi2.fmi2ValueReference * len(vrs))(*vrs)

@@ -1,0 +1,238 @@
+"""Observers: everything a run writes or shows goes through them (the loop does no I/O).
+
+Contract: ``start(system, scenario)`` once after initialisation (values at t0 are
+available), ``observe(k, t)`` after every communication step (k steps done,
+t = t0 + k h), ``finish(result)`` always, also after an error or Ctrl-C (possibly without
+``start`` when the run failed before stepping).
+
+* :class:`CsvRecorder`: ``results.csv`` with ``time`` then one ``unit.variable`` column per
+  recorded variable (FMU units, i.e. SI), every ``interval`` steps; ``results_units.csv``
+  beside it gives column, unit, causality, description. Rows are kept in a preallocated
+  block and written when the block is full or ``flush_seconds`` have passed, through a
+  line-buffered file, so a crash or Ctrl-C keeps everything but the last moments.
+* :class:`JsonReport`: ``report.json`` (schema in docs/master.md).
+* :class:`Progress`: tqdm bar on a terminal, plain ``progress`` lines otherwise (CI logs).
+"""
+from __future__ import annotations
+
+import csv
+import ctypes
+import json
+import platform
+import sys
+import time
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import List, Optional
+
+import numpy as np
+
+from master.fmi import CTYPES, vr_array
+
+RESULTS = "results.csv"
+UNITS = "results_units.csv"
+REPORT = "report.json"
+
+
+class Observer:
+    def start(self, system, scenario) -> None:
+        pass
+
+    def observe(self, k: int, t: float) -> None:
+        pass
+
+    def finish(self, result) -> None:
+        pass
+
+
+class CsvRecorder(Observer):
+    """Recorded variables to CSV (see module doc). ``rows_written`` counts data rows."""
+
+    def __init__(self, folder: Path, block_rows: int = 2000, flush_seconds: float = 2.0):
+        self.folder = Path(folder)
+        self.block_rows = block_rows
+        self.flush_seconds = flush_seconds
+        self.rows_written = 0
+        self.path = self.folder / RESULTS
+        self._file = None
+
+    # -- preparation: where every column comes from ---------------------------------------
+    def start(self, system, scenario):
+        self.folder.mkdir(parents=True, exist_ok=True)
+        self.interval = scenario.recording.interval
+        columns = scenario.recording.variables
+        self.columns = [f"{u}.{v}" for u, v in columns]
+        # sources: (bank array, index) for exchanged outputs; extra per-unit fmi2Get calls otherwise
+        bank_src, extra = [], {}
+        for col, (uname, var) in enumerate(columns):
+            u = system.unit(uname)
+            if var in u.outputs:
+                kind, i = u.outputs[var]
+                bank_src.append((col, kind, i))
+            else:
+                v = u.info.variables[var]
+                extra.setdefault((uname, v.type), []).append((col, v.vr))
+        self._bank = []
+        for kind in ("real", "int", "bool"):
+            items = [(c, i) for c, k, i in bank_src if k == kind]
+            if items:
+                self._bank.append((system.out_bank[kind], np.array([i for _, i in items], dtype=np.intp),
+                                   np.array([c + 1 for c, _ in items], dtype=np.intp)))
+        self._extra = []
+        for (uname, vtype), items in extra.items():
+            u = system.unit(uname)
+            ctype, getter, _ = CTYPES[vtype]
+            n = len(items)
+            self._extra.append((u, u.inst._f[getter], vr_array([vr for _, vr in items]), n, (ctype * n)(),
+                                np.array([c + 1 for c, _ in items], dtype=np.intp), getter))
+        self._block = np.zeros((self.block_rows, len(columns) + 1))
+        self._rows = 0
+        self._last_flush = time.monotonic()
+        self._file = open(self.path, "w", buffering=1 << 16)
+        self._file.write(",".join(["time"] + self.columns) + "\n")
+        self._file.flush()
+        with open(self.folder / UNITS, "w", newline="") as f:
+            w = csv.writer(f)
+            w.writerow(["column", "unit", "causality", "description"])
+            w.writerow(["time", "s", "independent", "communication point t0 + k h"])
+            for uname, var in columns:
+                v = system.unit(uname).info.variables[var]
+                w.writerow([f"{uname}.{var}", v.unit or ("1" if v.type == "Real" else ""), v.causality,
+                            v.description or ""])
+        self._record(scenario.start)
+
+    def _record(self, t: float):
+        row = self._block[self._rows]
+        row[0] = t
+        for bank, idx, cols in self._bank:
+            row[cols] = bank[idx]
+        for u, fn, vr, n, buf, cols, getter in self._extra:
+            st = fn(u.inst.component, vr, n, buf)
+            if st:
+                u.inst.check(getter, st, t)
+            row[cols] = buf
+        self._rows += 1
+        if self._rows == self.block_rows or time.monotonic() - self._last_flush > self.flush_seconds:
+            self.flush()
+
+    def observe(self, k, t):
+        if k % self.interval == 0:
+            self._record(t)
+
+    def flush(self):
+        if self._file is None:
+            return
+        if self._rows:
+            lines = "\n".join(",".join(map(repr, r)) for r in self._block[:self._rows].tolist())
+            self._file.write(lines + "\n")
+            self.rows_written += self._rows
+            self._rows = 0
+        self._file.flush()
+        self._last_flush = time.monotonic()
+
+    def finish(self, result):
+        if self._file is not None:
+            self.flush()
+            self._file.close()
+            self._file = None
+
+
+def versions() -> dict:
+    import fmpy
+    import pythonfmu
+    out = {"python": platform.python_version(), "fmpy": fmpy.__version__,
+           "pythonfmu": pythonfmu.__version__, "numpy": np.__version__, "platform": platform.platform()}
+    try:
+        from importlib.metadata import version
+        out["endo-am-cosim"] = version("endo-am-cosim")
+    except Exception:
+        pass
+    return out
+
+
+class JsonReport(Observer):
+    """Writes report.json at the end of every run (ok, error or interrupted)."""
+
+    def __init__(self, folder: Path, recorder: Optional[CsvRecorder] = None, extra: Optional[dict] = None):
+        self.folder = Path(folder)
+        self.recorder = recorder
+        self.extra = extra or {}
+        self.path = self.folder / REPORT
+        self.data: dict = {}
+
+    def finish(self, result):
+        sc = result.scenario
+        dostep = {name: ns / 1e9 for name, ns in result.dostep_ns.items()}
+        stepping = result.stepping_time
+        self.data = {
+            "scenario": {"file": str(sc.source), "name": sc.name, "description": sc.description},
+            "status": result.status,
+            "error": result.error,
+            "versions": versions(),
+            "created": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+            "algorithm": {"name": sc.algorithm.name, "options": dict(sc.algorithm.options),
+                          "stats": result.algorithm_stats},
+            "start": sc.start, "stop": sc.stop, "step": sc.step,
+            "steps_planned": sc.n_steps, "steps_taken": result.steps_taken,
+            "time_reached": result.time_reached,
+            "wall_time": result.wall_time, "init_time": result.init_time,
+            "stepping_time": stepping,
+            "realtime_factor": (result.time_reached - sc.start) / stepping if stepping > 0 else None,
+            "dostep_time": dostep,
+            "master_time": max(stepping - sum(dostep.values()), 0.0),
+            "init_sweeps": result.init_sweeps,
+            "fmu_warnings": result.fmu_warnings,
+            "warnings": result.warnings,
+            "units": {u.name: {"fmu": str(u.fmu), "parameters": dict(u.parameters), "start": dict(u.start)}
+                      for u in sc.units},
+            "connections": [str(c) + (f" (x {c.scale:g} + {c.offset:g})" if c.converts else "")
+                            for c in sc.connections],
+            "results": {"file": RESULTS, "units_file": UNITS,
+                        "rows": self.recorder.rows_written if self.recorder else 0,
+                        "interval_steps": sc.recording.interval},
+            **self.extra,
+        }
+        self.folder.mkdir(parents=True, exist_ok=True)
+        tmp = self.path.with_suffix(".json.tmp")
+        tmp.write_text(json.dumps(self.data, indent=2, default=str) + "\n")
+        tmp.replace(self.path)
+
+
+class Progress(Observer):
+    """tqdm on a TTY; otherwise a plain line about every ``every_seconds``."""
+
+    def __init__(self, stream=None, tty: Optional[bool] = None, every_seconds: float = 5.0):
+        self.stream = stream or sys.stderr
+        self.tty = self.stream.isatty() if tty is None else tty
+        self.every_seconds = every_seconds
+        self._bar = None
+
+    def start(self, system, scenario):
+        self.n = scenario.n_steps
+        self.stride = max(1, self.n // 200)
+        self.t_wall = time.monotonic()
+        self._next = self.t_wall + self.every_seconds
+        self._done = 0
+        self.stop = scenario.stop
+        if self.tty:
+            from tqdm import tqdm
+            self._bar = tqdm(total=self.n, file=self.stream, unit="step", desc=scenario.name,
+                             dynamic_ncols=True, leave=True)
+
+    def observe(self, k, t):
+        if k % self.stride and k != self.n:
+            return
+        if self._bar is not None:
+            self._bar.update(k - self._done)
+            self._done = k
+        else:
+            now = time.monotonic()
+            if now >= self._next or k == self.n:
+                self._next = now + self.every_seconds
+                print(f"progress {100.0 * k / self.n:5.1f} %  t = {t:.6g} / {self.stop:.6g} s  "
+                      f"wall {now - self.t_wall:.1f} s", file=self.stream, flush=True)
+
+    def finish(self, result):
+        if self._bar is not None:
+            self._bar.close()
+            self._bar = None

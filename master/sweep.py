@@ -1,0 +1,491 @@
+"""Coupling step-size study: one scenario, several communication steps and algorithms.
+
+    master sweep SCENARIO --steps H1 H2 ... [--algorithms A1 A2 ...] [--jobs N]
+                 [--stop T] [--set unit.param=value ...] [--out DIR] [--compare-interval S]
+                 [--no-reference]
+
+Every (step, algorithm) pair runs in its own worker process (``--jobs``, default: every
+core), with the standard CSV recorder, at a common comparison grid (every
+``--compare-interval`` seconds, default the largest step, which every step must divide).
+Each run is compared with the monolithic reference (:mod:`master.reference`), or, when
+the scenario has none, with the finest step of the same algorithm (then the error of
+that finest run is estimated by Richardson extrapolation from the observed order).
+
+Written to the output folder: ``sweep.csv`` and ``sweep.md`` (step, algorithm, max and
+RMS error of each compared output, observed order between neighbouring steps, wall time,
+real-time factor, mean iterations per step, status ok / unstable / failed with the
+reason), ``study_error.png`` (log-log error against step) and ``study_walltime.png``
+(wall time against step), plus every run's own folder (results.csv, report.json).
+
+Algorithms (``--algorithms``): a registered name (``jacobi``), a preset below, or
+``name:key=value;key=value`` (values parsed as YAML). Presets are the algorithms with the
+per-connection input treatment the Endo AM units need (found from the units' roles, see
+:func:`endo_am_holds`):
+
+* ``jacobi``, ``gauss-seidel``: the plain algorithms (gauss-seidel keeps the
+  scenario's order if it has one);
+* ``jacobi-x1`` / ``jacobi-x2``: Jacobi with order 1 / 2 extrapolation;
+* ``strong``: strong coupling, Newton, with input end values for direct feedthrough,
+  interpolated for integrated inputs, start values for the arm's commands;
+* ``strong-fp``: the same with Aitken-relaxed fixed-point iteration.
+
+A run that fails or diverges is reported in its row; the sweep goes on.
+"""
+from __future__ import annotations
+
+import argparse
+import copy
+import csv
+import json
+import math
+import multiprocessing
+import os
+import sys
+import time
+import traceback
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Dict, List, Optional, Sequence, Tuple
+
+import numpy as np
+import yaml
+
+#: compared outputs: label -> (how to get it from a results table, display unit, scale)
+DEFAULT_COMPARE = ("standoff", "arm.theta8", "extruder.P_2", "extruder.Q_out")
+DISPLAY = {"standoff": ("mm", 1e3), "arm.theta8": ("rad", 1.0), "extruder.P_2": ("kPa", 1e-3),
+           "extruder.Q_out": ("mm3/s", 1e9)}
+STEP_RTOL = 1e-9
+
+
+@dataclass(frozen=True)
+class Variant:
+    """One algorithm of the sweep: label in the table, registered name, options."""
+
+    label: str
+    name: str
+    options: dict = field(default_factory=dict)
+
+
+# ----------------------------------------------------------------------------- presets
+def endo_am_holds(sc) -> Tuple[dict, dict]:
+    """(extrapolation holds, strong input modes) per connection pattern for the Endo AM units.
+
+    * arm commands of the rigid joints theta1..d6 (given with their rates, extrapolated by
+      the arm itself from the step start): 'start';
+    * wrist commands theta7..9_cmd and tau_dis8/9 (the wrist angle is algebraic in them),
+      every input of the coupling and of the flow controller (algebraic units): 'end';
+    * the extruder's Q_in (integrated): 'mean' / 'interpolated'.
+    Empty when the scenario's units are not the Endo AM roles.
+    """
+    from master.reference import ReferenceError, find_roles
+    try:
+        r = find_roles(sc)
+    except ReferenceError:
+        return {}, {}
+    patterns = [(f"{r['arm']}.*_cmd", "start"), (f"{r['arm']}.theta[789]_cmd", "end"),
+                (f"{r['arm']}.tau_dis*", "end"), (f"{r['coupling']}.*", "end"),
+                (f"{r['controller']}.*", "end"), (f"{r['extruder']}.*", "mean")]
+    fed = {f"{c.dst_unit}.{c.dst_var}" for c in sc.connections if c.type == "Real"}
+    import fnmatch
+    patterns = [(p, m) for p, m in patterns if fnmatch.filter(sorted(fed), p)]
+    holds = {p: {"hold": m} for p, m in patterns}
+    modes = {p: {"inputs": {"mean": "interpolated"}.get(m, m)} for p, m in patterns}
+    return holds, modes
+
+
+def preset(label: str, sc) -> Variant:
+    """The Variant of a preset label or of 'name:key=value;...' (see the module doc)."""
+    from master import algorithms
+    holds, modes = endo_am_holds(sc)
+    presets = {
+        "jacobi": Variant("jacobi", "jacobi"),
+        "gauss-seidel": Variant("gauss-seidel", "gauss-seidel",
+                                {"order": list(sc.algorithm.options["order"])}
+                                if sc.algorithm.name == "gauss-seidel" else {}),
+        "jacobi-x1": Variant("jacobi-x1", "jacobi-extrapolated", {"extrapolation": 1, "connections": holds}),
+        "jacobi-x2": Variant("jacobi-x2", "jacobi-extrapolated", {"extrapolation": 2, "connections": holds}),
+        "strong": Variant("strong", "strong", {"method": "newton", "connections": modes}),
+        "strong-fp": Variant("strong-fp", "strong", {"method": "fixed_point", "relaxation": "aitken",
+                                                      "connections": modes}),
+    }
+    if label in presets:
+        return presets[label]
+    name, _, rest = label.partition(":")
+    if name not in algorithms.REGISTRY:
+        raise ValueError(f"--algorithms: unknown algorithm or preset '{name}' (presets: "
+                         f"{', '.join(presets)}; registered: {', '.join(algorithms.canonical_names())})")
+    options = {}
+    for item in filter(None, rest.split(";")):
+        key, eq, value = item.partition("=")
+        if not eq:
+            raise ValueError(f"--algorithms '{label}': expected key=value, got '{item}'")
+        options[key.strip()] = yaml.safe_load(value)
+    return Variant(label, name, options)
+
+
+# ----------------------------------------------------------------------------- one run
+def load_variant(path: Path, variant: Variant, step: float, stop: Optional[float], sets: Sequence[str],
+                 output: Path, compare_interval: float):
+    """The scenario with the variant's algorithm (replacing the file's), the step, and a
+    recording interval that lands on the comparison grid."""
+    from master import scenario
+    data = yaml.safe_load(Path(path).read_text())
+    data["algorithm"] = {"name": variant.name, **copy.deepcopy(variant.options)}
+    interval = compare_interval / step
+    if abs(interval - round(interval)) > 1e-6 * interval or round(interval) < 1:
+        raise ValueError(f"step {step:g} s does not divide the comparison interval {compare_interval:g} s")
+    rec = dict(data.get("recording") or {})
+    rec["interval"] = int(round(interval))
+    data["recording"] = rec
+    return scenario.parse(data, Path(path), step=step, stop=stop, sets=sets, output=str(output))
+
+
+def run_one(job: dict) -> dict:
+    """Worker: one (variant, step) run; never raises (the reason goes into the row)."""
+    from master import execution, observers
+    variant, step = Variant(**job["variant"]), job["step"]
+    row = {"algorithm": variant.label, "step": step, "folder": job["output"], "status": "failed",
+           "reason": "", "wall_time": math.nan, "rtf": math.nan, "iterations": math.nan}
+    t0 = time.perf_counter()
+    try:
+        sc = load_variant(Path(job["scenario"]), variant, step, job["stop"], job["sets"], Path(job["output"]),
+                          job["compare_interval"])
+        recorder = observers.CsvRecorder(sc.output)
+        report = observers.JsonReport(sc.output, recorder, extra={"sweep": {"algorithm": variant.label}})
+        result = execution.run(sc, [recorder, report])
+        row["wall_time"] = result.wall_time
+        stepping = result.stepping_time or result.wall_time
+        row["rtf"] = (result.time_reached - sc.start) / stepping if stepping > 0 else math.nan
+        row["iterations"] = result.algorithm_stats.get("iterations_per_step_mean", math.nan)
+        row["evaluations"] = result.algorithm_stats.get("evaluations_per_step_mean", math.nan)
+        if result.status == "ok":
+            row["status"] = "ok"
+        else:
+            row["reason"] = (result.error or {}).get("message", result.status)
+            row["time_reached"] = result.time_reached
+    except Exception as exc:  # a failing run must not stop the sweep (strong: NotConverged)
+        row["wall_time"] = time.perf_counter() - t0
+        row["reason"] = f"{type(exc).__name__}: {exc}".splitlines()[0][:300]
+    return row
+
+
+def run_reference_job(job: dict) -> dict:
+    """Worker: the monolithic reference on the comparison grid."""
+    from master import reference, scenario
+    try:
+        data = yaml.safe_load(Path(job["scenario"]).read_text())
+        data["recording"] = dict(data.get("recording") or {})
+        data["recording"]["interval"] = 1
+        sc = scenario.parse(data, Path(job["scenario"]), step=job["compare_interval"], stop=job["stop"],
+                            sets=job["sets"], output=job["output"])
+        info = reference.reference(sc, Path(job["output"]), log=lambda *_: None)
+        return {"ok": True, **info}
+    except Exception as exc:
+        return {"ok": False, "reason": f"{type(exc).__name__}: {exc}".splitlines()[0][:300]}
+
+
+# ----------------------------------------------------------------------------- comparison
+def compared_series(table: Dict[str, np.ndarray], name: str) -> Optional[np.ndarray]:
+    if name == "standoff":
+        from master.plots import standoff_error
+        try:
+            return standoff_error(table)
+        except KeyError:
+            return None
+    return table.get(name)
+
+
+def errors_against(run: Dict[str, np.ndarray], ref: Dict[str, np.ndarray], names) -> Dict[str, Tuple[float, float]]:
+    """name -> (max |e|, RMS e) on the common times (the run may have stopped early)."""
+    out = {}
+    t_run, t_ref = run["time"], ref["time"]
+    n = min(len(t_run), len(t_ref))
+    if n and np.max(np.abs(t_run[:n] - t_ref[:n])) > 1e-9 * max(1.0, abs(t_ref[n - 1])):
+        raise ValueError("run and reference are not on the same time grid")
+    for name in names:
+        a, b = compared_series(run, name), compared_series(ref, name)
+        if a is None or b is None:
+            out[name] = (math.nan, math.nan)
+            continue
+        e = a[:n] - b[:n]
+        if not np.all(np.isfinite(e)):
+            out[name] = (math.inf, math.inf)
+        else:
+            out[name] = (float(np.max(np.abs(e))), float(np.sqrt(np.mean(e * e))))
+    return out
+
+
+def observed_orders(rows: List[dict], names) -> None:
+    """Add order_<name> between neighbouring steps of the same algorithm (from max errors)."""
+    by_alg: Dict[str, List[dict]] = {}
+    for r in rows:
+        by_alg.setdefault(r["algorithm"], []).append(r)
+    for group in by_alg.values():
+        group.sort(key=lambda r: r["step"])
+        for prev, cur in zip(group[:-1], group[1:]):
+            for name in names:
+                e0, e1 = prev.get(f"max_{name}", math.nan), cur.get(f"max_{name}", math.nan)
+                ok = all(np.isfinite([e0, e1])) and e0 > 0 and e1 > 0 and cur["status"] == prev["status"] == "ok"
+                cur[f"order_{name}"] = math.log(e1 / e0) / math.log(cur["step"] / prev["step"]) if ok else math.nan
+
+
+def classify(row: dict, ref: Dict[str, np.ndarray], names) -> None:
+    """ok -> unstable when an output is non-finite or its error exceeds its own range."""
+    if row["status"] != "ok":
+        return
+    for name in names:
+        e = row.get(f"max_{name}", math.nan)
+        series = compared_series(ref, name)
+        if series is None:
+            continue
+        scale = float(np.ptp(series)) or float(np.max(np.abs(series))) or 1.0
+        if not np.isfinite(e) or e > scale:
+            row["status"] = "unstable"
+            row["reason"] = f"{name}: error {e:.3g} exceeds the signal's range {scale:.3g}"
+            return
+
+
+# ----------------------------------------------------------------------------- outputs
+def write_tables(out: Path, rows: List[dict], names, reference_kind: str) -> Tuple[Path, Path]:
+    cols = ["step", "algorithm", "status"]
+    for n in names:
+        cols += [f"max_{n}", f"rms_{n}", f"order_{n}"]
+    cols += ["wall_time", "rtf", "iterations", "reason", "folder"]
+    csv_path = out / "sweep.csv"
+    with open(csv_path, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(cols)
+        for r in rows:
+            w.writerow([r.get(c, "") for c in cols])
+    md = out / "sweep.md"
+
+    def fmt(x, digits=3):
+        if isinstance(x, str):
+            return x
+        if x is None or (isinstance(x, float) and math.isnan(x)):
+            return "-"
+        if isinstance(x, float) and math.isinf(x):
+            return "inf"
+        return f"{x:.{digits}g}"
+
+    head = ["step [ms]", "algorithm", "status"]
+    for n in names:
+        unit, _ = DISPLAY.get(n, ("SI", 1.0))
+        head += [f"{n} max [{unit}]", f"{n} RMS [{unit}]", "order"]
+    head += ["wall [s]", "RTF", "iter/step", "reason"]
+    lines = [f"Errors against {reference_kind}.", "", "| " + " | ".join(head) + " |",
+             "|" + "---|" * len(head)]
+    for r in rows:
+        cells = [fmt(r["step"] * 1e3), r["algorithm"], r["status"]]
+        for n in names:
+            _, scale = DISPLAY.get(n, ("SI", 1.0))
+            cells += [fmt(r.get(f"max_{n}", math.nan) * scale), fmt(r.get(f"rms_{n}", math.nan) * scale),
+                      fmt(r.get(f"order_{n}", math.nan), 2)]
+        cells += [fmt(r.get("wall_time"), 3), fmt(r.get("rtf"), 3), fmt(r.get("iterations"), 3),
+                  (r.get("reason") or "").replace("|", "/")[:120]]
+        lines.append("| " + " | ".join(cells) + " |")
+    md.write_text("\n".join(lines) + "\n")
+    return csv_path, md
+
+
+def write_plots(out: Path, rows: List[dict], names, prefix: str = "study") -> List[Path]:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    algs = list(dict.fromkeys(r["algorithm"] for r in rows))
+    made = []
+    fig, axes = plt.subplots(1, len(names), figsize=(4.2 * len(names), 3.8), squeeze=False)
+    for ax, name in zip(axes[0], names):
+        unit, scale = DISPLAY.get(name, ("SI", 1.0))
+        for i, alg in enumerate(algs):
+            pts = sorted((r["step"], r.get(f"max_{name}", math.nan) * scale, r["status"]) for r in rows
+                         if r["algorithm"] == alg)
+            h = np.array([p[0] for p in pts]) * 1e3
+            e = np.array([p[1] for p in pts])
+            good = np.array([p[2] == "ok" for p in pts]) & np.isfinite(e) & (e > 0)
+            ax.loglog(h[good], e[good], "o-", color=f"C{i}", label=alg)
+            bad = ~good
+            if bad.any():
+                top = np.nanmax(e[good]) if good.any() else 1.0
+                ax.loglog(h[bad], np.full(bad.sum(), top * 3), "x", color=f"C{i}", ms=9)
+        ax.set_xlabel("communication step [ms]")
+        ax.set_ylabel(f"max |error| [{unit}]")
+        ax.set_title(name)
+        ax.grid(True, which="both", alpha=0.3)
+    axes[0][0].legend(fontsize=8, title="x: unstable/failed", title_fontsize=7)
+    fig.tight_layout()
+    p = out / f"{prefix}_error.png"
+    fig.savefig(p, dpi=110)
+    plt.close(fig)
+    made.append(p)
+    fig, ax = plt.subplots(figsize=(5.5, 4))
+    for i, alg in enumerate(algs):
+        pts = sorted((r["step"] * 1e3, r.get("wall_time", math.nan)) for r in rows if r["algorithm"] == alg)
+        ax.loglog([p[0] for p in pts], [p[1] for p in pts], "o-", color=f"C{i}", label=alg)
+    ax.set_xlabel("communication step [ms]")
+    ax.set_ylabel("wall time [s]")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    p = out / f"{prefix}_walltime.png"
+    fig.savefig(p, dpi=110)
+    plt.close(fig)
+    made.append(p)
+    return made
+
+
+# ----------------------------------------------------------------------------- the sweep
+def sweep(scenario_path: Path, steps: Sequence[float], algorithms: Sequence[str] = ("jacobi", "gauss-seidel"),
+          jobs: Optional[int] = None, stop: Optional[float] = None, sets: Sequence[str] = (),
+          out: Optional[Path] = None, compare_interval: Optional[float] = None,
+          names: Sequence[str] = DEFAULT_COMPARE, use_reference: bool = True, log=print) -> dict:
+    """Run the study; returns {'rows', 'csv', 'markdown', 'plots', 'reference'}."""
+    from master import scenario
+    if not steps:
+        raise ValueError("sweep needs at least one step (--steps)")
+    steps = sorted(float(h) for h in steps)
+    if steps[0] <= 0:
+        raise ValueError(f"steps must be > 0 s, got {steps[0]}")
+    base = scenario.load(scenario_path, stop=stop, sets=sets)
+    variants = [preset(a, base) for a in algorithms]
+    labels = [v.label for v in variants]
+    if len(set(labels)) != len(labels):
+        raise ValueError(f"--algorithms lists the same algorithm twice: {labels}")
+    interval = compare_interval or max(steps)
+    for h in steps:
+        ratio = interval / h
+        if abs(ratio - round(ratio)) > 1e-6 * ratio:
+            raise ValueError(f"step {h:g} s does not divide the comparison interval {interval:g} s "
+                             f"(set --compare-interval to a common multiple of the steps)")
+    out = Path(out) if out else base.output.parent / f"{base.output.name}_sweep"
+    out.mkdir(parents=True, exist_ok=True)
+    common = {"scenario": str(Path(scenario_path).resolve()), "stop": stop, "sets": list(sets),
+              "compare_interval": interval}
+    job_list = [{**common, "variant": vars(v), "step": h,
+                 "output": str(out / f"{v.label}_h{h * 1e3:g}ms")} for v in variants for h in steps]
+    jobs = jobs or os.cpu_count() or 1
+    ctx = multiprocessing.get_context("spawn")  # fresh interpreters: FMUs are never forked
+    t0 = time.perf_counter()
+    log(f"sweep {base.name}: {len(steps)} steps x {len(variants)} algorithms, {jobs} workers -> {out}")
+    with ctx.Pool(jobs, maxtasksperchild=1) as pool:
+        ref_async = pool.apply_async(run_reference_job, ({**common, "output": str(out / "reference")},)) \
+            if use_reference else None
+        # slowest first (smallest steps), so the pool ends evenly
+        pending = [pool.apply_async(run_one, (j,)) for j in sorted(job_list, key=lambda j: j["step"])]
+        rows = []
+        for p in pending:
+            row = p.get()
+            rows.append(row)
+            log(f"  {row['algorithm']:<14} h = {row['step'] * 1e3:g} ms: {row['status']}"
+                f" ({row['wall_time']:.1f} s){' ' + row['reason'][:100] if row['reason'] else ''}")
+        ref_info = ref_async.get() if ref_async is not None else {"ok": False, "reason": "--no-reference"}
+    from master.plots import read_results
+    if ref_info.get("ok"):
+        ref_table = read_results(Path(ref_info["results"]))
+        reference_kind = (f"the monolithic reference (scipy {ref_info['method']}, rtol {ref_info['rtol']:g}; "
+                          f"max wrist loop gain |dtau/dtheta|/K = {ref_info['max_wrist_loop_gain']:.3g})")
+        tables = {}
+        for r in rows:
+            if r["status"] in ("ok", "failed") and Path(r["folder"], "results.csv").exists():
+                try:
+                    run_table = read_results(Path(r["folder"], "results.csv"))
+                except Exception:
+                    continue
+                if len(run_table.get("time", [])) < 2:
+                    continue
+                for name, (emax, erms) in errors_against(run_table, ref_table, names).items():
+                    r[f"max_{name}"], r[f"rms_{name}"] = emax, erms
+            classify(r, ref_table, names)
+    else:
+        reference_kind = (f"the finest step of each algorithm (no monolithic reference: "
+                          f"{ref_info.get('reason')}); its own error is estimated by Richardson extrapolation")
+        _against_finest(rows, names)
+    observed_orders(rows, names)
+    if not ref_info.get("ok"):
+        _richardson(rows, names)
+    rows.sort(key=lambda r: (labels.index(r["algorithm"]), r["step"]))
+    csv_path, md = write_tables(out, rows, names, reference_kind)
+    plots = write_plots(out, rows, names)
+    summary = {"rows": rows, "csv": str(csv_path), "markdown": str(md), "plots": [str(p) for p in plots],
+               "reference": ref_info, "wall_time": time.perf_counter() - t0}
+    (out / "sweep.json").write_text(json.dumps(summary, indent=2, default=str) + "\n")
+    return summary
+
+
+def _against_finest(rows, names):
+    from master.plots import read_results
+    by_alg: Dict[str, List[dict]] = {}
+    for r in rows:
+        by_alg.setdefault(r["algorithm"], []).append(r)
+    for group in by_alg.values():
+        group.sort(key=lambda r: r["step"])
+        ok = [r for r in group if r["status"] == "ok"]
+        if not ok:
+            continue
+        finest = read_results(Path(ok[0]["folder"], "results.csv"))
+        for r in group:
+            if r["status"] != "ok" or r is ok[0]:
+                continue
+            for name, (emax, erms) in errors_against(read_results(Path(r["folder"], "results.csv")),
+                                                     finest, names).items():
+                r[f"max_{name}"], r[f"rms_{name}"] = emax, erms
+            classify(r, finest, names)
+
+
+def _richardson(rows, names):
+    """Estimated error of the finest run: e(h2) / ((h2/h1)^p - 1) from the next step's
+    difference and the observed order p (written in the reason column of that row)."""
+    by_alg: Dict[str, List[dict]] = {}
+    for r in rows:
+        by_alg.setdefault(r["algorithm"], []).append(r)
+    for group in by_alg.values():
+        group.sort(key=lambda r: r["step"])
+        if len(group) < 3 or group[0]["status"] != "ok":
+            continue
+        notes = []
+        for name in names:
+            e2, p = group[1].get(f"max_{name}", math.nan), group[2].get(f"order_{name}", math.nan)
+            if np.isfinite(e2) and np.isfinite(p) and p > 0:
+                ratio = group[1]["step"] / group[0]["step"]
+                notes.append(f"{name} ~ {e2 / (ratio ** p - 1):.3g} (Richardson, p = {p:.2f})")
+        if notes:
+            group[0]["reason"] = "finest (reference); estimated error: " + "; ".join(notes)
+
+
+# ----------------------------------------------------------------------------- CLI
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("scenario", type=Path, help="scenario YAML file")
+    p.add_argument("--steps", type=float, nargs="+", required=True, help="communication steps [s]")
+    p.add_argument("--algorithms", nargs="+", default=["jacobi", "gauss-seidel"],
+                   help="presets (jacobi, gauss-seidel, jacobi-x1, jacobi-x2, strong, strong-fp), "
+                        "registered names, or name:key=value;key=value")
+    p.add_argument("--jobs", type=int, default=None, help="worker processes (default: every core)")
+    p.add_argument("--stop", type=float, help="stop time [s] (overrides the scenario)")
+    p.add_argument("--set", action="append", metavar="UNIT.VAR=VALUE", help="parameter override (repeatable)")
+    p.add_argument("--out", type=Path, help="output folder (default: the scenario's output + '_sweep')")
+    p.add_argument("--compare-interval", type=float, help="comparison grid [s] (default: the largest step)")
+    p.add_argument("--compare", nargs="+", default=list(DEFAULT_COMPARE),
+                   help="compared outputs: 'standoff' or unit.variable columns")
+    p.add_argument("--no-reference", action="store_true",
+                   help="compare with the finest step (Richardson) instead of the monolithic reference")
+
+
+def cmd_sweep(args) -> int:
+    from master.cli import EXIT_OK, EXIT_USAGE
+    from master.scenario import ScenarioError
+    try:
+        summary = sweep(args.scenario, args.steps, args.algorithms, args.jobs, args.stop, args.set or (),
+                        args.out, args.compare_interval, args.compare, not args.no_reference)
+    except (ScenarioError, ValueError) as exc:
+        print(str(exc), file=sys.stderr)
+        return EXIT_USAGE
+    print(Path(summary["markdown"]).read_text())
+    print(f"sweep done in {summary['wall_time']:.1f} s: {summary['csv']}, {summary['markdown']}, "
+          + ", ".join(summary["plots"]))
+    return EXIT_OK
+
+
+def register_cli() -> None:
+    from master.cli import SUBCOMMANDS
+    SUBCOMMANDS.setdefault("sweep", ("coupling step-size study: steps x algorithms against a reference",
+                                     add_arguments, cmd_sweep))

@@ -1,0 +1,224 @@
+"""The prepared system: instances plus the exchange banks the algorithms work on.
+
+Layout (built once, before the run; nothing here allocates during stepping):
+
+* One output bank per value kind (``out_real`` float64, ``out_int`` and ``out_bool``
+  int32, numpy arrays) holds every *connected* output; one input bank per kind
+  (``in_real`` ...) holds every connected input. Each unit's outputs and inputs are
+  contiguous slices, exposed to C as ctypes arrays created ``from_buffer`` on those
+  slices, so ``fmi2GetReal`` writes straight into the bank and ``fmi2SetReal`` reads
+  straight from it.
+* A connection is an index pair: ``in_bank[dst] = scale * out_bank[src] + offset``.
+  :meth:`System.gather` does all of them with one ``numpy.take`` per kind;
+  :meth:`System.gather_unit` does one unit's inputs (Gauss-Seidel).
+* ``UnitRuntime.set_calls`` / ``get_calls``: tuples ``(cfunc, component, vr_array, n,
+  buffer, fmi_name)`` ready to be called as ``cfunc(component, vr_array, n, buffer)``.
+* ``UnitRuntime.step_ns`` accumulates nanoseconds spent inside fmi2DoStep.
+
+For algorithms that need more (extrapolation, rollback), :attr:`System.connections`
+lists :class:`ConnectionSlot` (kind, src index, dst index, scale, offset) and each unit
+exposes its :class:`master.fmi.Instance` as ``unit.inst`` (get_state/set_state/...).
+"""
+from __future__ import annotations
+
+import ctypes
+import time
+from dataclasses import dataclass
+from typing import Dict, List, Tuple
+
+import numpy as np
+
+from master.fmi import CTYPES, FmuInfo, Instance, vr_array
+from master.scenario import Connection, Scenario
+
+#: value kind of each FMI type in the banks
+KIND = {"Real": "real", "Integer": "int", "Enumeration": "int", "Boolean": "bool"}
+_DTYPE = {"real": np.float64, "int": np.int32, "bool": np.int32}
+_FMI_TYPE = {"real": "Real", "int": "Integer", "bool": "Boolean"}
+
+
+@dataclass(frozen=True)
+class ConnectionSlot:
+    kind: str
+    src: int      # index into the output bank of that kind
+    dst: int      # index into the input bank of that kind
+    scale: float
+    offset: float
+    connection: Connection
+
+
+class UnitRuntime:
+    """Per-unit prepared data (see module doc)."""
+
+    def __init__(self, name: str, index: int, inst: Instance):
+        self.name = name
+        self.index = index
+        self.inst = inst
+        self.info: FmuInfo = inst.info
+        self.do_step_c = inst.do_step_c
+        self.step_ns = 0
+        self.steps = 0
+        self.outputs: Dict[str, Tuple[str, int]] = {}   # variable -> (kind, bank index)
+        self.inputs: Dict[str, Tuple[str, int]] = {}
+        self.out_range: Dict[str, Tuple[int, int]] = {}  # kind -> [a, b) in the output bank
+        self.in_range: Dict[str, Tuple[int, int]] = {}
+        self.get_calls: tuple = ()
+        self.set_calls: tuple = ()
+        # per kind: (dst view of in bank, src index array) for gather_unit
+        self.gather_plan: tuple = ()
+
+    @property
+    def component(self):
+        return self.inst.component
+
+
+def _view(array: np.ndarray, a: int, b: int, kind: str):
+    """A ctypes array sharing memory with array[a:b]."""
+    ctype = CTYPES[_FMI_TYPE[kind]][0]
+    return (ctype * (b - a)).from_buffer(array, a * array.itemsize)
+
+
+class System:
+    """Instances of a scenario's units with the exchange banks; no FMI call is made here
+    except through the methods the execution and the algorithms call."""
+
+    def __init__(self, scenario: Scenario, logging_on: bool = True):
+        self.scenario = scenario
+        self.units: List[UnitRuntime] = []
+        self._by_name: Dict[str, UnitRuntime] = {}
+        for i, spec in enumerate(scenario.units):
+            inst = Instance(spec.name, scenario.infos[spec.name], logging_on=logging_on)
+            u = UnitRuntime(spec.name, i, inst)
+            self.units.append(u)
+            self._by_name[spec.name] = u
+        self._layout(scenario.connections)
+
+    def unit(self, name: str) -> UnitRuntime:
+        return self._by_name[name]
+
+    # ---------------------------------------------------------------- layout
+    def _layout(self, connections) -> None:
+        src_vars: Dict[str, List[str]] = {u.name: [] for u in self.units}
+        dst_vars: Dict[str, List[str]] = {u.name: [] for u in self.units}
+        for c in connections:
+            if c.src_var not in src_vars[c.src_unit]:
+                src_vars[c.src_unit].append(c.src_var)
+            dst_vars[c.dst_unit].append(c.dst_var)
+        sizes_out = {k: 0 for k in _DTYPE}
+        sizes_in = {k: 0 for k in _DTYPE}
+        for u in self.units:
+            for kind in _DTYPE:
+                for var in src_vars[u.name]:
+                    if KIND[u.info.variables[var].type] == kind:
+                        u.outputs[var] = (kind, sizes_out[kind])
+                        sizes_out[kind] += 1
+                for var in dst_vars[u.name]:
+                    if KIND[u.info.variables[var].type] == kind:
+                        u.inputs[var] = (kind, sizes_in[kind])
+                        sizes_in[kind] += 1
+        # +1: a zero-length bank still gets a buffer for from_buffer
+        self.out_bank = {k: np.zeros(max(n, 1), _DTYPE[k]) for k, n in sizes_out.items()}
+        self.in_bank = {k: np.zeros(max(n, 1), _DTYPE[k]) for k, n in sizes_in.items()}
+        self.out_real, self.out_int, self.out_bool = (self.out_bank[k] for k in ("real", "int", "bool"))
+        self.in_real, self.in_int, self.in_bool = (self.in_bank[k] for k in ("real", "int", "bool"))
+
+        slots = []
+        for c in connections:
+            kind, src = self.unit(c.src_unit).outputs[c.src_var]
+            _, dst = self.unit(c.dst_unit).inputs[c.dst_var]
+            slots.append(ConnectionSlot(kind, src, dst, c.scale, c.offset, c))
+        self.connections: Tuple[ConnectionSlot, ...] = tuple(slots)
+
+        # global gather plan: per kind, in_bank[dst_order] = out_bank[src_index]
+        self._gather = []
+        for kind in _DTYPE:
+            ks = sorted((s for s in slots if s.kind == kind), key=lambda s: s.dst)
+            if not ks:
+                continue
+            assert [s.dst for s in ks] == list(range(len(ks)))  # every bank input is fed once
+            src_idx = np.array([s.src for s in ks], dtype=np.intp)
+            dst = self.in_bank[kind][:len(ks)]
+            conv = [(s.dst, s.scale, s.offset) for s in ks if s.scale != 1.0 or s.offset != 0.0]
+            self._gather.append((self.out_bank[kind], src_idx, dst, self._conversion(conv)))
+        self._gather = tuple(self._gather)
+
+        for u in self.units:
+            get_calls, set_calls, plan = [], [], []
+            for kind in _DTYPE:
+                fmi_type = _FMI_TYPE[kind]
+                getter, setter = CTYPES[fmi_type][1], CTYPES[fmi_type][2]
+                outs = [(v, i) for v, (k, i) in u.outputs.items() if k == kind]
+                if outs:
+                    a, b = outs[0][1], outs[-1][1] + 1
+                    u.out_range[kind] = (a, b)
+                    vrs = vr_array([u.info.variables[v].vr for v, _ in outs])
+                    get_calls.append((u.inst._f[getter], None, vrs, b - a,
+                                      _view(self.out_bank[kind], a, b, kind), getter))
+                ins = [(v, i) for v, (k, i) in u.inputs.items() if k == kind]
+                if ins:
+                    a, b = ins[0][1], ins[-1][1] + 1
+                    u.in_range[kind] = (a, b)
+                    vrs = vr_array([u.info.variables[v].vr for v, _ in ins])
+                    set_calls.append((u.inst._f[setter], None, vrs, b - a,
+                                      _view(self.in_bank[kind], a, b, kind), setter))
+                    mine = sorted((s for s in slots if s.kind == kind and a <= s.dst < b), key=lambda s: s.dst)
+                    conv = [(s.dst - a, s.scale, s.offset) for s in mine if s.scale != 1.0 or s.offset != 0.0]
+                    plan.append((self.out_bank[kind], np.array([s.src for s in mine], dtype=np.intp),
+                                 self.in_bank[kind][a:b], self._conversion(conv)))
+            u._get_proto, u._set_proto = get_calls, set_calls
+            u.gather_plan = tuple(plan)
+
+    @staticmethod
+    def _conversion(conv):
+        if not conv:
+            return None
+        return (np.array([c[0] for c in conv], dtype=np.intp), np.array([c[1] for c in conv]),
+                np.array([c[2] for c in conv]))
+
+    def bind(self) -> None:
+        """Fill the component pointers into the prepared calls (after fmi2Instantiate)."""
+        for u in self.units:
+            c = u.inst.component
+            u.get_calls = tuple((f, c, vr, n, buf, name) for f, _, vr, n, buf, name in u._get_proto)
+            u.set_calls = tuple((f, c, vr, n, buf, name) for f, _, vr, n, buf, name in u._set_proto)
+
+    # ---------------------------------------------------------------- exchange
+    def gather(self) -> None:
+        """Every connected input from the current outputs (all units)."""
+        for out, idx, dst, conv in self._gather:
+            np.take(out, idx, out=dst, mode="clip")
+            if conv is not None:
+                at, scale, offset = conv
+                dst[at] = dst[at] * scale + offset
+
+    def gather_unit(self, u: UnitRuntime) -> None:
+        """The connected inputs of one unit from the current outputs."""
+        for out, idx, dst, conv in u.gather_plan:
+            np.take(out, idx, out=dst, mode="clip")
+            if conv is not None:
+                at, scale, offset = conv
+                dst[at] = dst[at] * scale + offset
+
+    def set_inputs(self, u: UnitRuntime, t=None) -> None:
+        for fn, c, vr, n, buf, fname in u.set_calls:
+            st = fn(c, vr, n, buf)
+            if st:
+                u.inst.check(fname, st, t)
+
+    def get_outputs(self, u: UnitRuntime, t=None) -> None:
+        for fn, c, vr, n, buf, fname in u.get_calls:
+            st = fn(c, vr, n, buf)
+            if st:
+                u.inst.check(fname, st, t)
+
+    def step_unit(self, u: UnitRuntime, t: float, h: float, no_prior_state: bool = True) -> None:
+        """Timed fmi2DoStep of one unit (no input/output exchange)."""
+        t_ns = time.perf_counter_ns()
+        st = u.do_step_c(u.inst.component, t, h, 1 if no_prior_state else 0)
+        u.step_ns += time.perf_counter_ns() - t_ns
+        if st:
+            u.inst.check("fmi2DoStep", st, t)
+
+    def output_value(self, unit: str, var: str) -> float:
+        kind, i = self.unit(unit).outputs[var]
+        return self.out_bank[kind][i].item()

@@ -1,0 +1,137 @@
+"""Our FMUs run in a host that is not Python: tests/c_host/host.c, compiled here with gcc.
+
+The host dlopens the extracted FMU binary, instantiates it with the resources URI, sets
+Real values, initialises, steps and prints outputs read by value reference (the VRs are
+resolved by name from modelDescription.xml here). It runs in a clean environment (no
+venv on PATH, no PYTHON* variables), as a collaborator's C tool would.
+"""
+from __future__ import annotations
+
+import math
+import os
+import shutil
+import subprocess
+
+import pytest
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import FMU2Slave
+
+from units import build, cfmu, native
+from units.coupling import COUPLING, disturbance_torque
+
+HOST_SOURCE = build.PROJECT_DIR / "tests" / "c_host" / "host.c"
+STEP, N_STEPS = 1e-3, 3
+CLEAN_ENV = {"PATH": "/usr/bin:/bin", "HOME": os.environ.get("HOME", "/tmp"), "LANG": "C.UTF-8"}
+
+
+@pytest.fixture(scope="session")
+def host(tmp_path_factory):
+    exe = tmp_path_factory.mktemp("c_host") / "host"
+    subprocess.run([shutil.which("gcc"), "-O2", "-Wall", f"-I{cfmu.FMI2_HEADERS}", str(HOST_SOURCE),
+                    "-o", str(exe), "-ldl"], check=True, capture_output=True, text=True)
+    return exe
+
+
+class Extracted:
+    """An FMU unpacked for the host: binary path, GUID, resources URI, VR by name."""
+
+    def __init__(self, fmu, where):
+        self.md = read_model_description(str(fmu))
+        self.dir = extract(str(fmu), unzipdir=str(where))
+        self.identifier = self.md.coSimulation.modelIdentifier
+        self.binary = os.path.join(self.dir, "binaries", "linux64", self.identifier + ".so")
+        self.resources = "file://" + os.path.join(self.dir, "resources")
+        self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
+        self.outputs = [v.name for v in self.md.modelVariables if v.causality == "output" and v.type == "Real"]
+
+    def run(self, host, values: dict, outputs, env=None, binary=None):
+        args = [str(host), binary or self.binary, self.md.guid, self.resources, repr(STEP), str(N_STEPS),
+                *(f"{self.vr[k]}={v!r}" for k, v in values.items()), "--", *(str(self.vr[o]) for o in outputs)]
+        return subprocess.run(args, capture_output=True, text=True, env=env or CLEAN_ENV, timeout=120)
+
+    def parse(self, proc, outputs):
+        assert proc.returncode == 0, f"host failed ({proc.returncode}):\n{proc.stdout}\n{proc.stderr}"
+        lines = proc.stdout.split("\n")
+        assert "status ok" in lines
+        by_vr = {int(vr): float(value) for vr, value in (line.split() for line in lines if line and line != "status ok")}
+        return {name: by_vr[self.vr[name]] for name in outputs}
+
+
+def fmpy_run(ex: Extracted, values: dict, outputs):
+    """The same call sequence through fmpy, in this Python process."""
+    fmu = FMU2Slave(guid=ex.md.guid, unzipDirectory=ex.dir, modelIdentifier=ex.identifier, instanceName="py")
+    fmu.instantiate()
+    try:
+        for name, value in values.items():
+            fmu.setReal([ex.vr[name]], [value])
+        fmu.setupExperiment(startTime=0.0)
+        fmu.enterInitializationMode()
+        fmu.exitInitializationMode()
+        for k in range(N_STEPS):
+            fmu.doStep(k * STEP, STEP)
+        return dict(zip(outputs, fmu.getReal([ex.vr[o] for o in outputs])))
+    finally:
+        fmu.terminate()
+        fmu.freeInstance()
+
+
+@pytest.mark.parametrize("unit", [*build.ADAPTERS, *cfmu.C_UNITS])
+def test_every_fmu_runs_in_c_host(unit, host, fmu_dir, tmp_path):
+    ex = Extracted(build.fmu_path(unit, fmu_dir), tmp_path / unit)
+    assert ex.outputs, f"{unit} has no Real outputs to read"
+    got = ex.parse(ex.run(host, {}, ex.outputs), ex.outputs)
+    assert all(math.isfinite(v) for v in got.values()), got
+    # the C host gets what a Python host gets from the same call sequence
+    expected = fmpy_run(ex, {}, ex.outputs)
+    for name in ex.outputs:
+        assert got[name] == pytest.approx(expected[name], rel=1e-12, abs=1e-300), name
+
+
+@pytest.mark.parametrize("unit", ["coupling", "coupling_c"])
+@pytest.mark.parametrize("theta8, theta9", [(0.5, -1.3), (0.03, 1e-6)])
+def test_coupling_physics_in_c_host(unit, theta8, theta9, host, fmu_dir, tmp_path):
+    ex = Extracted(build.fmu_path(unit, fmu_dir), tmp_path / unit)
+    inputs = {"theta8": theta8, "theta9": theta9, "p8": 3.1e5, "p9": 2.2e5}
+    got = ex.parse(ex.run(host, inputs, ["tau_dis8", "tau_dis9"]), ["tau_dis8", "tau_dis9"])
+    assert got["tau_dis8"] == pytest.approx(
+        disturbance_torque(theta8, 3.1e5, COUPLING.radius8, COUPLING.length8), rel=1e-15)
+    assert got["tau_dis9"] == pytest.approx(
+        disturbance_torque(theta9, 2.2e5, COUPLING.radius9, COUPLING.length9), rel=1e-15)
+    assert got["tau_dis8"] * theta8 < 0 and got["tau_dis9"] * theta9 < 0  # opposes the bend
+
+
+def test_raw_pythonfmu_binary_fails_in_c_host(host, fmu_dir, tmp_path):
+    """The problem the shim solves: pythonfmu's own library does not load outside Python."""
+    ex = Extracted(build.fmu_path("coupling", fmu_dir), tmp_path / "raw")
+    raw = ex.binary[:-3] + ".pythonfmu.so"
+    proc = ex.run(host, {}, ["tau_dis8"], binary=raw)
+    assert proc.returncode != 0 and "undefined symbol" in proc.stderr
+
+
+def test_venv_packages_resolve_in_c_host(host, fmu_dir, tmp_path):
+    """The embedded interpreter imports from the build venv's site-packages."""
+    unit = next((u for u in ("arm", "extruder") if u in build.ADAPTERS), None)
+    if unit is None:
+        pytest.skip("no unit importing numpy/scipy registered yet")
+    ex = Extracted(build.fmu_path(unit, fmu_dir), tmp_path / unit)
+    proc = ex.run(host, {}, ex.outputs[:1], env={**CLEAN_ENV, "PYTHONVERBOSE": "1"})
+    ex.parse(proc, ex.outputs[:1])
+    import sysconfig
+    assert sysconfig.get_paths()["purelib"] in proc.stderr
+
+
+def test_missing_libpython_is_a_clear_error(host, fmu_dir, tmp_path):
+    ex = Extracted(build.fmu_path("coupling", fmu_dir), tmp_path / "coupling")
+    proc = ex.run(host, {}, ["tau_dis8"], env={**CLEAN_ENV, "ENDO_AM_LIBPYTHON": "/nonexistent/libpython3.so"})
+    assert proc.returncode != 0
+    assert "ENDO_AM_LIBPYTHON" in proc.stderr and "/nonexistent/libpython3.so" in proc.stderr
+
+
+def test_shim_is_idempotent_and_refuses_foreign_binaries(fmu_dir, tmp_path):
+    copy = tmp_path / "coupling.fmu"
+    shutil.copy(build.fmu_path("coupling", fmu_dir), copy)
+    before = copy.read_bytes()
+    native.make_host_independent(copy)
+    assert copy.read_bytes() == before
+    with pytest.raises(ValueError, match="not pythonfmu"):
+        native.make_host_independent(build.fmu_path("coupling_c", fmu_dir))

@@ -1,0 +1,255 @@
+"""Runs through the master: a C FMU (not pythonfmu) with a pythonfmu unit, against the
+analytic discrete answers; results files; a failure mid-run; CLI exit codes.
+
+Units: ramp (pythonfmu, tests/fmus_src/ramp_fmu.py): y(t) = c + s t.
+       integ (C, tests/c_fmus/integrator.c): x(t + h) = x(t) + k h u, u held over the step.
+With u = y connected, over n steps of h (t_n = n h, t0 = 0):
+  Jacobi (u_k = y(t_k)):                x_n = x0 + k (c t_n + s t_n (t_n - h) / 2)
+  Gauss-Seidel ramp first (u_k = y(t_{k+1})): x_n = x0 + k (c t_n + s t_n (t_n + h) / 2)
+  Gauss-Seidel integ first: as Jacobi (one step of delay).
+"""
+from __future__ import annotations
+
+import csv
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+TESTS = Path(__file__).resolve().parent
+sys.path.insert(0, str(TESTS))
+
+from c_fmus import build_integrator  # noqa: E402
+from fmus_src import HERE as FMUS_SRC, build_test_fmu  # noqa: E402
+from master import execution, observers, scenario  # noqa: E402
+from master.cli import main  # noqa: E402
+
+C, S, K, X0, H = 1.0, 2.0, 3.0, 0.5, 0.01
+
+
+@pytest.fixture(scope="session")
+def test_fmus(tmp_path_factory):
+    from units.cfmu import build_c_fmu
+    d = tmp_path_factory.mktemp("master_fmus")
+    build_test_fmu("ramp_fmu", d)
+    build_test_fmu("latch_fmu", d)
+    build_integrator(d)
+    build_c_fmu("integrator_mm", [TESTS / "c_fmus" / "integrator.c"], FMUS_SRC / "integrator_mm.xml",
+                d / "integrator_mm.fmu")
+    return d
+
+
+def make_scenario(dir_: Path, fmus: Path, algorithm="jacobi", stop=1.0, fail_time=-1.0,
+                  integ="integrator.fmu", name="ri.yaml", **extra) -> Path:
+    data = {
+        "name": "ramp-integrator",
+        "units": {"ramp": {"fmu": str(fmus / "ramp.fmu"), "parameters": {"c": C, "s": S, "fail_time": fail_time}},
+                  "integ": {"fmu": str(fmus / integ), "parameters": {"k": K, "x0": X0}}},
+        "connections": ["ramp.y -> integ.u"],
+        "algorithm": algorithm,
+        "stop": stop, "step": H,
+        "recording": {"variables": ["ramp.y", "integ.x", "integ.u"]},
+        "output": "out",
+    }
+    data.update(extra)
+    path = dir_ / name
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    return path
+
+
+def read_csv(path: Path):
+    with open(path) as f:
+        rows = list(csv.reader(f))
+    return rows[0], np.array(rows[1:], dtype=float)
+
+
+def run_api(path: Path):
+    sc = scenario.load(path)
+    rec = observers.CsvRecorder(sc.output)
+    rep = observers.JsonReport(sc.output, rec)
+    result = execution.run(sc, [rec, rep])
+    if not (sc.output / "results.csv").exists():  # failed before the first row
+        return sc, result, rep.data, {}
+    header, data = read_csv(sc.output / "results.csv")
+    return sc, result, rep.data, {h: data[:, i] for i, h in enumerate(header)}
+
+
+def jacobi_x(t):
+    return X0 + K * (C * t + S * t * (t - H) / 2)
+
+
+def gs_x(t):
+    return X0 + K * (C * t + S * t * (t + H) / 2)
+
+
+@pytest.mark.parametrize("algorithm, expected, delayed", [
+    ("jacobi", jacobi_x, True),
+    ({"name": "gauss-seidel", "order": ["ramp", "integ"]}, gs_x, False),
+    ({"name": "gauss-seidel", "order": ["integ", "ramp"]}, jacobi_x, True),
+])
+def test_c_fmu_with_pythonfmu_unit_matches_discrete_answer(tmp_path, test_fmus, algorithm, expected, delayed):
+    sc, result, report, col = run_api(make_scenario(tmp_path, test_fmus, algorithm))
+    assert result.status == "ok" and result.steps_taken == 100
+    t = col["time"]
+    assert np.allclose(t, np.arange(101) * H, rtol=0, atol=1e-15)  # t0 + k h, not accumulated
+    assert np.allclose(col["ramp.y"], C + S * t, rtol=1e-14)
+    assert np.allclose(col["integ.x"], expected(t), rtol=1e-12, atol=1e-14)
+    # the input held over [t_{k-1}, t_k]: y(t_{k-1}) with a delay, y(t_k) without
+    u_expected = C + S * (t[1:] - H if delayed else t[1:])
+    assert np.allclose(col["integ.u"][1:], u_expected, rtol=1e-14)
+    assert col["integ.u"][0] == pytest.approx(C)  # consistent at t0
+    # the two differ by exactly k s h t_n: the one step of delay
+    assert abs(gs_x(1.0) - jacobi_x(1.0) - K * S * H * 1.0) < 1e-12
+
+
+def test_unit_conversion_applied_in_the_run(tmp_path, test_fmus):
+    # ramp.y in m/s feeds integ_mm.u in mm/s: the master multiplies by 1000
+    sc, result, report, col = run_api(make_scenario(tmp_path, test_fmus, {"name": "gauss-seidel",
+                                      "order": ["ramp", "integ"]}, integ="integrator_mm.fmu"))
+    assert sc.connections[0].scale == pytest.approx(1000.0)
+    t = col["time"]
+    assert np.allclose(col["integ.u"][1:], 1000.0 * (C + S * t[1:]), rtol=1e-14)
+    assert np.allclose(col["integ.x"], X0 + 1000.0 * (gs_x(t) - X0), rtol=1e-12)
+    assert "x 1000 + 0" in report["connections"][0]
+
+
+def test_results_and_report_contents(tmp_path, test_fmus):
+    path = make_scenario(tmp_path, test_fmus, recording={"variables": ["ramp.*", "integ.x"], "interval": 10})
+    sc, result, report, col = run_api(path)
+    header, data = read_csv(sc.output / "results.csv")
+    assert header == ["time", "ramp.c", "ramp.s", "ramp.fail_time", "ramp.fail_init", "ramp.y", "integ.x"]
+    assert np.all(data[:, 4] == 0.0)  # Boolean false recorded as 0
+    assert np.allclose(data[:, 0], np.arange(0, 101, 10) * H)  # every 10th step incl. t0 and stop
+    assert np.allclose(data[:, 1], C) and np.allclose(data[:, 2], S)
+    with open(sc.output / "results_units.csv") as f:
+        units = {r["column"]: r for r in csv.DictReader(f)}
+    assert units["time"]["unit"] == "s" and units["ramp.y"]["unit"] == "m/s"
+    assert units["integ.x"]["unit"] == "m" and units["integ.x"]["causality"] == "output"
+    on_disk = json.loads((sc.output / "report.json").read_text())
+    assert on_disk["status"] == "ok" and on_disk["error"] is None
+    assert on_disk["steps_taken"] == on_disk["steps_planned"] == 100
+    assert on_disk["step"] == H and on_disk["stop"] == 1.0 and on_disk["time_reached"] == pytest.approx(1.0)
+    assert on_disk["algorithm"]["name"] == "jacobi"
+    import fmpy
+    import pythonfmu
+    assert on_disk["versions"]["fmpy"] == fmpy.__version__
+    assert on_disk["versions"]["pythonfmu"] == pythonfmu.__version__
+    assert on_disk["versions"]["python"] == ".".join(map(str, sys.version_info[:3]))
+    assert set(on_disk["dostep_time"]) == {"ramp", "integ"}
+    assert all(v > 0 for v in on_disk["dostep_time"].values())
+    assert on_disk["wall_time"] >= sum(on_disk["dostep_time"].values())
+    assert on_disk["results"]["rows"] == 11
+    assert on_disk["scenario"]["file"] == str(path)
+
+
+def test_failure_mid_run_keeps_rows_and_names_the_cause(tmp_path, test_fmus):
+    path = make_scenario(tmp_path, test_fmus, {"name": "gauss-seidel", "order": ["ramp", "integ"]},
+                         fail_time=0.37)
+    sc, result, report, col = run_api(path)
+    assert result.status == "error"
+    assert result.steps_taken == 37
+    assert np.allclose(col["time"], np.arange(38) * H)  # rows up to t = 0.37 s
+    assert np.allclose(col["integ.x"], gs_x(col["time"]), rtol=1e-12)
+    err = report["error"]
+    assert err["unit"] == "ramp" and err["function"] == "fmi2DoStep"
+    assert err["time"] == pytest.approx(0.37)
+    assert any("deliberate failure in the step from t = 0.37 s" in m for m in err["log_messages"])
+    # through the CLI: exit code 3 and the same report
+    assert main(["run", str(path), "--quiet", "--out", str(tmp_path / "cli")]) == 3
+    on_disk = json.loads((tmp_path / "cli" / "report.json").read_text())
+    assert on_disk["status"] == "error" and on_disk["error"]["unit"] == "ramp"
+    assert on_disk["results"]["rows"] == 38
+
+
+def test_cli_exit_codes_overrides_and_info(tmp_path, test_fmus, capsys):
+    path = make_scenario(tmp_path, test_fmus)
+    out = tmp_path / "o"
+    assert main(["run", str(path), "--quiet", "--out", str(out), "--stop", "0.5", "--step", "0.05",
+                 "--set", "integ.k=2", "--algorithm", "gauss-seidel"]) == 0
+    header, data = read_csv(out / "results.csv")
+    assert data.shape[0] == 11 and data[-1, 0] == pytest.approx(0.5)
+    # GS default order is the dependency order (ramp before integ): no delay, k = 2
+    t, h = data[:, 0], 0.05
+    assert np.allclose(data[:, header.index("integ.x")], X0 + 2 * (C * t + S * t * (t + h) / 2), rtol=1e-12)
+    assert main(["run", str(path), "--quiet", "--set", "integ.kk=1"]) == 2
+    assert "did you mean 'k'" in capsys.readouterr().err
+    assert main(["run", str(tmp_path / "missing.yaml")]) == 2
+    assert main(["run"]) == 2  # argparse usage error
+    assert main(["info", str(path)]) == 0
+    text = capsys.readouterr().out
+    assert "ramp.y -> integ.u" in text and "unit integ:" in text
+    assert main(["info", str(test_fmus / "integrator.fmu")]) == 0
+    text = capsys.readouterr().out
+    assert "u" in text and "input" in text and "m/s" in text
+    assert main(["info", str(tmp_path / "nope.fmu")]) == 2
+
+
+def test_progress_plain_lines_when_not_a_tty(tmp_path, test_fmus):
+    import io
+    sc = scenario.load(make_scenario(tmp_path, test_fmus))
+    stream = io.StringIO()
+    execution.run(sc, [observers.Progress(stream=stream, tty=False, every_seconds=0.0)])
+    lines = stream.getvalue().splitlines()
+    assert lines and lines[-1].startswith("progress 100.0 %")
+
+
+def test_ctrl_c_exits_130_and_keeps_results(tmp_path, test_fmus):
+    path = make_scenario(tmp_path, test_fmus, stop=1e5)  # 1e7 steps: far longer than the test
+    out = tmp_path / "int"
+    env = dict(os.environ, PYTHONPATH=str(TESTS.parent))
+    proc = subprocess.Popen([sys.executable, "-m", "master", "run", str(path), "--out", str(out)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env)
+    results = out / "results.csv"
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline:  # wait until rows are on disk (a flush happened)
+        if results.exists() and results.stat().st_size > 200:
+            break
+        time.sleep(0.1)
+    proc.send_signal(signal.SIGINT)
+    rc = proc.wait(timeout=60)
+    assert rc == 130, proc.stderr.read().decode()
+    report = json.loads((out / "report.json").read_text())
+    assert report["status"] == "interrupted"
+    header, data = read_csv(results)
+    assert report["results"]["rows"] == data.shape[0] > 1
+    assert np.allclose(data[:, header.index("integ.x")], jacobi_x(data[:, 0]), rtol=1e-9)
+
+
+def test_initialisation_hands_exit_computed_outputs_downstream(tmp_path, test_fmus):
+    # ramp computes y = c only in fmi2ExitInitializationMode; latch keeps the u it has at
+    # its own exit. Exiting in dependency order with inputs refreshed gives latch.y = c.
+    data = {"units": {"latch": {"fmu": str(test_fmus / "latch.fmu")},   # listed first on purpose
+                      "ramp": {"fmu": str(test_fmus / "ramp.fmu"), "parameters": {"c": 4.25, "s": 1.0}}},
+            "connections": ["ramp.y -> latch.u"], "stop": 0.05, "step": 0.01, "output": "o"}
+    path = tmp_path / "latch.yaml"
+    path.write_text(yaml.safe_dump(data))
+    sc, result, report, col = run_api(path)
+    assert result.status == "ok"
+    assert np.all(col["latch.y"] == 4.25)
+    assert col["ramp.y"][-1] == pytest.approx(4.25 + 0.05)
+
+
+def test_failures_of_several_units_reported_together(tmp_path, test_fmus):
+    ramp = str(test_fmus / "ramp.fmu")
+    data = {"units": {"a": {"fmu": ramp, "parameters": {"fail_init": True}},
+                      "b": {"fmu": ramp},
+                      "c": {"fmu": ramp, "parameters": {"fail_init": True}}},
+            "stop": 0.1, "step": 0.01, "output": "o"}
+    path = tmp_path / "two.yaml"
+    path.write_text(yaml.safe_dump(data))
+    sc, result, report, col = run_api(path)
+    assert result.status == "error" and result.steps_taken == 0 and col == {}
+    assert json.loads((sc.output / "report.json").read_text())["status"] == "error"
+    err = report["error"]
+    assert err["phase"] == "fmi2ExitInitializationMode"
+    assert [e["unit"] for e in err["errors"]] == ["a", "c"]
+    assert all(e["function"] == "fmi2ExitInitializationMode" for e in err["errors"])
+    assert any("a: deliberate failure in initialisation" in m for m in err["errors"][0]["log_messages"])
+    assert "unit 'a'" in err["message"] and "unit 'c'" in err["message"]

@@ -1,0 +1,119 @@
+"""SSP 1.0 export/import (master/ssp.py): read by fmpy's SSP reader, run by libcosim.
+
+The scenario is the closed loop of arm (compliant wrist bent by constant commands),
+coupling, extruder and flow controller: every kind of element SSP has to carry
+(components with parameters and start values, connections, units, the step). libcosim's
+fixed-step algorithm is a Jacobi scheme (all units step from the same exchanged values),
+as is the master's default; the two runs are compared step by step.
+"""
+from __future__ import annotations
+
+import csv
+import zipfile
+
+import pytest
+import yaml
+from fmpy.ssp.ssd import read_ssd
+
+from master import execution, ssp
+from master.observers import CsvRecorder
+from master.scenario import load
+
+RECORDED = ["arm.theta8", "arm.theta9", "coupling.tau_dis8", "extruder.P_2", "extruder.Q_out",
+            "flow_controller.Q_in"]
+STOP, STEP = 1.0, 0.01
+
+
+@pytest.fixture()
+def scenario(tmp_path, fmu_dir):
+    data = {
+        "name": "ssp_loop",
+        "description": "arm + coupling + extruder + flow controller, constant wrist bend",
+        "units": {
+            "arm": {"fmu": str(fmu_dir / "arm.fmu"), "parameters": {"K": 0.003},
+                    "start": {"theta8_cmd": 1.3, "theta9_cmd": -0.2}},
+            "coupling": {"fmu": str(fmu_dir / "coupling_c.fmu"), "parameters": {"L8": 9e-3}},
+            "extruder": {"fmu": str(fmu_dir / "extruder.fmu")},
+            "flow_controller": {"fmu": str(fmu_dir / "flow_controller.fmu"), "parameters": {"gain": 4.0}},
+        },
+        "connections": [
+            "arm.theta8 -> coupling.theta8", "arm.theta9 -> coupling.theta9",
+            "coupling.tau_dis8 -> arm.tau_dis8", "coupling.tau_dis9 -> arm.tau_dis9",
+            "extruder.P_2 -> coupling.p8", "extruder.P_2 -> coupling.p9",
+            "flow_controller.Q_in -> extruder.Q_in", "extruder.Q_out -> flow_controller.Q_out",
+        ],
+        "stop": STOP, "step": STEP,
+        "recording": {"variables": RECORDED},
+        "output": str(tmp_path / "results"),
+    }
+    path = tmp_path / "loop.yaml"
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    return load(path)
+
+
+def master_trajectories(sc, folder):
+    result = execution.run(sc, observers=[CsvRecorder(folder)], logging_on=False)
+    assert result.status == "ok", result.error
+    with open(folder / "results.csv") as f:
+        rows = list(csv.DictReader(f))
+    return {k: [float(r[k]) for r in rows[1:]] for k in RECORDED}  # rows after each step
+
+
+def libcosim_trajectories(ssp_path, n_steps):
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+    from libcosimpy.CosimObserver import CosimObserver
+
+    log_output_level(CosimLogLevel.WARNING)
+    ex = CosimExecution.from_ssp_file(str(ssp.extract_ssp(ssp_path)))
+    observer = CosimObserver.create_last_value()
+    ex.add_observer(observer)
+    refs = {}
+    for name in RECORDED:
+        unit, var = name.split(".")
+        index = ex.slave_index_from_instance_name(unit)
+        vr = next(v.reference for v in ex.slave_variables(index) if v.name.decode() == var)
+        refs[name] = (index, vr)
+    out = {name: [] for name in RECORDED}
+    for _ in range(n_steps):
+        assert ex.step()
+        for name, (index, vr) in refs.items():
+            out[name].append(observer.last_real_values(index, [vr])[0])
+    return out
+
+
+def test_export_is_read_by_fmpy(scenario, tmp_path):
+    path = ssp.export_ssp(scenario, tmp_path / "system.ssp")
+    ssd = read_ssd(str(path))  # validates against the SSP 1.0 schema
+    assert [e.name for e in ssd.system.elements] == ["arm", "coupling", "extruder", "flow_controller"]
+    assert len(ssd.system.connections) == 8
+    arm = ssd.system.elements[0]
+    values = {p.name: p.value for b in arm.parameterBindings for s in b.parameterValues for p in s.parameters}
+    assert float(values["K"]) == 0.003 and float(values["theta8_cmd"]) == 1.3
+    assert {u.name for u in ssd.units} >= {"rad", "Pa", "N.m", "m3/s"}
+    with zipfile.ZipFile(path) as archive:
+        assert {f"resources/{u.name}.fmu" for u in scenario.units} <= set(archive.namelist())
+
+
+def test_load_ssp_round_trip(scenario, tmp_path):
+    back = ssp.load_ssp(ssp.export_ssp(scenario, tmp_path / "system.ssp"))
+    assert [(u.name, dict(u.parameters), dict(u.start)) for u in back.units] == \
+           [(u.name, dict(u.parameters), dict(u.start)) for u in scenario.units]
+    assert [str(c) for c in back.connections] == [str(c) for c in scenario.connections]
+    assert (back.start, back.stop, back.step, back.n_steps) == (scenario.start, scenario.stop, scenario.step,
+                                                                  scenario.n_steps)
+    assert back.algorithm.name == scenario.algorithm.name
+    assert back.recording.variables == scenario.recording.variables
+
+
+def test_libcosim_runs_the_export_like_the_master(scenario, tmp_path):
+    path = ssp.export_ssp(scenario, tmp_path / "system.ssp")
+    ours = master_trajectories(ssp.load_ssp(path), tmp_path / "master")
+    theirs = libcosim_trajectories(path, scenario.n_steps)
+    assert max(ours["extruder.P_2"]) > 5e4 and ours["arm.theta8"][-1] < 1.28  # the loop is live
+    # Same Jacobi scheme, same FMUs: agreement to rounding (measured: <= 3e-15 relative).
+    # Stated tolerance 1e-12 relative, so a change in either initialisation shows.
+    for name in RECORDED:
+        assert len(theirs[name]) == len(ours[name]) == scenario.n_steps
+        for k, (a, b) in enumerate(zip(ours[name], theirs[name])):
+            assert b == pytest.approx(a, rel=1e-12, abs=1e-18), f"{name} at step {k + 1}"

@@ -1,0 +1,74 @@
+"""FMU state save/restore (fmi2GetFMUstate / fmi2SetFMUstate), which strong coupling needs.
+
+For every unit in units.build.ADAPTERS: step, save, step A (twice), restore, step A
+again (twice): the outputs after the repeated steps must be identical bit for bit. A
+unit keeping physics state outside what UnitSlave saves would fail here.
+"""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from fmpy import read_model_description
+from fmpy.fmi2 import FMU2Slave
+
+from master import fmi as mfmi
+from units import build
+
+#: a plausible nonzero input per SI unit, so the units do something during the steps
+INPUT_VALUE = {"rad": 0.3, "rad/s": 0.05, "rad/s2": 0.01, "m": 0.02, "m/s": 1e-3, "m/s2": 1e-4,
+               "m3/s": 2e-9, "Pa": 2e5, "N.m": -1e-4, "1": 0.5}
+H = 1e-3
+
+
+def _open(path, name):
+    md = read_model_description(str(path))
+    unzip = mfmi.extracted(path)
+    slave = FMU2Slave(guid=md.guid, unzipDirectory=unzip,
+                      modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
+    slave.instantiate()
+    slave.setupExperiment(startTime=0.0)
+    slave.enterInitializationMode()
+    slave.exitInitializationMode()
+    return md, slave
+
+
+def _reals(md, causality):
+    return [v for v in md.modelVariables if v.type == "Real" and v.causality == causality]
+
+
+@pytest.mark.parametrize("unit", sorted(build.ADAPTERS))
+def test_save_restore_reproduces_steps_bit_for_bit(fmu_dir, unit):
+    md, slave = _open(build.fmu_path(unit, fmu_dir), f"{unit}_state")
+    assert md.coSimulation.canGetAndSetFMUstate, f"{unit}.fmu must declare canGetAndSetFMUstate"
+    inputs = _reals(md, "input")
+    observed = _reals(md, "output") + _reals(md, "local")
+    in_vr = [v.valueReference for v in inputs]
+    out_vr = [v.valueReference for v in observed]
+
+    def set_inputs(scale):
+        slave.setReal(in_vr, [scale * INPUT_VALUE.get(v.unit, 0.1) for v in inputs])
+
+    t = 0.0
+    for k in range(3):  # some history before the save
+        set_inputs(1.0 + 0.1 * k)
+        slave.doStep(t, H)
+        t += H
+    state = slave.getFMUstate()
+    first = []
+    for scale in (1.3, 0.7):  # step A, then step B: both repeated after the restore
+        set_inputs(scale)
+        slave.doStep(t + len(first) * H, H)
+        first.append(np.array(slave.getReal(out_vr)))
+    slave.setFMUstate(state)
+    second = []
+    for scale in (1.3, 0.7):
+        set_inputs(scale)
+        slave.doStep(t + len(second) * H, H)
+        second.append(np.array(slave.getReal(out_vr)))
+    slave.freeFMUstate(state)
+    slave.terminate()
+    slave.freeInstance()
+    for a, b in zip(first, second):
+        assert a.tobytes() == b.tobytes(), (
+            f"{unit}: outputs after restore differ: "
+            f"{[(v.name, x, y) for v, x, y in zip(observed, a, b) if x != y]}")

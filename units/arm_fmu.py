@@ -1,0 +1,149 @@
+"""FMU adapter of the arm unit: joint commands and wrist disturbances in, joints and tip pose out.
+
+Physics in ``units.arm_dynamics`` (extracorporeal joints under the computed-torque
+controller, wrist springs) and ``units.arm_kinematics`` (chain, tip frame). At
+initialisation the arm stands at rest at the commanded pose (the inputs' start values).
+"""
+from operator import attrgetter
+
+import numpy as np
+from pythonfmu import Real
+
+from units import arm_dynamics as dyn
+from units.arm_kinematics import dh_table, forward_kinematics, link_transforms
+from units.arm_parameters import ARM_DYNAMICS, ARM_GEOMETRY, JOINT_NAMES
+from units.fmu_base import Port, UnitSlave
+
+_RIGID = JOINT_NAMES[:dyn.N_RIGID]            # theta1..theta5, d6
+_WRIST = JOINT_NAMES[dyn.N_RIGID:]            # theta7..theta9
+_POS_UNIT = {name: ("m" if name == "d6" else "rad") for name in JOINT_NAMES}
+_VEL_UNIT = {"m": "m/s", "rad": "rad/s"}
+_ACC_UNIT = {"m": "m/s2", "rad": "rad/s2"}
+_R_NAMES = tuple(f"R{i}{j}" for i in (1, 2, 3) for j in (1, 2, 3))
+_OUTPUTS = JOINT_NAMES + ("x_tip", "y_tip", "z_tip") + _R_NAMES
+
+
+def tool_frame(geometry):
+    """(R (3,3), p (3,) [m]) of the nozzle tip in frame 9, from the kinematics' public FK."""
+    q = np.zeros(len(JOINT_NAMES))
+    t9 = link_transforms(q, geometry)[-1]
+    p_tip, r_tip = forward_kinematics(q, geometry)
+    return t9[:3, :3].T @ r_tip, t9[:3, :3].T @ (p_tip - t9[:3, 3])
+
+
+def _ports():
+    ports = [Port(f"{n}_cmd", "input", _POS_UNIT[n], f"commanded {n}") for n in JOINT_NAMES]
+    ports += [Port(f"{n}_dot_cmd", "input", _VEL_UNIT[_POS_UNIT[n]], f"commanded rate of {n}") for n in _RIGID]
+    ports += [Port(f"{n}_dot_cmd", "input", "rad/s", f"commanded rate of {n} (optional; 0 = command held over the step)")
+              for n in _WRIST]
+    ports += [Port(f"{n}_ddot_cmd", "input", _ACC_UNIT[_POS_UNIT[n]], f"commanded acceleration of {n}")
+              for n in _RIGID]
+    ports += [Port("tau_dis8", "input", "N.m", "disturbance torque on theta8 (coupling unit)"),
+              Port("tau_dis9", "input", "N.m", "disturbance torque on theta9 (coupling unit)")]
+    d = ARM_DYNAMICS
+    ports += [
+        Port("K", "parameter", "N.m/rad", "wrist cable spring constant K7 = K8 = K9 (Table IV)", d.spring_K),
+        Port("K7", "parameter", "N.m/rad", "spring constant of theta7; 0 = use K", 0.0),
+        Port("K8", "parameter", "N.m/rad", "spring constant of theta8; 0 = use K", 0.0),
+        Port("K9", "parameter", "N.m/rad", "spring constant of theta9; 0 = use K", 0.0),
+        Port("ctrl_omega", "parameter", "1/s", "computed-torque bandwidth omega (K_p = omega^2)", d.ctrl_omega),
+        Port("ctrl_zeta", "parameter", "1", "computed-torque damping ratio (K_d = 2 zeta omega)", d.ctrl_zeta),
+        Port("substeps", "parameter", "1", "RK4 substeps per step when saturated; 0 = automatic", 0),
+        Port("wrist_inertia", "parameter", "kg.m2", "wrist joint inertia; 0 = massless spring (paper)",
+             d.wrist_inertia),
+        Port("wrist_damping", "parameter", "N.m.s/rad", "wrist joint damping (dynamic wrist only)",
+             d.wrist_damping),
+    ]
+    ports += [Port(n, "output", _POS_UNIT[n], f"joint {n}") for n in JOINT_NAMES]
+    ports += [Port(f"{c}_tip", "output", "m", f"nozzle tip {c} in the base frame") for c in "xyz"]
+    ports += [Port(r, "output", "1", f"nozzle tip rotation matrix entry {r[1:]} (base frame)") for r in _R_NAMES]
+    return tuple(ports)
+
+
+class Arm(UnitSlave):
+    """Endo AM arm: theta1..d6 rigid under computed torque, theta7..theta9 cable springs."""
+
+    description = "Endo AM 9-joint arm: Euler-Lagrange extracorporeal joints, spring wrist (Sec. II-A)"
+    PORTS = _ports()
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        # value reference -> attribute name of every Real (registration order, see fmu_base)
+        self._real_names = {vr: v.name for vr, v in self.vars.items() if isinstance(v, Real)}
+
+    _cmd = attrgetter(*(f"{n}_cmd" for n in _RIGID))
+    #: q_cmd, qd_cmd, qdd_cmd of theta1..d6 in one tuple (18 values)
+    _rigid_cmd = attrgetter(*(f"{n}{s}_cmd" for s in ("", "_dot", "_ddot") for n in _RIGID))
+    _wrist_cmd = attrgetter(*(f"{n}_cmd" for n in _WRIST))
+    _wrist_rate_cmd = attrgetter(*(f"{n}_dot_cmd" for n in _WRIST))
+
+    def initialize(self):
+        for name in ("K", "ctrl_omega", "ctrl_zeta"):
+            if not getattr(self, name) > 0.0:
+                raise ValueError(f"arm parameter {name} = {getattr(self, name)} must be > 0")
+        for name in ("K7", "K8", "K9", "wrist_inertia", "wrist_damping"):
+            if getattr(self, name) < 0.0:
+                raise ValueError(f"arm parameter {name} = {getattr(self, name)} must be >= 0")
+        if self.substeps < 0:
+            raise ValueError(f"arm parameter substeps = {self.substeps} must be >= 0 (0 = automatic)")
+        self._body = dyn.ArmRigidBody(dh_table(ARM_GEOMETRY), ARM_DYNAMICS, ARM_GEOMETRY.gravity,
+                                      tool_frame(ARM_GEOMETRY))
+        self._gains = dyn.TrackingGains(self.ctrl_omega, self.ctrl_zeta)
+        self._stiffness = tuple(getattr(self, k) or self.K for k in ("K7", "K8", "K9"))
+        self._h = None  # step size the transition matrices were made for
+        self._x = np.concatenate((np.array(self._cmd(self), dtype=float), np.zeros(dyn.N_RIGID)))  # [q, q']
+        # wrist: at its spring equilibrium, at rest
+        self._wrist = [dyn.wrist_equilibrium(c, tau, k) for c, tau, k in
+                       zip(self._wrist_cmd(self), (0.0, self.tau_dis8, self.tau_dis9), self._stiffness)]
+        self._wrist_rate = [0.0, 0.0, 0.0]
+        self._publish()
+
+    def _prepare(self, h):
+        """Per step size: error transition, substeps, wrist transition matrices."""
+        self._h = h
+        self._matrices = dyn.step_matrices(self._gains, h)
+        self._n_sub = self.substeps or dyn.auto_substeps(self._body, self._gains, self._x[:dyn.N_RIGID], h)
+        self._wrist_phi = None
+        if self.wrist_inertia > 0.0:
+            self._wrist_phi = [dyn.wrist_transition(self.wrist_inertia, self.wrist_damping, k, h)
+                               for k in self._stiffness]
+
+    def advance(self, t, h):
+        if h != self._h:
+            self._prepare(h)
+        self._x = dyn.step_closed_loop(self._body, self._x, np.array(self._rigid_cmd(self)), h, self._n_sub,
+                                       self._gains, self._matrices)
+        taus = (0.0, self.tau_dis8, self.tau_dis9)
+        cmds, rates = self._wrist_cmd(self), self._wrist_rate_cmd(self)
+        if self._wrist_phi is None:  # massless springs: equilibrium with the command at t + h
+            self._wrist = [dyn.wrist_equilibrium(c + r * h, tau, k) for c, r, tau, k in zip(cmds, rates, taus,
+                                                                                              self._stiffness)]
+        else:
+            for i, (c, r, tau, k, phi) in enumerate(zip(cmds, rates, taus, self._stiffness, self._wrist_phi)):
+                self._wrist[i], self._wrist_rate[i] = dyn.wrist_step(
+                    self._wrist[i], self._wrist_rate[i], c, r, tau, k, self.wrist_damping, phi, h)
+        self._publish()
+
+    def _publish(self):
+        q = self._x[:dyn.N_RIGID].tolist() + list(self._wrist)
+        (r11, r12, r13, x), (r21, r22, r23, y), (r31, r32, r33, z), _ = dyn.tip_transform(self._body, q).tolist()
+        self.__dict__.update(zip(_OUTPUTS, q + [x, y, z, r11, r12, r13, r21, r22, r23, r31, r32, r33]))
+
+    # pythonfmu's get_real/set_real resolve a lambda per value (about 0.5 us each); for the
+    # ~50 values of a step that would double the arm's cost. Same semantics, direct __dict__.
+    def get_real(self, vrs):
+        names = self._real_names
+        d = self.__dict__
+        try:
+            return [float(d[names[vr]]) for vr in vrs]
+        except KeyError as err:
+            raise TypeError(f"valueReference {err} is not a Real variable of the arm") from None
+
+    def set_real(self, vrs, values):
+        names = self._real_names
+        d = self.__dict__
+        try:
+            for vr, value in zip(vrs, values):
+                d[names[vr]] = value
+        except KeyError as err:
+            raise TypeError(f"valueReference {err} is not a Real variable of the arm") from None

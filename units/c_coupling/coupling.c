@@ -1,0 +1,54 @@
+/* Coupling unit in C (paper Sec. II-C), the same physics as units/coupling.py:
+ *
+ *   tau_dis = 4 R^2 L P ((cos(theta) - 1)/theta + sin(theta)/2)
+ *
+ * R [m] channel radius, L [m] bent channel length, P [Pa] channel gauge pressure,
+ * theta [rad] joint angle; the torque opposes the bend. The bracket is evaluated exactly
+ * as units.coupling.bend_bracket does (same series threshold, coefficients and order of
+ * operations) so the two FMUs agree to rounding.
+ */
+#include <math.h>
+
+#include "cfmu.h"
+
+/* below this |theta| [rad] the bracket is evaluated by its Taylor series (no 0/0) */
+#define SERIES_THRESHOLD 0.1
+
+static double bend_bracket(double theta) {
+    if (fabs(theta) < SERIES_THRESHOLD) {
+        double t2 = theta * theta;
+        /* sum_j (-1)^j j/(2j+2)! theta^(2j+1), j = 1..5, Horner form */
+        return theta * t2 * (-1.0 / 24 + t2 * (1.0 / 360 + t2 * (-1.0 / 13440
+                             + t2 * (1.0 / 907200 + t2 * (-1.0 / 95800320)))));
+    }
+    return (cos(theta) - 1.0) / theta + 0.5 * sin(theta);
+}
+
+static double disturbance_torque(double theta, double pressure, double radius, double length) {
+    return 4.0 * radius * radius * length * pressure * bend_bracket(theta);
+}
+
+static void update(ModelInstance *m) {
+    R(tau_dis8) = disturbance_torque(R(theta8), R(p8), R(R8), R(L8));
+    R(tau_dis9) = disturbance_torque(R(theta9), R(p9), R(R9), R(L9));
+}
+
+fmi2Status cfmu_initialize(ModelInstance *m) {
+    const char *names[] = {"R8", "L8", "R9", "L9"};
+    const double values[] = {R(R8), R(L8), R(R9), R(L9)};
+    int k;
+    for (k = 0; k < 4; k++) {
+        if (!(values[k] > 0.0) || !isfinite(values[k])) {
+            cfmu_log(m, fmi2Error, "logStatusError", "parameter %s = %g m must be finite and > 0", names[k], values[k]);
+            return fmi2Error;
+        }
+    }
+    update(m);
+    return fmi2OK;
+}
+
+fmi2Status cfmu_do_step(ModelInstance *m, double t, double h) {
+    (void)t; (void)h;
+    update(m);  /* algebraic: the torque at the end of the step from the inputs held over it */
+    return fmi2OK;
+}

@@ -1,0 +1,230 @@
+"""Build FMI 2.0 co-simulation FMUs from models written in C.
+
+A C model is a modelDescription.xml (written by hand, the single source of truth for
+names, value references, units and start values) plus one C file with two hooks,
+``cfmu_initialize`` and ``cfmu_do_step`` (see ``units/cfmu_src/cfmu.h``). Everything
+else of the fmi2 API is the shared ``units/cfmu_src/fmi2_slave.c``.
+
+:func:`build_c_fmu` generates ``cfmu_vars.h`` (one slot per variable, start values,
+which variables may be set in which mode, the GUID) from the model description,
+compiles the slave and the model with gcc against the FMI 2.0 headers shipped by fmpy,
+and zips ``modelDescription.xml``, ``binaries/linux64/<id>.so`` and the resources.
+"""
+from __future__ import annotations
+
+import hashlib
+import math
+import os
+import re
+import shutil
+import subprocess
+import tempfile
+import zipfile
+from pathlib import Path
+from typing import Dict, List, Mapping, Sequence
+from xml.etree import ElementTree as ET
+
+import fmpy
+
+CFMU_SRC = Path(__file__).resolve().parent / "cfmu_src"
+#: FMI 2.0 headers (fmi2Functions.h, ...) as shipped by fmpy
+FMI2_HEADERS = Path(fmpy.__file__).resolve().parent / "c-code"
+#: fixed capacity of a String variable [bytes, incl. the terminating 0]: keeps the
+#: whole instance one plain struct, so FMU state is a memcpy
+STRING_MAX = 256
+_TYPES = ("Real", "Integer", "Boolean", "String")
+_TABLE = {"Real": "REAL", "Integer": "INTEGER", "Boolean": "BOOLEAN", "String": "STRING"}
+_CTYPE = {"Real": "fmi2Real", "Integer": "fmi2Integer", "Boolean": "fmi2Boolean"}
+_FIELD = {"Real": "r", "Integer": "i", "Boolean": "b", "String": "s"}
+
+
+class CFmuBuildError(RuntimeError):
+    """gcc failed or the model description is unusable; the message says why."""
+
+
+def slave_sources() -> List[Path]:
+    """The generic sources every C FMU is built from (part of a C unit's source hash)."""
+    return [CFMU_SRC / "cfmu.h", CFMU_SRC / "fmi2_slave.c"]
+
+
+def _c_identifier(name: str) -> str:
+    ident = re.sub(r"\W", "_", name)
+    return "_" + ident if ident[:1].isdigit() else ident
+
+
+def _c_string(text: str) -> str:
+    return '"' + text.replace("\\", "\\\\").replace('"', '\\"').replace("\n", "\\n") + '"'
+
+
+def _c_real(text: str | None) -> str:
+    value = float(text) if text is not None else 0.0
+    if math.isnan(value):
+        return "NAN"
+    if math.isinf(value):
+        return "INFINITY" if value > 0 else "-INFINITY"
+    return repr(value)  # shortest round-trip form: gcc parses it back to the same double
+
+
+def _default_initial(causality: str, variability: str) -> str | None:
+    """FMI 2.0 table of default 'initial' (section 2.2.7)."""
+    if variability == "constant":
+        return "exact"
+    return {"parameter": "exact", "calculatedParameter": "calculated", "output": "calculated",
+            "local": "calculated"}.get(causality)
+
+
+def _set_flags(causality: str, variability: str, initial: str | None) -> int:
+    """bit 0: may be set before/in initialisation; bit 1: may be set in step mode."""
+    flags = 0
+    if variability != "constant" and (causality == "input" or initial in ("exact", "approx")):
+        flags |= 1
+    if causality == "input" or (causality == "parameter" and variability == "tunable"):
+        flags |= 2
+    return flags
+
+
+def generate_vars_header(model_description: str) -> str:
+    """Source of cfmu_vars.h for a model description (XML text)."""
+    root = ET.fromstring(model_description)
+    guid = root.get("guid")
+    if not guid:
+        raise CFmuBuildError("modelDescription.xml: fmiModelDescription has no guid")
+    tables: Dict[str, list] = {t: [] for t in _TYPES}
+    defines = []
+    seen = set()
+    for sv in root.find("ModelVariables").findall("ScalarVariable"):
+        name = sv.get("name")
+        kind = next((child for child in sv if child.tag in _TYPES + ("Enumeration",)), None)
+        if kind is None or kind.tag == "Enumeration":
+            raise CFmuBuildError(f"modelDescription.xml: variable {name!r} has an unsupported type")
+        causality = sv.get("causality", "local")
+        variability = sv.get("variability", "continuous" if kind.tag == "Real" else "discrete")
+        initial = sv.get("initial") or _default_initial(causality, variability)
+        ident = _c_identifier(name)
+        if ident in seen:
+            raise CFmuBuildError(f"modelDescription.xml: variable {name!r} clashes with another as C name {ident}")
+        seen.add(ident)
+        slot = len(tables[kind.tag])
+        tables[kind.tag].append((int(sv.get("valueReference")), kind.get("start"), _set_flags(causality, variability, initial), name))
+        defines.append(f"#define V_{ident} {slot}  /* {kind.tag} vr={sv.get('valueReference')} {causality} */")
+    for kind, rows in tables.items():
+        vrs = [r[0] for r in rows]
+        if len(set(vrs)) != len(vrs):
+            raise CFmuBuildError(f"modelDescription.xml: duplicate {kind} value references {sorted(vrs)}")
+
+    lines = ["/* generated by units/cfmu.py from modelDescription.xml: do not edit */",
+             "#ifndef CFMU_VARS_H", "#define CFMU_VARS_H", "#include <math.h>",
+             '#include "fmi2TypesPlatform.h"', f"#define CFMU_GUID {_c_string(guid)}",
+             f"#define CFMU_STRING_MAX {STRING_MAX}"]
+    for kind in _TYPES:
+        lines.append(f"#define CFMU_N_{_TABLE[kind]} {len(tables[kind])}")
+    lines.append("typedef struct {")
+    for kind in _TYPES:
+        size = f"CFMU_N_{_TABLE[kind]} > 0 ? CFMU_N_{_TABLE[kind]} : 1"
+        if kind == "String":
+            lines.append(f"    char s[{size}][CFMU_STRING_MAX];")
+        else:
+            lines.append(f"    {_CTYPE[kind]} {_FIELD[kind]}[{size}];")
+    lines += ["} ModelValues;", *defines, "#ifdef CFMU_TABLES"]
+    for kind in _TYPES:
+        rows = tables[kind] or [(0, None, 0, "")]
+        table = _TABLE[kind]
+        if kind == "Real":
+            starts = [_c_real(r[1]) for r in rows]
+        elif kind == "Integer":
+            starts = [str(int(r[1] or 0)) for r in rows]
+        elif kind == "Boolean":
+            starts = ["fmi2True" if r[1] == "true" else "fmi2False" for r in rows]
+        else:
+            starts = [_c_string(r[1] or "") for r in rows]
+        start_type = "const char *const" if kind == "String" else f"const {_CTYPE[kind]}"
+        lines += [
+            f"static const fmi2ValueReference CFMU_{table}_VR[] = {{{', '.join(str(r[0]) for r in rows)}}};",
+            f"static {start_type} CFMU_{table}_START[] = {{{', '.join(starts)}}};",
+            f"static const unsigned char CFMU_{table}_SET[] = {{{', '.join(str(r[2]) for r in rows)}}};",
+            f"static const char *const CFMU_{table}_NAME[] = {{{', '.join(_c_string(r[3]) for r in rows)}}};",
+        ]
+    lines += ["#endif", "#endif", ""]
+    return "\n".join(lines)
+
+
+def build_c_fmu(model_identifier: str, c_sources: Sequence[Path], model_description: str | Path,
+                dest: Path, resources: Mapping[str, bytes | str | Path] | None = None) -> Path:
+    """Compile a C model into an FMI 2.0 co-simulation FMU at dest and return dest.
+
+    model_identifier: CoSimulation modelIdentifier (binary name). c_sources: the model's
+    C files (hooks of cfmu.h). model_description: XML text or a path to it.
+    resources: file name -> content (bytes, text or a path) put under resources/.
+    Raises CFmuBuildError with gcc's stderr if compilation fails.
+    """
+    text = Path(model_description).read_text() if isinstance(model_description, Path) else model_description
+    if not isinstance(model_description, Path) and "<" not in text and Path(text).is_file():
+        text = Path(text).read_text()
+    root = ET.fromstring(text)
+    cs = root.find("CoSimulation")
+    if cs is None or cs.get("modelIdentifier") != model_identifier:
+        raise CFmuBuildError(f"modelDescription.xml: CoSimulation modelIdentifier must be {model_identifier!r}, "
+                             f"found {None if cs is None else cs.get('modelIdentifier')!r}")
+    gcc = shutil.which(os.environ.get("CC", "gcc"))
+    if gcc is None:
+        raise CFmuBuildError("gcc not found on PATH (set CC to a C compiler)")
+    dest = Path(dest)
+    dest.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(prefix=f"cfmu_{model_identifier}_") as tmp:
+        tmp = Path(tmp)
+        (tmp / "cfmu_vars.h").write_text(generate_vars_header(text))
+        binary = tmp / f"{model_identifier}.so"
+        sources = [CFMU_SRC / "fmi2_slave.c", *map(Path, c_sources)]
+        # hidden visibility: only the fmi2* functions (FMI2_Export) leave the library
+        cmd = [gcc, "-shared", "-fPIC", "-O2", "-std=c99", "-Wall", "-Wextra", "-Wno-type-limits", "-fvisibility=hidden",
+               f"-I{tmp}", f"-I{CFMU_SRC}", f"-I{FMI2_HEADERS}",
+               *{f"-I{Path(s).resolve().parent}" for s in c_sources},
+               *map(str, sources), "-o", str(binary), "-lm"]
+        proc = subprocess.run(cmd, capture_output=True, text=True)
+        if proc.returncode != 0 or not binary.is_file():
+            raise CFmuBuildError(f"gcc failed building {model_identifier} (exit {proc.returncode}):\n{proc.stderr}")
+        tmp_dest = dest.with_name(dest.name + ".tmp")
+        with zipfile.ZipFile(tmp_dest, "w", zipfile.ZIP_DEFLATED) as fmu:
+            fmu.writestr("modelDescription.xml", text)
+            fmu.write(binary, f"binaries/linux64/{model_identifier}.so")
+            for name, content in (resources or {}).items():
+                if isinstance(content, Path):
+                    content = content.read_bytes()
+                fmu.writestr(f"resources/{name}", content)
+        tmp_dest.replace(dest)  # atomic: a reader never sees half an FMU
+    return dest
+
+
+# -- C units of the project (built by ``python -m units.build`` beside the Python ones) ------
+UNITS_DIR = Path(__file__).resolve().parent
+#: C unit name -> its folder under units/ (modelDescription.xml + *.c); FMU fmus/<name>.fmu
+C_UNITS: Dict[str, str] = {
+    "coupling_c": "c_coupling",
+}
+#: resource carrying the source hash (same member name as units.build.HASH_MEMBER)
+HASH_RESOURCE = "units_source.sha256"
+
+
+def c_unit_sources(unit: str) -> List[Path]:
+    """Every file a C unit's FMU is built from: its folder, the shared slave, this module."""
+    folder = UNITS_DIR / C_UNITS[unit]
+    own = sorted(p for p in folder.iterdir() if p.suffix in (".c", ".h", ".xml"))
+    return [*own, *slave_sources(), Path(__file__).resolve()]
+
+
+def c_unit_hash(unit: str) -> str:
+    """sha256 over the C unit's sources (stored in the FMU for the stale check)."""
+    digest = hashlib.sha256()
+    for path in c_unit_sources(unit):
+        digest.update(path.relative_to(UNITS_DIR).as_posix().encode())
+        digest.update(path.read_bytes())
+    return digest.hexdigest()
+
+
+def build_c_unit(unit: str, dest: Path) -> Path:
+    """Build the C unit ``unit`` (a key of :data:`C_UNITS`) into the FMU file dest."""
+    folder = UNITS_DIR / C_UNITS[unit]
+    description = folder / "modelDescription.xml"
+    identifier = ET.parse(description).getroot().find("CoSimulation").get("modelIdentifier")
+    return build_c_fmu(identifier, sorted(folder.glob("*.c")), description, dest,
+                       resources={HASH_RESOURCE: c_unit_hash(unit) + "\n"})

@@ -1,0 +1,54 @@
+/* cfmu.h: the interface between the generic FMI 2.0 co-simulation slave (fmi2_slave.c)
+ * and one model written in C.
+ *
+ * A model writes only its equations, in two hooks:
+ *   fmi2Status cfmu_initialize(ModelInstance *m);   at fmi2ExitInitializationMode
+ *   fmi2Status cfmu_do_step(ModelInstance *m, double t, double h);   fmi2DoStep
+ * and reads/writes its variables as R(name), I(name), B(name), S(name) (Real, Integer,
+ * Boolean, String), the names being those of modelDescription.xml. Those come from
+ * cfmu_vars.h, which units/cfmu.py generates from the model description (slot per
+ * variable, start values, which variables may be set when), so the XML is the single
+ * source of truth for value references and start values.
+ *
+ * All instance values live in one plain struct (ModelValues), which is what makes FMU
+ * state get/set/serialise a memcpy: keep every piece of model state in FMI variables
+ * (use causality="local" for internal states).
+ */
+#ifndef CFMU_H
+#define CFMU_H
+
+#include "fmi2Functions.h"
+#include "cfmu_vars.h"
+
+typedef enum { CFMU_INSTANTIATED, CFMU_INIT, CFMU_STEP, CFMU_TERMINATED, CFMU_ERROR } CfmuMode;
+
+typedef struct {
+    ModelValues v;       /* every variable value: the whole FMU state */
+    double time;         /* current communication point [s] */
+    CfmuMode mode;
+} CfmuState;
+
+typedef struct ModelInstance {
+    CfmuState s;
+    double start_time, stop_time, tolerance;
+    int stop_time_defined, tolerance_defined;
+    char *instance_name;
+    char *resource_location;     /* fmuResourceLocation URI as given by the host */
+    const fmi2CallbackFunctions *functions;
+    int logging_on;
+} ModelInstance;
+
+#define R(name) (m->s.v.r[V_##name])
+#define I(name) (m->s.v.i[V_##name])
+#define B(name) (m->s.v.b[V_##name])
+#define S(name) (m->s.v.s[V_##name])
+
+/* model hooks (defined by each model) */
+fmi2Status cfmu_initialize(ModelInstance *m);
+fmi2Status cfmu_do_step(ModelInstance *m, double t, double h);
+
+/* log through the host's callback; debug-level messages (fmi2OK) only if logging is on */
+void cfmu_log(ModelInstance *m, fmi2Status status, const char *category, const char *fmt, ...)
+    __attribute__((format(printf, 4, 5)));
+
+#endif

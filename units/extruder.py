@@ -1,0 +1,457 @@
+"""Microextrusion instrument: reservoir, nozzle 1 and nozzle 2 (paper Sec. II-B, Table III).
+
+Fluidic circuit (gauge pressures, outlet at 0 Pa)::
+
+    Q_in -> [C_r: P_r] -R_11-> [C_1: P_1] -R_12-> (P_2) -R_2-> outlet
+                         Q'                  Q_out         Q_out
+
+States: reservoir pressure P_r [Pa], nozzle-1 mid pressure P_1 [Pa], displaced volume
+V_in [m^3]::
+
+    dP_r/dt = beta / (V_0r - V_in) (Q_in - Q'),   dP_1/dt = beta / V_1 (Q' - Q_out),
+    dV_in/dt = Q_in,                              V_1 = pi R_1^2 (L_11 + L_12)
+
+Every pipe follows Herschel-Bulkley flow, Eq. (1), with the standard wall shear stress
+tau_w = R dP / (2 L) (the seed text prints "(4P/L)(R/2)", a transcription error).
+
+Two resistance models (``resistance_model``):
+
+* ``"linear"`` (the paper's, default): R_11 = R_12 and R_2 are the tangent resistances
+  (dQ/d(dP))^-1 of Eq. (1) at the steady operating point of the nominal flow, computed
+  at initialisation. Then Q' = (P_r - P_1)/R_11, Q_out = P_1/(R_12 + R_2),
+  P_2 = P_1 R_2/(R_12 + R_2), and the pressure ODE is linear: each step is the exact
+  matrix-exponential solution for the held input Q_in, with the reservoir volume
+  V_0r - V_in frozen at its mid-step value (the exact V_in(t) is linear in t).
+* ``"nonlinear"``: Q' = Q_HB(P_r - P_1) over the first half of nozzle 1, and Q_out the
+  flow through the series R_12 + R_2 found by solving Eq. (1) for P_2 at every
+  evaluation; no flow while a pressure drop is below its yield value 2 L tau_0 / R.
+  Integrated by scipy's implicit Radau method (L-stable) with an analytic Jacobian.
+
+Run ``python -m units.extruder step-response`` for the open-loop rise and fall of Q_out.
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from dataclasses import dataclass, replace
+from typing import Dict
+
+from scipy.integrate import solve_ivp
+from scipy.optimize import brentq
+
+RESISTANCE_MODELS = ("linear", "nonlinear")
+
+
+class ReservoirEmptyError(RuntimeError):
+    """The plunger has displaced the whole reservoir volume (V_in reached V_0r)."""
+
+
+# --------------------------------------------------------------------------------------
+# Herschel-Bulkley pipe flow, Eq. (1)
+# --------------------------------------------------------------------------------------
+def wall_shear_stress(dp: float, radius: float, length: float) -> float:
+    """Wall shear stress tau_w = R dP / (2 L) [Pa] of a pipe.
+
+    dp [Pa] pressure drop, radius [m], length [m].
+    """
+    return radius * dp / (2.0 * length)
+
+
+def yield_pressure_drop(radius: float, length: float, tau0: float) -> float:
+    """Pressure drop 2 L tau_0 / R [Pa] below which a yield-stress fluid does not flow.
+
+    radius [m], length [m] of the pipe, tau0 [Pa] yield stress.
+    """
+    return 2.0 * length * tau0 / radius
+
+
+def hb_flow_rate(dp: float, radius: float, length: float, tau0: float, m: float, n: float) -> float:
+    """Herschel-Bulkley volumetric flow Q [m^3/s] through a pipe, Eq. (1).
+
+    dp [Pa] pressure drop (odd extension: negative dp gives negative Q), radius [m],
+    length [m], tau0 [Pa] yield stress, m [Pa s^n] consistency, n [1] behaviour index.
+    Zero while |tau_w| <= tau0 (phi >= 1).
+    """
+    tau_w = wall_shear_stress(abs(dp), radius, length)
+    if tau_w <= tau0:
+        return 0.0
+    phi = tau0 / tau_w
+    one = 1.0 - phi
+    bracket = one * one / (3.0 * n + 1.0) + 2.0 * phi * one / (2.0 * n + 1.0) + phi * phi / (n + 1.0)
+    q = math.pi * radius ** 3 * n * (tau_w / m) ** (1.0 / n) * one ** ((n + 1.0) / n) * bracket
+    return math.copysign(q, dp)
+
+
+def hb_flow_derivative(dp: float, radius: float, length: float, tau0: float, m: float, n: float) -> float:
+    """dQ/d(dP) [m^3/(s Pa)] of Eq. (1): the tangent conductance of the pipe.
+
+    Same arguments as :func:`hb_flow_rate`. From the Rabinowitsch-Mooney form
+    Q tau_w^3 / (pi R^3) = int_tau0^tau_w tau^2 gamma_dot(tau) dtau:
+    dQ/dtau_w = (pi R^3 gamma_dot_w - 3 Q) / tau_w, gamma_dot_w = ((tau_w - tau0)/m)^(1/n).
+    Even in dp; zero below the yield pressure drop.
+    """
+    adp = abs(dp)
+    tau_w = wall_shear_stress(adp, radius, length)
+    if tau_w <= tau0:
+        return 0.0
+    gamma_w = ((tau_w - tau0) / m) ** (1.0 / n)
+    q = hb_flow_rate(adp, radius, length, tau0, m, n)
+    return radius / (2.0 * length) * (math.pi * radius ** 3 * gamma_w - 3.0 * q) / tau_w
+
+
+def hb_pressure_drop(q: float, radius: float, length: float, tau0: float, m: float, n: float) -> float:
+    """Inverse of Eq. (1): the pressure drop dP [Pa] that drives the flow q [m^3/s].
+
+    Other arguments as :func:`hb_flow_rate`. Odd in q; q = 0 returns 0 (any drop up to
+    the yield value gives no flow). Bracketing root solve (Brent) between the yield drop
+    and a bound doubled until it brackets.
+    """
+    if q == 0.0:
+        return 0.0
+    target = abs(q)
+    lo = yield_pressure_drop(radius, length, tau0)
+    hi = 2.0 * lo if lo > 0.0 else 1.0
+    while hb_flow_rate(hi, radius, length, tau0, m, n) < target:
+        lo, hi = hi, 2.0 * hi
+        if hi > 1e15:
+            raise ValueError(f"flow {q!r} m3/s needs a pressure drop above 1e15 Pa")
+    dp = brentq(lambda p: hb_flow_rate(p, radius, length, tau0, m, n) - target, lo, hi,
+                xtol=1e-12, rtol=4 * sys.float_info.epsilon, maxiter=200)
+    return math.copysign(dp, q)
+
+
+def tangent_resistance(q: float, radius: float, length: float, tau0: float, m: float, n: float) -> float:
+    """Linearised resistance (dQ/d(dP))^-1 [Pa s/m^3] at the steady operating point Q = q.
+
+    q [m^3/s] > 0 operating flow, other arguments as :func:`hb_flow_rate`.
+    """
+    if not q > 0.0:
+        raise ValueError(f"operating flow q must be > 0 m3/s, got {q!r}")
+    dp = hb_pressure_drop(q, radius, length, tau0, m, n)
+    return 1.0 / hb_flow_derivative(dp, radius, length, tau0, m, n)
+
+
+# --------------------------------------------------------------------------------------
+# Parameters
+# --------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class ExtruderParameters:
+    """Microextrusion instrument parameters, SI. Table III of the paper unless noted.
+
+    length1 [m]      L_11 + L_12, nozzle 1 length (500 mm); split at its centre.
+    length2 [m]      L_2, nozzle 2 length (15 mm).
+    radius1 [m]      R_1, nozzle 1 radius (1.15 mm).
+    radius2 [m]      R_2, nozzle 2 radius (255 um).
+    V0r [m^3]        V_0r, initial material volume in the reservoir (2 mL).
+    beta [Pa]        fluid bulk modulus (56.7 MPa).
+    tau0 [Pa]        yield stress (144.43 Pa).
+    m [Pa s^n]       consistency index (76.17).
+    n [1]            behaviour index (0.70).
+    Q_nominal [m^3/s] not in the paper: the flow about which R_11 = R_12, R_2 are
+        linearised. 2 mm^3/s = 2e-9 m^3/s, the MODEL-NOTES sanity point; it is the
+        filament flow of a 10 mm/s print speed for a 0.51 mm nozzle
+        (pi (0.255 mm)^2 x 10 mm/s = 2.04 mm^3/s).
+    resistance_model  "linear" (paper, default) or "nonlinear" (Eq. (1) every step).
+    """
+
+    length1: float = 0.500
+    length2: float = 15e-3
+    radius1: float = 1.15e-3
+    radius2: float = 255e-6
+    V0r: float = 2e-6
+    beta: float = 56.7e6
+    tau0: float = 144.43
+    m: float = 76.17
+    n: float = 0.70
+    Q_nominal: float = 2e-9
+    resistance_model: str = "linear"
+
+    def __post_init__(self):
+        units = {"length1": "m", "length2": "m", "radius1": "m", "radius2": "m", "V0r": "m3",
+                 "beta": "Pa", "m": "Pa.s^n", "n": "1", "Q_nominal": "m3/s"}
+        for name, unit in units.items():
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+                raise ValueError(f"extruder parameter {name} must be a finite number > 0 [{unit}], got {value!r}")
+        if not (isinstance(self.tau0, (int, float)) and math.isfinite(self.tau0) and self.tau0 >= 0):
+            raise ValueError(f"extruder parameter tau0 must be a finite number >= 0 [Pa], got {self.tau0!r}")
+        if self.resistance_model not in RESISTANCE_MODELS:
+            raise ValueError(f"extruder parameter resistance_model must be one of {RESISTANCE_MODELS}, "
+                             f"got {self.resistance_model!r}")
+
+    @property
+    def rheology(self):
+        """(tau0 [Pa], m [Pa s^n], n [1])."""
+        return self.tau0, self.m, self.n
+
+    @property
+    def V1(self) -> float:
+        """Material volume in nozzle 1, pi R_1^2 (L_11 + L_12) [m^3]."""
+        return math.pi * self.radius1 ** 2 * self.length1
+
+    # the three pipes of the circuit as (radius [m], length [m])
+    @property
+    def pipe11(self):
+        return self.radius1, 0.5 * self.length1
+
+    @property
+    def pipe12(self):
+        return self.radius1, 0.5 * self.length1
+
+    @property
+    def pipe2(self):
+        return self.radius2, self.length2
+
+
+EXTRUDER = ExtruderParameters()
+
+
+def linearised_resistances(params: ExtruderParameters) -> Dict[str, float]:
+    """R_11 = R_12 and R_2 [Pa s/m^3], tangents of Eq. (1) at the steady nominal flow.
+
+    At steady state the same flow Q_nominal passes every pipe, so each resistance is
+    linearised at its own pressure drop for that flow.
+    """
+    q = params.Q_nominal
+    r11 = tangent_resistance(q, *params.pipe11, *params.rheology)
+    r12 = tangent_resistance(q, *params.pipe12, *params.rheology)
+    r2 = tangent_resistance(q, *params.pipe2, *params.rheology)
+    return {"R_11": r11, "R_12": r12, "R_2": r2}
+
+
+# --------------------------------------------------------------------------------------
+# The circuit
+# --------------------------------------------------------------------------------------
+class Extruder:
+    """State and time stepping of the microextrusion instrument.
+
+    All state is in plain attributes (picklable): P_r, P_1 [Pa], V_in [m^3], and the
+    outputs P_2 [Pa], Q_prime, Q_out [m^3/s] consistent with the state.
+    """
+
+    #: largest relative change of the reservoir volume V_0r - V_in within one substep of
+    #: the linear model (its capacitance is frozen at the mid-substep value)
+    MAX_VOLUME_CHANGE = 1e-3
+
+    def __init__(self, params: ExtruderParameters = EXTRUDER, P_r: float = 0.0, P_1: float = 0.0,
+                 V_in: float = 0.0):
+        self.params = params
+        resistances = linearised_resistances(params)
+        self.R_11, self.R_12, self.R_2 = resistances["R_11"], resistances["R_12"], resistances["R_2"]
+        self.V1 = params.V1
+        self._first_step = None  # last internal step of the nonlinear solver [s]
+        self.set_state(P_r, P_1, V_in)
+
+    # -- algebraic part ------------------------------------------------------------------
+    def set_state(self, P_r: float, P_1: float, V_in: float) -> None:
+        """Set the states (P_r, P_1 [Pa], V_in [m^3]) and recompute the outputs."""
+        for name, value in (("P_r", P_r), ("P_1", P_1), ("V_in", V_in)):
+            if not math.isfinite(value):
+                raise ValueError(f"extruder state {name} must be finite, got {value!r}")
+        self._check_volume(V_in)
+        self.P_r, self.P_1, self.V_in = float(P_r), float(P_1), float(V_in)
+        self.Q_prime = self.flow_prime(self.P_r, self.P_1)
+        self.Q_out, self.P_2 = self.outlet(self.P_1)
+
+    def _check_volume(self, V_in: float) -> None:
+        if V_in >= self.params.V0r:
+            raise ReservoirEmptyError(
+                f"extruder reservoir empty: displaced volume V_in = {V_in:.6g} m3 reached the "
+                f"reservoir volume V_0r = {self.params.V0r:.6g} m3")
+
+    def flow_prime(self, P_r: float, P_1: float) -> float:
+        """Q' [m^3/s] through the first half of nozzle 1 for pressures P_r, P_1 [Pa]."""
+        if self.params.resistance_model == "linear":
+            return (P_r - P_1) / self.R_11
+        return hb_flow_rate(P_r - P_1, *self.params.pipe11, *self.params.rheology)
+
+    def outlet(self, P_1: float):
+        """(Q_out [m^3/s], P_2 [Pa]) through R_12 and R_2 in series for P_1 [Pa]."""
+        if self.params.resistance_model == "linear":
+            q = P_1 / (self.R_12 + self.R_2)
+            return q, q * self.R_2
+        return self._nonlinear_outlet(P_1)
+
+    def _nonlinear_outlet(self, P_1: float):
+        p = self.params
+        if P_1 == 0.0:
+            return 0.0, 0.0
+        a = abs(P_1)
+        y12 = yield_pressure_drop(*p.pipe12, p.tau0)
+        y2 = yield_pressure_drop(*p.pipe2, p.tau0)
+        if a <= y12 + y2:
+            # material at rest: P_2 is indeterminate; split P_1 in proportion to the yield
+            # drops, the partition at incipient flow (so P_2 is continuous at onset)
+            p2 = a * y2 / (y12 + y2) if y12 + y2 > 0 else a * self.R_2 / (self.R_12 + self.R_2)
+            return 0.0, math.copysign(p2, P_1)
+
+        def excess(p2):  # decreasing in p2; its root is the junction pressure
+            return (hb_flow_rate(a - p2, *p.pipe12, *p.rheology)
+                    - hb_flow_rate(p2, *p.pipe2, *p.rheology))
+
+        p2 = brentq(excess, y2, a - y12, xtol=1e-9, rtol=4 * sys.float_info.epsilon, maxiter=200)
+        q = hb_flow_rate(p2, *p.pipe2, *p.rheology)
+        return math.copysign(q, P_1), math.copysign(p2, P_1)
+
+    def outlet_conductance(self, P_1: float, P_2: float) -> float:
+        """dQ_out/dP_1 [m^3/(s Pa)] of the series R_12 + R_2 at (P_1, P_2) [Pa]."""
+        if self.params.resistance_model == "linear":
+            return 1.0 / (self.R_12 + self.R_2)
+        p = self.params
+        g12 = hb_flow_derivative(P_1 - P_2, *p.pipe12, *p.rheology)
+        g2 = hb_flow_derivative(P_2, *p.pipe2, *p.rheology)
+        return 0.0 if g12 == 0.0 or g2 == 0.0 else g12 * g2 / (g12 + g2)
+
+    def steady_state(self, Q: float) -> Dict[str, float]:
+        """Steady pressures P_r, P_1, P_2 [Pa] of the current model for a flow Q [m^3/s]."""
+        if self.params.resistance_model == "linear":
+            dp11, dp12, dp2 = Q * self.R_11, Q * self.R_12, Q * self.R_2
+        else:
+            p = self.params
+            dp11 = hb_pressure_drop(Q, *p.pipe11, *p.rheology)
+            dp12 = hb_pressure_drop(Q, *p.pipe12, *p.rheology)
+            dp2 = hb_pressure_drop(Q, *p.pipe2, *p.rheology)
+        return {"P_r": dp11 + dp12 + dp2, "P_1": dp12 + dp2, "P_2": dp2}
+
+    # -- time stepping -------------------------------------------------------------------
+    def step(self, Q_in: float, h: float) -> None:
+        """Advance the state by h [s] > 0 with the input flow Q_in [m^3/s] held constant.
+
+        Raises :class:`ReservoirEmptyError` (state unchanged) if V_in would reach V_0r.
+        """
+        if not (h > 0.0 and math.isfinite(h)):
+            raise ValueError(f"extruder step size must be finite and > 0 s, got {h!r}")
+        if not math.isfinite(Q_in):
+            raise ValueError(f"extruder input Q_in must be finite [m3/s], got {Q_in!r}")
+        V_end = self.V_in + Q_in * h
+        self._check_volume(V_end)
+        if self.params.resistance_model == "linear":
+            P_r, P_1 = self._step_linear(Q_in, h)
+        else:
+            P_r, P_1 = self._step_nonlinear(Q_in, h)
+        self.set_state(P_r, P_1, V_end)
+
+    def _step_linear(self, Q_in: float, h: float):
+        """Exact solution of the linear 2x2 pressure system over h [s] for held Q_in."""
+        p = self.params
+        free = p.V0r - self.V_in
+        dV = Q_in * h
+        # substeps so that the frozen reservoir volume changes by < MAX_VOLUME_CHANGE each
+        nsub = max(1, math.ceil(abs(dV) / (self.MAX_VOLUME_CHANGE * min(free, free - dV))))
+        hs = h / nsub
+        R11, Rout = self.R_11, self.R_12 + self.R_2
+        # held-input fixed point: Q' = Q_out = Q_in
+        P1_ss = Q_in * Rout
+        Pr_ss = P1_ss + Q_in * R11
+        x, y = self.P_r - Pr_ss, self.P_1 - P1_ss
+        b = p.beta / (self.V1 * R11)
+        c = p.beta / (self.V1 * Rout)
+        for k in range(nsub):
+            a = p.beta / ((free - (k + 0.5) * dV / nsub) * R11)
+            # A = [[-a, a], [b, -b - c]]: real eigenvalues l_fast < l_slow < 0
+            half_tr = -0.5 * (a + b + c)
+            l_fast = half_tr - math.sqrt(half_tr * half_tr - a * c)
+            l_slow = a * c / l_fast  # det / l_fast, no cancellation
+            # Putzer: e^{A t} = e^{l_slow t} I + r (A - l_slow I),
+            # r = (e^{l_slow t} - e^{l_fast t}) / (l_slow - l_fast)
+            e_slow = math.exp(l_slow * hs)
+            d = l_fast - l_slow
+            r = e_slow * math.expm1(d * hs) / d if d != 0.0 else e_slow * hs
+            x, y = (e_slow * x + r * ((-a - l_slow) * x + a * y),
+                    e_slow * y + r * (b * x + (-b - c - l_slow) * y))
+        return x + Pr_ss, y + P1_ss
+
+    def _step_nonlinear(self, Q_in: float, h: float):
+        """Implicit Radau integration of the nonlinear pressure ODE over h [s]."""
+        p = self.params
+        V_in0 = self.V_in
+
+        def rhs(t, s):
+            P_r, P_1 = s
+            q1 = self.flow_prime(P_r, P_1)
+            q_out, _ = self.outlet(P_1)
+            return [p.beta / (p.V0r - V_in0 - Q_in * t) * (Q_in - q1), p.beta / self.V1 * (q1 - q_out)]
+
+        def jac(t, s):
+            P_r, P_1 = s
+            g1 = hb_flow_derivative(P_r - P_1, *p.pipe11, *p.rheology)
+            _, P_2 = self.outlet(P_1)
+            go = self.outlet_conductance(P_1, P_2)
+            kr = p.beta / (p.V0r - V_in0 - Q_in * t)
+            k1 = p.beta / self.V1
+            return [[-kr * g1, kr * g1], [k1 * g1, -k1 * (g1 + go)]]
+
+        first = min(self._first_step, h) if self._first_step else None
+        sol = solve_ivp(rhs, (0.0, h), [self.P_r, self.P_1], method="Radau", jac=jac,
+                        rtol=1e-8, atol=1e-3, first_step=first)
+        if not sol.success:
+            raise RuntimeError(f"extruder nonlinear integration failed: {sol.message}")
+        if len(sol.t) > 1:
+            self._first_step = sol.t[-1] - sol.t[-2]
+        return float(sol.y[0, -1]), float(sol.y[1, -1])
+
+
+# --------------------------------------------------------------------------------------
+# Open-loop step response (documented command)
+# --------------------------------------------------------------------------------------
+def _crossing(t, q, level):
+    """First time [s] at which the sampled q crosses level (linear interpolation)."""
+    for i in range(1, len(q)):
+        if (q[i - 1] - level) * (q[i] - level) <= 0 and q[i] != q[i - 1]:
+            return t[i - 1] + (level - q[i - 1]) / (q[i] - q[i - 1]) * (t[i] - t[i - 1])
+    return math.nan
+
+
+def step_response(params: ExtruderParameters = EXTRUDER, Q_step: float | None = None,
+                  duration: float = 200.0, h: float = 0.01):
+    """Open-loop Q_out after Q_in steps 0 -> Q_step at t = 0 and back to 0 at t = duration.
+
+    Starts from rest (all pressures 0). Returns a dict with times t [s], Q_out [m^3/s],
+    and the 10-90 % rise and 90-10 % fall times [s] (levels relative to Q_step).
+    """
+    q = params.Q_nominal if Q_step is None else Q_step
+    ext = Extruder(params)
+    ts, qs = [0.0], [ext.Q_out]
+    n = int(round(duration / h))
+    for phase_q in (q, 0.0):
+        for _ in range(n):
+            ext.step(phase_q, h)
+            ts.append(ts[-1] + h)
+            qs.append(ext.Q_out)
+    split = n + 1
+    rise = _crossing(ts[:split], qs[:split], 0.9 * q) - _crossing(ts[:split], qs[:split], 0.1 * q)
+    fall = _crossing(ts[split - 1:], qs[split - 1:], 0.1 * q) - _crossing(ts[split - 1:], qs[split - 1:], 0.9 * q)
+    return {"t": ts, "Q_out": qs, "rise_time": rise, "fall_time": fall, "Q_end_on": qs[split - 1],
+            "extruder": ext}
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m units.extruder",
+                                     description="Microextrusion instrument (Table III) tools.")
+    sub = parser.add_subparsers(dest="command", required=True)
+    sr = sub.add_parser("step-response", help="open-loop rise/fall of Q_out after a step in Q_in")
+    sr.add_argument("--flow", type=float, default=EXTRUDER.Q_nominal, help="step height Q_in [m3/s]")
+    sr.add_argument("--duration", type=float, default=200.0, help="time on, then off [s]")
+    sr.add_argument("--model", choices=RESISTANCE_MODELS + ("both",), default="both")
+    args = parser.parse_args(argv)
+    models = RESISTANCE_MODELS if args.model == "both" else (args.model,)
+    lin = linearised_resistances(EXTRUDER)
+    print(f"Table III, Q_nominal = {EXTRUDER.Q_nominal * 1e9:g} mm^3/s: R_11 = R_12 = "
+          f"{lin['R_11']:.4e} Pa s/m^3, R_2 = {lin['R_2']:.4e} Pa s/m^3")
+    print(f"open-loop step of Q_in 0 -> {args.flow * 1e9:g} mm^3/s at t = 0 s, back to 0 at "
+          f"t = {args.duration:g} s, from rest")
+    for model in models:
+        params = replace(EXTRUDER, resistance_model=model)
+        res = step_response(params, args.flow, args.duration)
+        ss = res["extruder"].steady_state(args.flow)
+        print(f"  {model:9s}: steady P_r, P_1, P_2 = {ss['P_r'] / 1e3:.1f}, {ss['P_1'] / 1e3:.1f}, "
+              f"{ss['P_2'] / 1e3:.1f} kPa; Q_out at t = {args.duration:g} s: "
+              f"{res['Q_end_on'] / args.flow * 100:.2f} % of Q_in")
+        print(f"  {model:9s}: rise time (10-90 %) = {res['rise_time']:.2f} s, "
+              f"fall time (90-10 %) = {res['fall_time']:.2f} s")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

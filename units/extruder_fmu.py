@@ -1,0 +1,63 @@
+"""FMU adapter of the extruder: copies values in and out of ``units.extruder``."""
+from units.extruder import EXTRUDER, Extruder, ExtruderParameters
+from units.fmu_base import Port, UnitSlave
+
+
+class ExtruderUnit(UnitSlave):
+    """Microextrusion instrument: reservoir, nozzle 1, nozzle 2 (Sec. II-B, Table III)."""
+
+    description = ("Endo AM microextrusion instrument: states P_r, P_1, V_in; Herschel-Bulkley "
+                   "nozzles, linearised (paper) or nonlinear resistances (Sec. II-B)")
+    PORTS = (
+        Port("Q_in", "input", "m3/s", "plunger input flow into the reservoir", EXTRUDER.Q_nominal),
+        Port("P_r", "output", "Pa", "reservoir gauge pressure", 0.0),
+        Port("P_1", "output", "Pa", "gauge pressure at the centre of nozzle 1", 0.0),
+        Port("P_2", "output", "Pa", "gauge pressure at the nozzle 1 / nozzle 2 junction", 0.0),
+        Port("Q_prime", "output", "m3/s", "flow at the centre of nozzle 1 (Q')", 0.0),
+        Port("Q_out", "output", "m3/s", "flow out of nozzle 2", 0.0),
+        Port("V_in", "output", "m3", "volume displaced into the reservoir since start", 0.0),
+        Port("length_1", "parameter", "m", "nozzle 1 length L_11 + L_12 (Table III)", EXTRUDER.length1),
+        Port("length_2", "parameter", "m", "nozzle 2 length L_2 (Table III)", EXTRUDER.length2),
+        Port("radius_1", "parameter", "m", "nozzle 1 radius R_1 (Table III)", EXTRUDER.radius1),
+        Port("radius_2", "parameter", "m", "nozzle 2 radius R_2 (Table III)", EXTRUDER.radius2),
+        Port("V_0r", "parameter", "m3", "initial material volume in the reservoir (Table III)", EXTRUDER.V0r),
+        Port("beta", "parameter", "Pa", "fluid bulk modulus (Table III)", EXTRUDER.beta),
+        Port("tau_0", "parameter", "Pa", "fluid yield stress (Table III)", EXTRUDER.tau0),
+        Port("m", "parameter", "Pa.s^n", "fluid consistency index (Table III)", EXTRUDER.m),
+        Port("n", "parameter", "1", "fluid behaviour index (Table III)", EXTRUDER.n),
+        Port("Q_nominal", "parameter", "m3/s", "nominal flow of the resistance linearisation",
+             EXTRUDER.Q_nominal),
+        Port("resistance_model", "parameter", "1", "'linear' (paper, default) or 'nonlinear' (Eq. 1 each step)",
+             EXTRUDER.resistance_model),
+        Port("P_r_start", "parameter", "Pa", "initial reservoir pressure", 0.0),
+        Port("P_1_start", "parameter", "Pa", "initial nozzle 1 centre pressure", 0.0),
+        Port("V_in_start", "parameter", "m3", "initial displaced volume", 0.0),
+        Port("start_steady", "parameter", "1",
+             "start at the steady state of the start value of Q_in (overrides P_r_start, P_1_start)", False),
+        Port("R_11", "local", "Pa.s/m3", "linearised resistance of the first half of nozzle 1", 0.0),
+        Port("R_12", "local", "Pa.s/m3", "linearised resistance of the second half of nozzle 1", 0.0),
+        Port("R_2", "local", "Pa.s/m3", "linearised resistance of nozzle 2", 0.0),
+    )
+
+    def initialize(self):
+        params = ExtruderParameters(
+            length1=self.length_1, length2=self.length_2, radius1=self.radius_1, radius2=self.radius_2,
+            V0r=self.V_0r, beta=self.beta, tau0=self.tau_0, m=self.m, n=self.n,
+            Q_nominal=self.Q_nominal, resistance_model=self.resistance_model)
+        self.extruder = Extruder(params, V_in=self.V_in_start)
+        if self.start_steady:
+            ss = self.extruder.steady_state(self.Q_in)
+            self.extruder.set_state(ss["P_r"], ss["P_1"], self.V_in_start)
+        else:
+            self.extruder.set_state(self.P_r_start, self.P_1_start, self.V_in_start)
+        self.R_11, self.R_12, self.R_2 = self.extruder.R_11, self.extruder.R_12, self.extruder.R_2
+        self._copy_outputs()
+
+    def advance(self, t, h):
+        self.extruder.step(self.Q_in, h)
+        self._copy_outputs()
+
+    def _copy_outputs(self):
+        e = self.extruder
+        self.P_r, self.P_1, self.P_2 = e.P_r, e.P_1, e.P_2
+        self.Q_prime, self.Q_out, self.V_in = e.Q_prime, e.Q_out, e.V_in

@@ -1,0 +1,81 @@
+"""FMU adapter of the path unit: desired nozzle path, joint commands and Q_ref (units.path)."""
+import dataclasses
+
+from units.arm_parameters import JOINT_NAMES
+from units.fmu_base import Port, UnitSlave
+from units.path import PATH_PARAMETERS, FLOW_CONSTANT, planned_path
+
+_CMD = [f"{name}_cmd" for name in JOINT_NAMES]
+_DOT = [f"{name}_dot_cmd" for name in JOINT_NAMES[:6]]
+_DDOT = [f"{name}_ddot_cmd" for name in JOINT_NAMES[:6]]
+_ROT = [f"R{i}{j}_des" for i in (1, 2, 3) for j in (1, 2, 3)]
+
+
+def _unit(name: str, order: int) -> str:
+    linear = name == "d6"
+    return ("m", "m/s", "m/s2")[order] if linear else ("rad", "rad/s", "rad/s2")[order]
+
+
+class Path(UnitSlave):
+    """Raster over the dome: joint commands (IK spline), desired tip pose, normal, Q_ref."""
+
+    description = "Endo AM path: 50 mm raster over a 5 mm dome, joint commands by IK, flow reference"
+    PORTS = (
+        Port("pitch", "parameter", "m", "raster pitch (must divide the 50 mm side)", PATH_PARAMETERS.pitch),
+        Port("speed", "parameter", "m/s", "nozzle speed along the projected path", PATH_PARAMETERS.speed),
+        Port("standoff", "parameter", "m", "tip stand-off along the dome normal", PATH_PARAMETERS.standoff),
+        Port("dwell", "parameter", "s", "wait at the start point before moving", PATH_PARAMETERS.dwell),
+        Port("flow_pattern", "parameter", "1", "0 constant Q_ref, 1 pulsed (none in the centre square)",
+             FLOW_CONSTANT),
+        Port("centre_square", "parameter", "m", "side of the unprinted centre square (pulsed)",
+             PATH_PARAMETERS.centre_square),
+        Port("Q_nominal", "parameter", "m3/s", "nominal flow reference", PATH_PARAMETERS.q_nominal),
+    ) + tuple(
+        Port(c, "output", _unit(n, 0), f"commanded {n}", 0.0) for c, n in zip(_CMD, JOINT_NAMES)
+    ) + tuple(
+        Port(c, "output", _unit(n, 1), f"commanded rate of {n}", 0.0) for c, n in zip(_DOT, JOINT_NAMES)
+    ) + tuple(
+        Port(c, "output", _unit(n, 2), f"commanded acceleration of {n}", 0.0) for c, n in zip(_DDOT, JOINT_NAMES)
+    ) + (
+        Port("x_des", "output", "m", "desired tip position x0", 0.0),
+        Port("y_des", "output", "m", "desired tip position y0", 0.0),
+        Port("z_des", "output", "m", "desired tip position z0", 0.0),
+    ) + tuple(
+        Port(name, "output", "1", f"desired tip rotation matrix entry {name[1:3]}", 0.0) for name in _ROT
+    ) + (
+        Port("n_x", "output", "1", "outward dome normal at the desired point, x0", 0.0),
+        Port("n_y", "output", "1", "outward dome normal at the desired point, y0", 0.0),
+        Port("n_z", "output", "1", "outward dome normal at the desired point, z0", 0.0),
+        Port("Q_ref", "output", "m3/s", "flow reference", 0.0),
+        Port("path_duration", "output", "s", "time at which the path ends (parameter-derived)", 0.0),
+        Port("path_done", "output", "1", "1 once the path has ended, else 0", 0),
+    )
+
+    def initialize(self):
+        # only the (small, frozen) parameters are instance state; the precomputed plan is
+        # cached per parameter set in units.path, so FMU state save/restore stays cheap
+        self.params = dataclasses.replace(
+            PATH_PARAMETERS, pitch=float(self.pitch), speed=float(self.speed), standoff=float(self.standoff),
+            dwell=float(self.dwell), flow_pattern=int(self.flow_pattern),
+            centre_square=float(self.centre_square), q_nominal=float(self.Q_nominal))
+        self._update(0.0)
+
+    def advance(self, t, h):
+        self._update(t + h)
+
+    def _update(self, t: float):
+        path, trajectory = planned_path(self.params)
+        value, rate, accel = trajectory.evaluate(t)   # q (9), p (3), R row-major (9), n (3)
+        value, rate, accel = value.tolist(), rate.tolist(), accel.tolist()
+        for i, name in enumerate(_CMD):
+            setattr(self, name, value[i])
+        for i in range(6):
+            setattr(self, _DOT[i], rate[i])
+            setattr(self, _DDOT[i], accel[i])
+        self.x_des, self.y_des, self.z_des = value[9:12]
+        for k, name in enumerate(_ROT):
+            setattr(self, name, value[12 + k])
+        self.n_x, self.n_y, self.n_z = value[21:24]
+        self.Q_ref = float(path.q_ref(t))
+        self.path_duration = float(path.duration)
+        self.path_done = int(t >= path.duration)
