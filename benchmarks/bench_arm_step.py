@@ -40,12 +40,14 @@ def _open(unit: str):
     return slave, vr, unzipdir
 
 
-def _start(slave, start_values=None, vr=None):
+def _start(slave, start_values=None, vr=None, strings=None):
     slave.instantiate()
     slave.setupExperiment(startTime=0.0)
     slave.enterInitializationMode()
     if start_values:
         slave.setReal([vr[k] for k in start_values], list(start_values.values()))
+    if strings:
+        slave.setString([vr[k] for k in strings], list(strings.values()))
     slave.exitInitializationMode()
 
 
@@ -81,7 +83,7 @@ def _timed(blocks, step):
     return costs
 
 
-def bench_arm(steps: int, repeats: int):
+def bench_arm(steps: int, repeats: int, integrator: str = "exact"):
     q0 = _pose()
     slave, vr, unzipdir = _open("arm")
     pos = [f"{n}_cmd" for n in JOINT_NAMES]
@@ -91,7 +93,7 @@ def bench_arm(steps: int, repeats: int):
     outputs = [vr[n] for n in list(JOINT_NAMES) + ["x_tip", "y_tip", "z_tip"]
                + [f"R{i}{j}" for i in (1, 2, 3) for j in (1, 2, 3)]]
     q, qd, qdd = _command(0.0, q0)
-    _start(slave, dict(zip(pos, q)), vr)
+    _start(slave, dict(zip(pos, q)), vr, {"integrator": integrator})
     values = []
     for k in range(steps):  # command series precomputed: only the FMU is timed
         q, qd, qdd = _command(k * H, q0)
@@ -154,6 +156,7 @@ def main(argv=None) -> None:
     build.build(["arm", "coupling"], log=lambda *_: None)
     peer = bench_peer(args.steps, args.blocks)
     costs, err, saturated = bench_arm(args.steps, args.blocks)
+    rk4_costs, rk4_err, _ = bench_arm(args.steps // 2, max(2, args.blocks // 2), "rk4")
     def us(c):
         wall, cpu = np.array(c).T * 1e6
         return f"CPU min {cpu.min():.1f} us, median {np.median(cpu):.1f} us; wall min {wall.min():.1f} us"
@@ -163,6 +166,7 @@ def main(argv=None) -> None:
           f"{', '.join(f'{x:.1f}' for x in os.getloadavg())} on {os.cpu_count()} cores")
     print(f"coupling.fmu bare doStep (pythonfmu floor): {us(peer)}")
     print(f"arm.fmu setReal(26) + doStep + getReal(21): {us(costs)}  ({cpu(costs) / cpu(peer):.1f} x floor)")
+    print(f"arm.fmu with integrator='rk4' (full dynamics every step): {us(rk4_costs)}; tracking {rk4_err:.2e}")
     print(f"arm.fmu saturated steps (command jump, RK4 fallback): {us(saturated)}")
     print(f"arm tracking max |q - q_cmd(t + h)| over theta1..d6, t in [{SETTLE:g} s, warm-up end] = {err:.2e} rad|m")
     print(f"arm_step_cost = {cpu(costs) * 1e6:.1f} us")

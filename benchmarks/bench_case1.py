@@ -8,9 +8,10 @@ reports, for the stepping loop alone:
 
 * the real-time factor = simulated time / wall time;
 * the wall time inside each unit's fmi2DoStep (measured by the master around every call);
-* the master's share = stepping wall time - sum of doStep times (exchange of values
-  through fmi2Get/SetReal, which for pythonfmu units runs Python code inside the FMU,
-  plus the master's own bookkeeping).
+* the master's share = stepping wall time - sum of doStep times, split into the time
+  inside the units' fmi2Get/SetReal calls of the exchange (for pythonfmu units that is
+  Python code in the FMU: pythonfmu's get_real/set_real) and the master's own work
+  (ctypes calls, numpy gathers, timers, loop).
 
 Last line: ``case1_realtime_factor = X``.
 """
@@ -46,8 +47,11 @@ def main(argv=None) -> int:
     simulated = result.time_reached - sc.start
     loop = result.stepping_time
     dostep = {name: ns / 1e9 for name, ns in result.dostep_ns.items()}
+    exchange = {name: ns / 1e9 for name, ns in result.io_ns.items()}
     units_total = sum(dostep.values())
+    exchange_total = sum(exchange.values())
     master = loop - units_total
+    own = master - exchange_total
     n = result.steps_taken
     print(f"case 1: {n} steps of {sc.step * 1e3:g} ms, {simulated:g} s simulated, algorithm {sc.algorithm.name}"
           f", recording {'on' if args.record else 'off'}")
@@ -57,8 +61,13 @@ def main(argv=None) -> int:
         print(f"    {name + ' doStep':<22} {seconds:8.2f} s  {100 * seconds / loop:5.1f} %  "
               f"{seconds / n * 1e6:7.1f} us/step")
     print(f"    {'units doStep total':<22} {units_total:8.2f} s  {100 * units_total / loop:5.1f} %")
-    print(f"    {'master (exchange etc.)':<22} {master:8.2f} s  {100 * master / loop:5.1f} %  "
+    print(f"    {'master (all but doStep)':<22} {master:8.2f} s  {100 * master / loop:5.1f} %  "
           f"{master / (n * len(sc.units)) * 1e6:7.2f} us per unit-step (aim: share < 33 %)")
+    print("      of which inside the units' fmi2Get/SetReal (pythonfmu Python code):")
+    for name, seconds in sorted(exchange.items(), key=lambda kv: -kv[1]):
+        print(f"        {name:<20} {seconds:8.2f} s  {100 * seconds / loop:5.1f} %")
+    print(f"      and the master's own work  {own:8.2f} s  {100 * own / loop:5.1f} %  "
+          f"{own / (n * len(sc.units)) * 1e6:7.2f} us per unit-step")
     print(f"case1_realtime_factor = {simulated / loop:.3f}")
     return 0
 

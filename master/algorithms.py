@@ -1,7 +1,9 @@
 """Master algorithms: how the units are advanced over one communication step.
 
 Contract (stable; new algorithms such as input extrapolation or strong coupling with
-rollback are added by subclassing :class:`Algorithm` and decorating with :func:`register`):
+rollback are added by subclassing :class:`Algorithm` and decorating with :func:`register`,
+in an extension module ``master/ext_*.py`` that :mod:`master.plugins` imports whenever a
+scenario is loaded):
 
 * ``NAME`` (and optional ``ALIASES``): the name used in the scenario's ``algorithm.name``
   and on the command line.
@@ -27,7 +29,8 @@ rollback are added by subclassing :class:`Algorithm` and decorating with :func:`
   (e.g. iterations per step).
 
 Time spent inside fmi2DoStep is measured by :meth:`master.system.System.step_unit`
-(or inline, as here, adding to ``UnitRuntime.step_ns``).
+(or inline, as here, adding to ``UnitRuntime.step_ns``); time inside the exchange's
+fmi2Get/Set calls by ``System.set_inputs``/``get_outputs`` (``UnitRuntime.io_ns``).
 """
 from __future__ import annotations
 
@@ -114,20 +117,25 @@ class Jacobi(Algorithm):
         system.gather()
         perf = time.perf_counter_ns
         for u in system.units:
+            t0 = perf()
             for fn, c, vr, n, buf, fname in u.set_calls:
                 st = fn(c, vr, n, buf)
                 if st:
                     u.inst.check(fname, st, t)
-            t_ns = perf()
+            t1 = perf()
             st = u.do_step_c(u.component, t, h, 1)
-            u.step_ns += perf() - t_ns
+            t2 = perf()
+            u.io_ns += t1 - t0
+            u.step_ns += t2 - t1
             if st:
                 u.inst.check("fmi2DoStep", st, t)
         for u in system.units:
+            t0 = perf()
             for fn, c, vr, n, buf, fname in u.get_calls:
                 st = fn(c, vr, n, buf)
                 if st:
                     u.inst.check(fname, st, t + h)
+            u.io_ns += perf() - t0
 
 
 @register
@@ -174,24 +182,29 @@ class GaussSeidel(Algorithm):
         self.ordered = [system.unit(name) for name in self.options["order"]]
 
     def step(self, k, t, h):
-        system = self.system
-        gather_unit = system.gather_unit
         perf = time.perf_counter_ns
         for u in self.ordered:
-            gather_unit(u)
+            for take, idx, dst, conv in u.gather_plan:  # = System.gather_unit, inlined
+                take(idx, None, dst, "clip")
+                if conv is not None:
+                    at, scale, offset = conv
+                    dst[at] = dst[at] * scale + offset
+            t0 = perf()
             for fn, c, vr, n, buf, fname in u.set_calls:
                 st = fn(c, vr, n, buf)
                 if st:
                     u.inst.check(fname, st, t)
-            t_ns = perf()
+            t1 = perf()
             st = u.do_step_c(u.component, t, h, 1)
-            u.step_ns += perf() - t_ns
+            t2 = perf()
             if st:
                 u.inst.check("fmi2DoStep", st, t)
             for fn, c, vr, n, buf, fname in u.get_calls:
                 st = fn(c, vr, n, buf)
                 if st:
                     u.inst.check(fname, st, t + h)
+            u.io_ns += t1 - t0 + perf() - t2
+            u.step_ns += t2 - t1
 
 
 # -- study algorithms (issue 5: master/extrapolation.py, master/strong_coupling.py) ---------

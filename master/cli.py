@@ -11,8 +11,10 @@ Exit codes (stable, for scripts):
     3   an FMU failed during the run (results up to the failure are written)
     130 interrupted by Ctrl-C (results up to that point are written)
 
-Other subcommands (sweep, reference, export-ssp) register themselves through
-:data:`SUBCOMMANDS`: a name -> (add_arguments(parser), handler(args) -> int) table.
+Other subcommands (sweep, reference, export-ssp) live in extension modules
+``master/ext_*.py`` (see master/plugins.py) and register themselves in
+:data:`SUBCOMMANDS`: name -> (help, add_arguments(parser), handler(args) -> exit code).
+:func:`add_run_arguments`, :func:`load_scenario` and :func:`run_scenario` are there for them.
 """
 from __future__ import annotations
 
@@ -102,7 +104,6 @@ def _variables_table(info, lines: List[str], indent: str = "  "):
 
 
 def _fmu_header(info, lines: List[str], indent: str = "  "):
-    cs = info.cs
     lines.append(f"{indent}model {info.model_name} ({info.md.generationTool or 'unknown tool'}), "
                  f"FMI {info.md.fmiVersion} co-simulation, {len(info.variables)} variables")
     lines.append(f"{indent}variable step: {info.variable_step}, default step: {info.default_step}, "
@@ -179,6 +180,8 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from master.plugins import load_plugins
+    load_plugins()  # master/ext_*.py may add SUBCOMMANDS
     parser = argparse.ArgumentParser(prog="master", description="FMI 2.0 co-simulation master (fmpy based)",
                                      epilog="exit codes: 0 ok, 2 bad scenario/usage, 3 FMU error, 130 interrupted")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -216,6 +219,9 @@ def main(argv: Optional[List[str]] = None) -> int:
     except KeyboardInterrupt:
         _err("interrupted")
         return EXIT_INTERRUPTED
+    except BrokenPipeError:  # output piped into head & co.
+        sys.stderr.close()
+        return EXIT_OK
 
 
 if __name__ == "__main__":

@@ -17,7 +17,8 @@ Call order (every status checked; an error names unit, function, time, FMU log):
 8. observers ``start`` (they record t0), the algorithm's ``initialize``;
 9. for k = 0 .. n-1: ``algorithm.step(k, t0 + k h, h)`` then each observer's
    ``observe(k + 1, t0 + (k + 1) h)``;
-10. ``fmi2Terminate`` (units that have not failed), ``fmi2FreeInstance`` (all).
+10. ``fmi2Terminate`` (units that have not failed), ``fmi2FreeInstance`` (all, except
+    instances of an FMU that returned fmi2Fatal: FMI 2.0 forbids any further call).
 
 Failures of several units in one phase (instantiate, setup, initialisation, terminate)
 are gathered and raised once as :class:`RunError`. Observers always get ``finish``
@@ -63,6 +64,7 @@ class RunResult:
     init_time: float = 0.0
     stepping_time: float = 0.0   # wall time of the stepping loop alone [s]
     dostep_ns: Dict[str, int] = field(default_factory=dict)
+    io_ns: Dict[str, int] = field(default_factory=dict)   # inside fmi2Get/Set of the exchange
     error: Optional[dict] = None
     warnings: List[str] = field(default_factory=list)
     algorithm_stats: Dict[str, Any] = field(default_factory=dict)
@@ -70,9 +72,18 @@ class RunResult:
     init_sweeps: Dict[str, int] = field(default_factory=dict)
 
 
+def _fatal_fmus(units) -> set:
+    """FMU files one of whose instances returned fmi2Fatal. FMI 2.0 (2.1.3): then "it is
+    not possible to call any other function for any of the FMU instances"."""
+    return {u.info.path for u in units if u.inst.fatal}
+
+
 def _each(units, phase: str, fn):
+    """fn(u) for every unit; FmiErrors of all units gathered into one RunError."""
     errors = []
     for u in units:
+        if u.info.path in _fatal_fmus(units):
+            continue
         try:
             fn(u)
         except FmiError as exc:
@@ -126,6 +137,8 @@ def initialize(system: System, scenario: Scenario) -> Dict[str, int]:
     errors = []
     for comp in comps:
         for u in (system.unit(n) for n in comp):
+            if u.info.path in _fatal_fmus(units):
+                continue
             try:
                 system.gather_unit(u)
                 system.set_inputs(u, t0)
@@ -142,15 +155,19 @@ def initialize(system: System, scenario: Scenario) -> Dict[str, int]:
 
 
 def shutdown(system: System, terminate: bool) -> List[Exception]:
-    """fmi2Terminate (unless the run failed in that unit), then fmi2FreeInstance; errors returned."""
+    """fmi2Terminate (unless the run failed in that unit), then fmi2FreeInstance; errors
+    returned. Instances of an FMU that returned fmi2Fatal get no call at all."""
     errors: List[Exception] = []
+    dead = _fatal_fmus(system.units)
     for u in system.units:
-        if terminate and u.inst.component is not None and not u.inst.failed:
+        if terminate and u.inst.component is not None and not u.inst.failed and u.info.path not in dead:
             try:
                 u.inst.terminate()
             except FmiError as exc:
                 errors.append(exc)
     for u in system.units:
+        if u.info.path in dead:
+            continue  # freeing an instance after fmi2Fatal is not allowed (and crashed pythonfmu)
         try:
             u.inst.free()
         except Exception as exc:  # a crashing free must not hide the run's own error
@@ -187,6 +204,8 @@ def run(scenario: Scenario, observers: Sequence = (), logging_on: bool = True) -
         result.init_time = time.perf_counter() - wall0
         observe = tuple(obs.observe for obs in observers)
         step = algorithm.step
+        for u in system.units:  # the timers cover the stepping loop only
+            u.step_ns = u.io_ns = 0
         loop0 = time.perf_counter()
         for k in range(n):
             if stop_flag:
@@ -229,6 +248,7 @@ def run(scenario: Scenario, observers: Sequence = (), logging_on: bool = True) -
                 algorithm.finish()
         if system is not None:
             result.dostep_ns = {u.name: u.step_ns for u in system.units}
+            result.io_ns = {u.name: u.io_ns for u in system.units}
             result.fmu_warnings = {u.name: u.inst.warnings for u in system.units if u.inst.warnings}
             errors = shutdown(system, terminate=result.status == "ok")
             if errors and result.status == "ok":

@@ -227,7 +227,8 @@ class Instance:
         self.warnings = 0
         self.time: Optional[float] = None   # last communication point, for error messages
         self.component = None
-        self.failed = False
+        self.failed = False   # returned Error or Fatal: no fmi2Terminate
+        self.fatal = False    # returned Fatal: no further call to any instance of this FMU
         unzip = extracted(info.path)
         try:
             self.fmu = fmi2.FMU2Slave(guid=info.md.guid, unzipDirectory=unzip,
@@ -252,6 +253,7 @@ class Instance:
             self.warnings += 1
             return
         self.failed = self.failed or status >= 3
+        self.fatal = self.fatal or status == 4
         raise FmiCallError(self.name, function, status, time if time is not None else self.time,
                            list(self.log))
 

@@ -6,7 +6,8 @@ t = t0 + k h), ``finish(result)`` always, also after an error or Ctrl-C (possibl
 ``start`` when the run failed before stepping).
 
 * :class:`CsvRecorder`: ``results.csv`` with ``time`` then one ``unit.variable`` column per
-  recorded variable (FMU units, i.e. SI), every ``interval`` steps; ``results_units.csv``
+  recorded variable (FMU units, i.e. SI), at t0, every ``interval`` steps and at the stop
+  time; ``results_units.csv``
   beside it gives column, unit, causality, description. Rows are kept in a preallocated
   block and written when the block is full or ``flush_seconds`` have passed, through a
   line-buffered file, so a crash or Ctrl-C keeps everything but the last moments.
@@ -16,14 +17,13 @@ t = t0 + k h), ``finish(result)`` always, also after an error or Ctrl-C (possibl
 from __future__ import annotations
 
 import csv
-import ctypes
 import json
 import platform
 import sys
 import time
 from datetime import datetime, timezone
 from pathlib import Path
-from typing import List, Optional
+from typing import Optional
 
 import numpy as np
 
@@ -60,6 +60,7 @@ class CsvRecorder(Observer):
     def start(self, system, scenario):
         self.folder.mkdir(parents=True, exist_ok=True)
         self.interval = scenario.recording.interval
+        self._last = scenario.n_steps
         columns = scenario.recording.variables
         self.columns = [f"{u}.{v}" for u, v in columns]
         # sources: (bank array, index) for exchanged outputs; extra per-unit fmi2Get calls otherwise
@@ -116,7 +117,7 @@ class CsvRecorder(Observer):
             self.flush()
 
     def observe(self, k, t):
-        if k % self.interval == 0:
+        if k % self.interval == 0 or k == self._last:  # the stop time is always recorded
             self._record(t)
 
     def flush(self):
@@ -163,6 +164,7 @@ class JsonReport(Observer):
     def finish(self, result):
         sc = result.scenario
         dostep = {name: ns / 1e9 for name, ns in result.dostep_ns.items()}
+        exchange = {name: ns / 1e9 for name, ns in result.io_ns.items()}
         stepping = result.stepping_time
         self.data = {
             "scenario": {"file": str(sc.source), "name": sc.name, "description": sc.description},
@@ -179,7 +181,9 @@ class JsonReport(Observer):
             "stepping_time": stepping,
             "realtime_factor": (result.time_reached - sc.start) / stepping if stepping > 0 else None,
             "dostep_time": dostep,
+            "exchange_time": exchange,
             "master_time": max(stepping - sum(dostep.values()), 0.0),
+            "master_own_time": max(stepping - sum(dostep.values()) - sum(exchange.values()), 0.0),
             "init_sweeps": result.init_sweeps,
             "fmu_warnings": result.fmu_warnings,
             "warnings": result.warnings,

@@ -354,9 +354,8 @@ class EndoAmReference:
             for i, name in enumerate(JOINTS):
                 for role in ("path", "arm"):
                     put(role, f"{name}_cmd", k, q_cmd[i])
-                    if i < N_RIGID:
-                        put(role, f"{name}_dot_cmd", k, qd_cmd[i])
-                        put(role, f"{name}_ddot_cmd", k, qdd_cmd[i])
+                    put(role, f"{name}_dot_cmd", k, qd_cmd[i])
+                    put(role, f"{name}_ddot_cmd", k, qdd_cmd[i])
             for c, v in zip("xyz", position):
                 put("path", f"{c}_des", k, v)
             for c, v in zip("xyz", normal):
@@ -464,6 +463,7 @@ def reference(sc, out: Optional[Path] = None, opts: ReferenceOptions = Reference
     folder = Path(out) if out is not None else sc.output.parent / (sc.output.name + "_reference")
     path, missing = write_results(folder, sc, times, cols, model.roles)
     info = {"scenario": str(sc.source), "results": str(path), "rtol": opts.rtol, "method": opts.method,
+            "start": sc.start, "stop": sc.stop, "grid": sc.step * sc.recording.interval * opts.every,
             "rows": len(times), "wall_time": time.perf_counter() - wall0, "roles": model.roles,
             "max_wrist_loop_gain": model.max_loop_gain, "columns_not_computed": missing,
             "parameters": {u.name: dict(u.parameters) for u in sc.units}}

@@ -12,6 +12,7 @@ Public API (stable):
   Warnings (e.g. unconnected inputs) are in ``Scenario.warnings``.
 * :func:`dependency_order(names, edges)` -> strongly connected components in topological
   order (sources first); used for initialisation and the default Gauss-Seidel order.
+* :data:`LOADERS`: other file formats by suffix (an SSP importer registers ".ssp").
 
 See docs/scenario.md for the file format.
 """
@@ -24,7 +25,7 @@ import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
-from typing import Any, Dict, Iterable, List, Mapping, Optional, Sequence, Tuple
+from typing import Any, Callable, Dict, Iterable, List, Mapping, Optional, Sequence, Tuple
 
 import yaml
 
@@ -317,6 +318,24 @@ def dependency_order(names: Sequence[str], edges: Iterable[Tuple[str, str]]) -> 
 
 
 # --------------------------------------------------------------------------- loading
+#: file suffix -> loader for other scenario formats (e.g. ".ssp", added by an extension,
+#: see master/plugins.py); called with the same arguments as :func:`load`
+LOADERS: Dict[str, Callable[..., "Scenario"]] = {}
+
+
+def _load_ssp(path, **overrides):
+    from master.ssp import load_ssp  # the SSP 1.0 importer (issue 6)
+    try:
+        return load_ssp(path, **overrides)
+    except ScenarioError:
+        raise
+    except Exception as exc:  # unreadable archive etc.: a bad scenario, exit code 2
+        raise ScenarioError([Problem(str(path), "", str(exc))]) from exc
+
+
+LOADERS[".ssp"] = _load_ssp
+
+
 def load(path, *, step: Optional[float] = None, stop: Optional[float] = None,
          start: Optional[float] = None, sets: Sequence[str] = (), output=None,
          algorithm: Optional[str] = None, algorithm_options: Optional[Mapping] = None) -> Scenario:
@@ -327,7 +346,13 @@ def load(path, *, step: Optional[float] = None, stop: Optional[float] = None,
     output is relative to the current directory; the file's own paths are relative to
     the file.
     """
+    from master.plugins import load_plugins
+    load_plugins()
     path = Path(path)
+    loader = LOADERS.get(path.suffix.lower())
+    if loader is not None:
+        return loader(path, step=step, stop=stop, start=start, sets=sets, output=output,
+                      algorithm=algorithm, algorithm_options=algorithm_options)
     source = str(path)
     try:
         text = path.read_text()
@@ -345,6 +370,8 @@ def parse(data: Any, source: Path, base_dir: Optional[Path] = None, *, step=None
           start=None, sets: Sequence[str] = (), output=None, algorithm=None,
           algorithm_options=None) -> Scenario:
     """Check a scenario mapping (as read from YAML) and build the frozen :class:`Scenario`."""
+    from master.plugins import load_plugins
+    load_plugins()
     return _Checker(data, Path(source), base_dir).run(step, stop, start, sets, output, algorithm,
                                                        algorithm_options)
 
@@ -644,22 +671,22 @@ class _Checker:
         for k, v in raw.items():
             if k not in ALGORITHM_KEYS:
                 options[k] = v
-        if options_override:
-            options.update(options_override)
+        file_cls = algorithms.REGISTRY.get(str(raw.get("name", "jacobi")))
         name = name_override or raw.get("name", "jacobi")
         cls = algorithms.REGISTRY.get(str(name))
+        if name_override and cls is not file_cls:
+            options = {}  # the file's options belong to the file's algorithm
+        if options_override:
+            options.update(options_override)
         if cls is None:
             self.error("algorithm.name", f"unknown algorithm '{name}'{_hint(str(name), algorithms.REGISTRY)} "
                                          f"(known: {', '.join(algorithms.canonical_names())})")
             return AlgorithmSpec(str(name), MappingProxyType(options))
-        if self.problems and any(p.key.startswith(("units", "connections")) for p in self.problems):
-            context_ok = False  # option checks against units would only repeat those errors
-        else:
-            context_ok = True
         normalized, problems = cls.check_options(options, context)
-        if context_ok:
-            for k, msg in problems:
-                self.error(f"algorithm.{k}", msg)
+        for k, msg in problems:
+            if self.failed_units and any(f"'{u}'" in msg for u in self.failed_units):
+                continue  # a unit whose FMU could not be read is reported already
+            self.error(f"algorithm.{k}", msg)
         return AlgorithmSpec(cls.NAME, MappingProxyType(normalized))
 
     # ---------------------------------------------------------------- recording, output, plots

@@ -307,3 +307,24 @@ def _check_transformations(system: ET.Element, sc: scenario_mod.Scenario, path: 
             raise SspError(f"{path}: connection {c}: LinearTransformation factor={factor} offset={offset} "
                            f"differs from the unit conversion scale={c.scale} offset={c.offset}; "
                            "declare the units in the FMUs instead")
+
+
+# --------------------------------------------------------------------------- command line
+def add_export_arguments(parser) -> None:
+    """Arguments of ``master export-ssp SCENARIO -o system.ssp`` (the run overrides too)."""
+    from master.cli import add_run_arguments
+    add_run_arguments(parser)
+    parser.add_argument("-o", "--output", type=Path, required=True, help="SSP archive to write (.ssp)")
+
+
+def cmd_export_ssp(args) -> int:
+    """Handler of ``master export-ssp``: 0 on success, 2 for a bad scenario or archive."""
+    from master.cli import _err, load_scenario
+    try:
+        sc = load_scenario(args)
+        path = export_ssp(sc, args.output)
+    except (scenario_mod.ScenarioError, SspError, OSError) as exc:
+        _err(str(exc))
+        return 2
+    print(f"wrote {path} ({len(sc.units)} units, {len(sc.connections)} connections)")
+    return 0

@@ -42,7 +42,6 @@ import multiprocessing
 import os
 import sys
 import time
-import traceback
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Dict, List, Optional, Sequence, Tuple
@@ -151,7 +150,8 @@ def run_one(job: dict) -> dict:
         sc = load_variant(Path(job["scenario"]), variant, step, job["stop"], job["sets"], Path(job["output"]),
                           job["compare_interval"])
         recorder = observers.CsvRecorder(sc.output)
-        report = observers.JsonReport(sc.output, recorder, extra={"sweep": {"algorithm": variant.label}})
+        report = observers.JsonReport(sc.output, recorder, extra={"sweep": {"algorithm": variant.label,
+                                                                              "options": variant.options}})
         result = execution.run(sc, [recorder, report])
         row["wall_time"] = result.wall_time
         stepping = result.stepping_time or result.wall_time
@@ -169,6 +169,30 @@ def run_one(job: dict) -> dict:
     return row
 
 
+def previous_row(job: dict) -> Optional[dict]:
+    """The row of a finished run in job['output'] (same algorithm, options, step, stop), or None."""
+    try:
+        rep = json.loads(Path(job["output"], "report.json").read_text())
+    except (OSError, ValueError):
+        return None
+    variant = job["variant"]
+    same = (rep.get("status") in ("ok", "error") and rep.get("algorithm", {}).get("name") == variant["name"]
+            and abs(rep.get("step", -1) - job["step"]) <= STEP_RTOL * job["step"]
+            and (job["stop"] is None or abs(rep.get("stop", -1) - job["stop"]) < 1e-9)
+            and rep.get("sweep", {}).get("options", variant["options"]) == variant["options"])
+    if not same or rep.get("status") != "ok":
+        return None
+    stats = rep["algorithm"].get("stats") or {}
+    return {"algorithm": variant["label"], "step": job["step"], "folder": job["output"], "status": "ok",
+            "reason": "", "wall_time": rep.get("wall_time", math.nan), "rtf": rep.get("realtime_factor", math.nan),
+            "iterations": stats.get("iterations_per_step_mean", math.nan)}
+
+
+def _same_sets(ref_info: dict, base) -> bool:
+    return ref_info.get("parameters") == json.loads(json.dumps(
+        {u.name: dict(u.parameters) for u in base.units}, default=str))
+
+
 def run_reference_job(job: dict) -> dict:
     """Worker: the monolithic reference on the comparison grid."""
     from master import reference, scenario
@@ -182,6 +206,61 @@ def run_reference_job(job: dict) -> dict:
         return {"ok": True, **info}
     except Exception as exc:
         return {"ok": False, "reason": f"{type(exc).__name__}: {exc}".splitlines()[0][:300]}
+
+
+def _child(fn, job, conn):
+    try:
+        conn.send(fn(job))
+    except BaseException as exc:  # noqa: BLE001 - reported to the parent, never lost
+        conn.send({"reason": f"{type(exc).__name__}: {exc}"})
+    finally:
+        conn.close()
+
+
+def run_parallel(tasks, jobs: int, timeout: Optional[float] = None):
+    """Run (kind, fn, job) tasks, each in its own process, at most ``jobs`` at a time;
+    yields (kind, job, result) as they finish. A worker that crashes (no result) or
+    exceeds ``timeout`` [s] yields {'reason': ...} instead, and the others go on.
+    Processes are forked where possible (the parent has read model descriptions only,
+    no FMU is loaded), else spawned."""
+    methods = multiprocessing.get_all_start_methods()
+    ctx = multiprocessing.get_context("fork" if "fork" in methods else "spawn")
+    queue = list(tasks)
+    running = []  # (process, conn, kind, job, started)
+    while queue or running:
+        while queue and len(running) < jobs:
+            kind, fn, job = queue.pop(0)
+            parent, child = ctx.Pipe(duplex=False)
+            proc = ctx.Process(target=_child, args=(fn, job, child), daemon=True)
+            proc.start()
+            child.close()
+            running.append((proc, parent, kind, job, time.monotonic()))
+        from multiprocessing.connection import wait
+        ready = wait([r[1] for r in running] + [r[0].sentinel for r in running], timeout=1.0)
+        still = []
+        for proc, conn, kind, job, started in running:
+            result = None
+            if conn in ready or proc.sentinel in ready:
+                try:
+                    result = conn.recv() if conn.poll() else None
+                except (EOFError, OSError):
+                    result = None
+                if result is None and proc.is_alive():
+                    still.append((proc, conn, kind, job, started))
+                    continue
+                proc.join(5)
+                if result is None:
+                    result = {"reason": f"worker died (exit code {proc.exitcode})"}
+            elif timeout is not None and time.monotonic() - started > timeout:
+                proc.kill()
+                proc.join(5)
+                result = {"reason": f"timed out after {timeout:g} s"}
+            else:
+                still.append((proc, conn, kind, job, started))
+                continue
+            conn.close()
+            yield kind, job, result
+        running = still
 
 
 # ----------------------------------------------------------------------------- comparison
@@ -229,19 +308,26 @@ def observed_orders(rows: List[dict], names) -> None:
                 cur[f"order_{name}"] = math.log(e1 / e0) / math.log(cur["step"] / prev["step"]) if ok else math.nan
 
 
+#: error beyond which a run counts as unstable (diverged), per compared output, SI: the
+#: stand-off height itself (0.4 mm: the nozzle would be in the surface), 0.1 rad of wrist
+#: angle; other outputs: the reference signal's own magnitude
+UNSTABLE_FLOOR = {"standoff": 0.4e-3, "arm.theta8": 0.1}
+
+
 def classify(row: dict, ref: Dict[str, np.ndarray], names) -> None:
-    """ok -> unstable when an output is non-finite or its error exceeds its own range."""
+    """ok -> unstable when an output is non-finite or its error exceeds
+    max(UNSTABLE_FLOOR, max |reference|): the coupling error is as large as the signal."""
     if row["status"] != "ok":
         return
     for name in names:
         e = row.get(f"max_{name}", math.nan)
         series = compared_series(ref, name)
-        if series is None:
+        if series is None or (isinstance(e, float) and math.isnan(e)):
             continue
-        scale = float(np.ptp(series)) or float(np.max(np.abs(series))) or 1.0
+        scale = max(UNSTABLE_FLOOR.get(name, 0.0), float(np.max(np.abs(series))))
         if not np.isfinite(e) or e > scale:
             row["status"] = "unstable"
-            row["reason"] = f"{name}: error {e:.3g} exceeds the signal's range {scale:.3g}"
+            row["reason"] = f"{name}: error {e:.3g} exceeds {scale:.3g}"
             return
 
 
@@ -338,7 +424,8 @@ def write_plots(out: Path, rows: List[dict], names, prefix: str = "study") -> Li
 def sweep(scenario_path: Path, steps: Sequence[float], algorithms: Sequence[str] = ("jacobi", "gauss-seidel"),
           jobs: Optional[int] = None, stop: Optional[float] = None, sets: Sequence[str] = (),
           out: Optional[Path] = None, compare_interval: Optional[float] = None,
-          names: Sequence[str] = DEFAULT_COMPARE, use_reference: bool = True, log=print) -> dict:
+          names: Sequence[str] = DEFAULT_COMPARE, use_reference: bool = True, timeout: Optional[float] = None,
+          min_step: Optional[Dict[str, float]] = None, resume: bool = False, log=print) -> dict:
     """Run the study; returns {'rows', 'csv', 'markdown', 'plots', 'reference'}."""
     from master import scenario
     if not steps:
@@ -361,24 +448,47 @@ def sweep(scenario_path: Path, steps: Sequence[float], algorithms: Sequence[str]
     out.mkdir(parents=True, exist_ok=True)
     common = {"scenario": str(Path(scenario_path).resolve()), "stop": stop, "sets": list(sets),
               "compare_interval": interval}
+    min_step = dict(min_step or {})
+    unknown = sorted(set(min_step) - set(labels))
+    if unknown:
+        raise ValueError(f"--min-step names algorithms not in the sweep: {unknown}")
     job_list = [{**common, "variant": vars(v), "step": h,
-                 "output": str(out / f"{v.label}_h{h * 1e3:g}ms")} for v in variants for h in steps]
+                 "output": str(out / f"{v.label}_h{h * 1e3:g}ms")} for v in variants for h in steps
+                if h >= min_step.get(v.label, 0.0) * (1 - STEP_RTOL)]
     jobs = jobs or os.cpu_count() or 1
-    ctx = multiprocessing.get_context("spawn")  # fresh interpreters: FMUs are never forked
     t0 = time.perf_counter()
     log(f"sweep {base.name}: {len(steps)} steps x {len(variants)} algorithms, {jobs} workers -> {out}")
-    with ctx.Pool(jobs, maxtasksperchild=1) as pool:
-        ref_async = pool.apply_async(run_reference_job, ({**common, "output": str(out / "reference")},)) \
-            if use_reference else None
-        # slowest first (smallest steps), so the pool ends evenly
-        pending = [pool.apply_async(run_one, (j,)) for j in sorted(job_list, key=lambda j: j["step"])]
-        rows = []
-        for p in pending:
-            row = p.get()
-            rows.append(row)
-            log(f"  {row['algorithm']:<14} h = {row['step'] * 1e3:g} ms: {row['status']}"
-                f" ({row['wall_time']:.1f} s){' ' + row['reason'][:100] if row['reason'] else ''}")
-        ref_info = ref_async.get() if ref_async is not None else {"ok": False, "reason": "--no-reference"}
+    tasks = []
+    rows, ref_info = [], {"ok": False, "reason": "--no-reference"}
+    if resume:  # keep finished runs of an earlier sweep into the same folder
+        kept = [(j, previous_row(j)) for j in job_list]
+        rows += [row for _, row in kept if row is not None]
+        job_list = [j for j, row in kept if row is None]
+        if rows:
+            log(f"  resuming: {len(rows)} finished run(s) kept")
+        ref_json = out / "reference" / "reference.json"
+        if use_reference and ref_json.exists():
+            ref_info = {"ok": True, **json.loads(ref_json.read_text())}
+            reusable = (_same_sets(ref_info, base) and abs(ref_info.get("stop", -1) - base.stop) < 1e-9
+                        and abs(ref_info.get("grid", -1) - interval) < 1e-12)
+            use_reference = not reusable
+            if not reusable:
+                ref_info = {"ok": False, "reason": "--no-reference"}
+    if use_reference:
+        tasks.append(("reference", run_reference_job, {**common, "output": str(out / "reference")}))
+    # slowest first (smallest steps), so the workers end evenly
+    tasks += [("run", run_one, j) for j in sorted(job_list, key=lambda j: j["step"])]
+    for kind, job, result in run_parallel(tasks, jobs, timeout):
+        if kind == "reference":
+            ref_info = result if "ok" in result else {"ok": False, "reason": result.get("reason")}
+            continue
+        if "algorithm" not in result:  # the worker died or timed out
+            result = {"algorithm": job["variant"]["label"], "step": job["step"], "folder": job["output"],
+                      "status": "failed", "reason": result.get("reason", "worker failed"),
+                      "wall_time": math.nan, "rtf": math.nan, "iterations": math.nan}
+        rows.append(result)
+        log(f"  {result['algorithm']:<14} h = {result['step'] * 1e3:g} ms: {result['status']}"
+            f" ({result['wall_time']:.1f} s){' ' + result['reason'][:100] if result['reason'] else ''}")
     from master.plots import read_results
     if ref_info.get("ok"):
         ref_table = read_results(Path(ref_info["results"]))
@@ -466,6 +576,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--compare-interval", type=float, help="comparison grid [s] (default: the largest step)")
     p.add_argument("--compare", nargs="+", default=list(DEFAULT_COMPARE),
                    help="compared outputs: 'standoff' or unit.variable columns")
+    p.add_argument("--timeout", type=float, help="wall-time limit per run [s] (the row reports it)")
+    p.add_argument("--min-step", action="append", metavar="ALGORITHM=H", default=[],
+                   help="skip steps below H [s] for that algorithm (repeatable), e.g. strong=0.0005")
+    p.add_argument("--resume", action="store_true",
+                   help="keep finished runs (and the reference) already in the output folder")
     p.add_argument("--no-reference", action="store_true",
                    help="compare with the finest step (Richardson) instead of the monolithic reference")
 
@@ -474,8 +589,15 @@ def cmd_sweep(args) -> int:
     from master.cli import EXIT_OK, EXIT_USAGE
     from master.scenario import ScenarioError
     try:
+        min_step = {}
+        for item in args.min_step:
+            label, eq, value = item.partition("=")
+            if not eq:
+                raise ValueError(f"--min-step expects ALGORITHM=H, got {item!r}")
+            min_step[label] = float(value)
         summary = sweep(args.scenario, args.steps, args.algorithms, args.jobs, args.stop, args.set or (),
-                        args.out, args.compare_interval, args.compare, not args.no_reference)
+                        args.out, args.compare_interval, args.compare, not args.no_reference,
+                        args.timeout, min_step, args.resume)
     except (ScenarioError, ValueError) as exc:
         print(str(exc), file=sys.stderr)
         return EXIT_USAGE

@@ -13,7 +13,9 @@ Layout (built once, before the run; nothing here allocates during stepping):
   :meth:`System.gather_unit` does one unit's inputs (Gauss-Seidel).
 * ``UnitRuntime.set_calls`` / ``get_calls``: tuples ``(cfunc, component, vr_array, n,
   buffer, fmi_name)`` ready to be called as ``cfunc(component, vr_array, n, buffer)``.
-* ``UnitRuntime.step_ns`` accumulates nanoseconds spent inside fmi2DoStep.
+* ``UnitRuntime.step_ns`` accumulates nanoseconds spent inside fmi2DoStep, ``io_ns``
+  inside the exchange's fmi2Get*/fmi2Set* calls (for pythonfmu units that is Python code
+  of the FMU, not of the master).
 
 For algorithms that need more (extrapolation, rollback), :attr:`System.connections`
 lists :class:`ConnectionSlot` (kind, src index, dst index, scale, offset) and each unit
@@ -21,7 +23,6 @@ exposes its :class:`master.fmi.Instance` as ``unit.inst`` (get_state/set_state/.
 """
 from __future__ import annotations
 
-import ctypes
 import time
 from dataclasses import dataclass
 from typing import Dict, List, Tuple
@@ -56,8 +57,8 @@ class UnitRuntime:
         self.inst = inst
         self.info: FmuInfo = inst.info
         self.do_step_c = inst.do_step_c
-        self.step_ns = 0
-        self.steps = 0
+        self.step_ns = 0      # time inside fmi2DoStep [ns]
+        self.io_ns = 0        # time inside the exchange's fmi2Get*/fmi2Set* calls [ns]
         self.outputs: Dict[str, Tuple[str, int]] = {}   # variable -> (kind, bank index)
         self.inputs: Dict[str, Tuple[str, int]] = {}
         self.out_range: Dict[str, Tuple[int, int]] = {}  # kind -> [a, b) in the output bank
@@ -139,7 +140,7 @@ class System:
             src_idx = np.array([s.src for s in ks], dtype=np.intp)
             dst = self.in_bank[kind][:len(ks)]
             conv = [(s.dst, s.scale, s.offset) for s in ks if s.scale != 1.0 or s.offset != 0.0]
-            self._gather.append((self.out_bank[kind], src_idx, dst, self._conversion(conv)))
+            self._gather.append((self.out_bank[kind].take, src_idx, dst, self._conversion(conv)))
         self._gather = tuple(self._gather)
 
         for u in self.units:
@@ -163,7 +164,7 @@ class System:
                                       _view(self.in_bank[kind], a, b, kind), setter))
                     mine = sorted((s for s in slots if s.kind == kind and a <= s.dst < b), key=lambda s: s.dst)
                     conv = [(s.dst - a, s.scale, s.offset) for s in mine if s.scale != 1.0 or s.offset != 0.0]
-                    plan.append((self.out_bank[kind], np.array([s.src for s in mine], dtype=np.intp),
+                    plan.append((self.out_bank[kind].take, np.array([s.src for s in mine], dtype=np.intp),
                                  self.in_bank[kind][a:b], self._conversion(conv)))
             u._get_proto, u._set_proto = get_calls, set_calls
             u.gather_plan = tuple(plan)
@@ -185,31 +186,37 @@ class System:
     # ---------------------------------------------------------------- exchange
     def gather(self) -> None:
         """Every connected input from the current outputs (all units)."""
-        for out, idx, dst, conv in self._gather:
-            np.take(out, idx, out=dst, mode="clip")
+        for take, idx, dst, conv in self._gather:
+            take(idx, None, dst, "clip")  # out_bank.take(idx, axis=None, out=dst, mode="clip")
             if conv is not None:
                 at, scale, offset = conv
                 dst[at] = dst[at] * scale + offset
 
     def gather_unit(self, u: UnitRuntime) -> None:
         """The connected inputs of one unit from the current outputs."""
-        for out, idx, dst, conv in u.gather_plan:
-            np.take(out, idx, out=dst, mode="clip")
+        for take, idx, dst, conv in u.gather_plan:
+            take(idx, None, dst, "clip")
             if conv is not None:
                 at, scale, offset = conv
                 dst[at] = dst[at] * scale + offset
 
     def set_inputs(self, u: UnitRuntime, t=None) -> None:
+        """fmi2Set* of the unit's connected inputs from the input bank (timed: io_ns)."""
+        t_ns = time.perf_counter_ns()
         for fn, c, vr, n, buf, fname in u.set_calls:
             st = fn(c, vr, n, buf)
             if st:
                 u.inst.check(fname, st, t)
+        u.io_ns += time.perf_counter_ns() - t_ns
 
     def get_outputs(self, u: UnitRuntime, t=None) -> None:
+        """fmi2Get* of the unit's connected outputs into the output bank (timed: io_ns)."""
+        t_ns = time.perf_counter_ns()
         for fn, c, vr, n, buf, fname in u.get_calls:
             st = fn(c, vr, n, buf)
             if st:
                 u.inst.check(fname, st, t)
+        u.io_ns += time.perf_counter_ns() - t_ns
 
     def step_unit(self, u: UnitRuntime, t: float, h: float, no_prior_state: bool = True) -> None:
         """Timed fmi2DoStep of one unit (no input/output exchange)."""

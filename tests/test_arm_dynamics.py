@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import pickle
 
 import numpy as np
 import pytest
@@ -29,6 +28,7 @@ GRAVITY = np.asarray(ARM_GEOMETRY.gravity)
 ROWS = dh_table(ARM_GEOMETRY)
 INERTIALS = dyn.link_inertials(ROWS, ARM_DYNAMICS)
 ROTOR = np.asarray(ARM_DYNAMICS.gear_ratio) ** 2 * np.asarray(ARM_DYNAMICS.rotor_inertia)
+RK4 = dyn.rk4_step  # unpatched, for the tests that count fallbacks
 
 
 @pytest.fixture(scope="module")
@@ -393,7 +393,7 @@ def test_adapter_tracks_the_raster_path_without_saturating(monkeypatch):
 
     path, traj = planned_path()
     fallbacks = []
-    monkeypatch.setattr(dyn, "rk4_step", lambda *a, **k: fallbacks.append(1) or dyn_rk4(*a, **k))
+    monkeypatch.setattr(dyn, "rk4_step", lambda *a, **k: fallbacks.append(1) or RK4(*a, **k))
     h, t0 = 1e-3, path.params.dwell + 4.0
     q, qd, qdd = traj(t0)
     arm = _arm(**{f"{n}_cmd": float(v) for n, v in zip(JOINT_NAMES, q)})
@@ -411,11 +411,7 @@ def test_adapter_tracks_the_raster_path_without_saturating(monkeypatch):
         p_des, _ = forward_kinematics(traj(t0 + (k + 1) * h)[0], ARM_GEOMETRY)
         worst = max(worst, float(np.linalg.norm([arm.x_tip - p_des[0], arm.y_tip - p_des[1], arm.z_tip - p_des[2]])))
     assert not fallbacks
-    print("worst", worst)
     assert worst < 0.01 * 0.4e-3
-
-
-dyn_rk4 = dyn.rk4_step
 
 
 def test_adapter_state_survives_pickle():
@@ -435,9 +431,25 @@ def test_adapter_state_survives_pickle():
 
 
 def test_adapter_rejects_bad_parameters():
-    arm = _arm(K=0.0)
-    with pytest.raises(ValueError, match="K"):
+    for bad, name in (({"K": 0.0}, "K"), ({"integrator": "euler"}, "integrator"), ({"K8": -1.0}, "K8")):
+        with pytest.raises(ValueError, match=name):
+            _arm(**bad).exit_initialization_mode()
+
+
+def test_adapter_integrators_agree_on_a_moving_command():
+    """integrator='rk4' (full dynamics every step) against the default exact stepping."""
+    arms = [_arm(**Q_CMD, integrator=i, substeps=4) for i in ("exact", "rk4")]
+    for arm in arms:
         arm.exit_initialization_mode()
+    for k in range(300):
+        t = k * 1e-3
+        for arm in arms:
+            arm.theta2_cmd, arm.theta2_dot_cmd, arm.theta2_ddot_cmd = -2.4 + 0.1 * math.sin(t), 0.1 * math.cos(t), \
+                -0.1 * math.sin(t)
+            arm.d6_cmd, arm.d6_dot_cmd = 0.15 + 0.01 * t, 0.01
+            arm.do_step(t, 1e-3)
+    a, b = ([getattr(arm, n) for n in JOINT_NAMES + ("x_tip", "y_tip", "z_tip")] for arm in arms)
+    np.testing.assert_allclose(a, b, atol=1e-12)
 
 
 def test_built_fmu_through_fmpy(fmu_dir):
@@ -464,5 +476,17 @@ def test_built_fmu_through_fmpy(fmu_dir):
     slave.setReal([vr["tau_dis8"]], [-1e-3])
     slave.doStep(0.0, 1e-3)
     assert slave.getReal([vr["theta8"]])[0] == pytest.approx(1.3 - 1e-3 / 0.249, abs=1e-15)
+    # rollback as the strong-coupling master does it: state saved, steps, state restored
+    slave.setReal([vr["theta2_cmd"], vr["theta2_dot_cmd"]], [-2.39, 0.2])
+    state = slave.getFMUstate()
+    watch = [vr[n] for n in ("theta2", "d6", "theta8", "x_tip", "R23")]
+    runs = []
+    for _ in range(2):
+        slave.setFMUstate(state)
+        for k in range(10):
+            slave.doStep((k + 1) * 1e-3, 1e-3)
+        runs.append(slave.getReal(watch))
+    assert runs[0] == runs[1] and runs[0][0] != Q_CMD["theta2_cmd"]
+    slave.freeFMUstate(state)
     slave.terminate()
     slave.freeInstance()

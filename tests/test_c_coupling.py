@@ -194,3 +194,49 @@ def test_c_coupling_swapped_in_gives_the_same_trajectories(tmp_path, fmu_dir):
     for name in RECORDED:
         for a, b in zip(py[name], c[name]):
             assert b == pytest.approx(a, rel=1e-12, abs=1e-300), name
+
+
+# -- a paper case with the C coupling swapped in ------------------------------------------------
+PAPER_CASE = build.PROJECT_DIR / "scenarios" / "case4.yaml"  # pulsed, compliant: most sensitive
+
+
+def paper_case(tmp_path, fmu_dir, coupling_fmu: str, stop):
+    """scenarios/case4.yaml with the given coupling FMU, run to stop [s] (None: whole case)."""
+    data = yaml.safe_load(PAPER_CASE.read_text())
+    for name, unit in data["units"].items():
+        unit["fmu"] = str(fmu_dir / (coupling_fmu if name == "coupling" else f"{name}.fmu"))
+    data.pop("plots", None)
+    path = tmp_path / f"case4_{coupling_fmu}.yaml"
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    sc = load(path, stop=stop, output=str(tmp_path / coupling_fmu))
+    out = tmp_path / f"out_{coupling_fmu}"
+    result = execution.run(sc, observers=[CsvRecorder(out)], logging_on=False)
+    assert result.status == "ok", result.error
+    with open(out / "results.csv") as f:
+        rows = list(csv.DictReader(f))
+    return sc, {k: [float(r[k]) for r in rows] for k in rows[0]}
+
+
+def assert_same_trajectories(py, c):
+    assert py.keys() == c.keys()
+    for name in py:
+        assert len(py[name]) == len(c[name])
+        for k, (a, b) in enumerate(zip(py[name], c[name])):
+            assert b == pytest.approx(a, rel=1e-12, abs=1e-300), f"{name} at row {k}"
+
+
+def test_paper_case_start_with_c_coupling(tmp_path, fmu_dir):
+    """Case IV through the dwell (flow rising) and the first 2 s of the raster."""
+    sc, py = paper_case(tmp_path, fmu_dir, "coupling.fmu", stop=5.0)
+    _, c = paper_case(tmp_path, fmu_dir, "coupling_c.fmu", stop=5.0)
+    assert len(py["time"]) == sc.n_steps // sc.recording.interval + 1
+    assert min(py["coupling.tau_dis8"]) < 0 < max(py["extruder.P_2"])  # the coupling acts
+    assert_same_trajectories(py, c)
+
+
+@pytest.mark.slow
+def test_whole_paper_case_with_c_coupling(tmp_path, fmu_dir):
+    """The whole of case IV (112 s at a 1 ms step: minutes): equal to 1e-12 relative."""
+    _, py = paper_case(tmp_path, fmu_dir, "coupling.fmu", stop=None)
+    _, c = paper_case(tmp_path, fmu_dir, "coupling_c.fmu", stop=None)
+    assert_same_trajectories(py, c)

@@ -10,7 +10,7 @@ from scipy.integrate import quad
 from scipy.optimize import brentq
 
 from units import extruder as ex
-from units.extruder import EXTRUDER, Extruder, ExtruderParameters, ReservoirEmptyError
+from units.extruder import EXTRUDER, Extruder, ReservoirEmptyError
 
 TAU0, M, N = EXTRUDER.tau0, EXTRUDER.m, EXTRUDER.n
 NOZZLE1 = (EXTRUDER.radius1, EXTRUDER.length1)          # whole nozzle 1
@@ -234,11 +234,15 @@ def test_reservoir_empty_is_a_clear_error():
     ext = Extruder(params)
     run(ext, 1e-9, 9.0, 1.0)
     state = (ext.P_r, ext.P_1, ext.V_in)
-    with pytest.raises(ReservoirEmptyError, match=r"reservoir empty.*V_0r = 1e-08 m3"):
+    with pytest.raises(ReservoirEmptyError, match=r"reservoir empty.*V0r = 1e-08 m3"):
         ext.step(1e-9, 1.0)  # V_in would reach V_0r at the end of this step
     assert (ext.P_r, ext.P_1, ext.V_in) == state
     with pytest.raises(ReservoirEmptyError):
         Extruder(params, V_in=1e-8)
+    # a step ending a hair before empty completes (bounded substeps), with finite pressures
+    ext.step(1e-9 * (1 - 1e-12), 1.0)
+    assert 0 < params.V0r - ext.V_in < 1e-19
+    assert math.isfinite(ext.P_r) and ext.P_r > 0
 
 
 @pytest.mark.parametrize("field,value,text", [
@@ -267,7 +271,69 @@ def test_fmu_reservoir_empty_reports_error(fmu_dir):
     from fmpy.fmi1 import FMICallException
     messages = []
     with pytest.raises(FMICallException):
-        fmpy.simulate_fmu(str(fmu_dir / "extruder.fmu"), stop_time=1.0, step_size=0.1,
-                          start_values={"V_0r": 1e-10}, debug_logging=True,
+        fmpy.simulate_fmu(str(fmu_dir / "extruder.fmu"), stop_time=1.0, output_interval=0.01,
+                          start_values={"V0r": 1e-10}, debug_logging=True,
                           logger=lambda *args: messages.append(args[-1]))
     assert any(b"reservoir empty" in m for m in messages if isinstance(m, bytes))
+
+
+def test_nonlinear_equals_linear_for_newtonian_fluid():
+    """tau0 = 0, n = 1: Eq. (1) is linear, so both models (and integrators) must agree."""
+    newtonian = replace(EXTRUDER, tau0=0.0, n=1.0, m=76.17)
+    lin = Extruder(newtonian, P_r=2e5, P_1=1e5)
+    non = Extruder(replace(newtonian, resistance_model="nonlinear"), P_r=2e5, P_1=1e5)
+    R2 = 8 * 76.17 * EXTRUDER.length2 / (math.pi * EXTRUDER.radius2 ** 4)  # Hagen-Poiseuille
+    assert lin.R_2 == pytest.approx(R2, rel=1e-9)
+    for q_in in (3e-9, 0.0, 1e-9):
+        run(lin, q_in, 2.0, 0.02)
+        run(non, q_in, 2.0, 0.02)
+        for name in ("P_r", "P_1", "P_2", "Q_out"):
+            assert getattr(non, name) == pytest.approx(getattr(lin, name), rel=1e-5), name
+
+
+def test_fmu_nonlinear_steady_start(fmu_dir):
+    import fmpy
+    res = fmpy.simulate_fmu(str(fmu_dir / "extruder.fmu"), stop_time=0.2, output_interval=0.1,
+                            start_values={"resistance_model": "nonlinear", "start_steady": True})
+    d11, d2 = drop_for(Q_NOM, *HALF1), drop_for(Q_NOM, *NOZZLE2)
+    for row in res:
+        assert row["P_2"] == pytest.approx(d2, rel=1e-6)
+        assert row["P_r"] == pytest.approx(2 * d11 + d2, rel=1e-6)
+        assert row["Q_out"] == pytest.approx(Q_NOM, rel=1e-6)
+
+
+@pytest.mark.parametrize("model", ["linear", "nonlinear"])
+def test_fmu_state_rollback_repeats_the_step(fmu_dir, tmp_path, model):
+    """fmi2Get/SetFMUstate (and its serialisation) restore the physics state exactly."""
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+    path = str(fmu_dir / "extruder.fmu")
+    md = read_model_description(path)
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(path, str(tmp_path)),
+                    modelIdentifier=md.coSimulation.modelIdentifier, instanceName="ext")
+    fmu.instantiate()
+    try:
+        fmu.setupExperiment(startTime=0.0)
+        fmu.enterInitializationMode()
+        fmu.setString([vr["resistance_model"]], [model])
+        fmu.exitInitializationMode()
+        outs = [vr[n] for n in ("P_r", "P_1", "P_2", "Q_out", "V_in")]
+        t = 0.0
+        for _ in range(20):
+            fmu.doStep(t, 0.05)
+            t += 0.05
+        state = fmu.getFMUstate()
+        blob = fmu.serializeFMUstate(state)
+        fmu.setReal([vr["Q_in"]], [5e-9])
+        fmu.doStep(t, 0.05)
+        first = fmu.getReal(outs)
+        fmu.setFMUstate(fmu.deSerializeFMUstate(blob))
+        assert fmu.getReal([vr["Q_in"]]) == [2e-9]  # the FMU state includes the inputs
+        fmu.setReal([vr["Q_in"]], [5e-9])
+        fmu.doStep(t, 0.05)
+        assert fmu.getReal(outs) == first
+        fmu.freeFMUstate(state)
+        fmu.terminate()
+    finally:
+        fmu.freeInstance()

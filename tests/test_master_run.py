@@ -43,6 +43,7 @@ def test_fmus(tmp_path_factory):
     build_integrator(d)
     build_c_fmu("integrator_mm", [TESTS / "c_fmus" / "integrator.c"], FMUS_SRC / "integrator_mm.xml",
                 d / "integrator_mm.fmu")
+    build_c_fmu("counter", [FMUS_SRC / "counter.c"], FMUS_SRC / "counter.xml", d / "counter.fmu")
     return d
 
 
@@ -178,6 +179,12 @@ def test_cli_exit_codes_overrides_and_info(tmp_path, test_fmus, capsys):
     # GS default order is the dependency order (ramp before integ): no delay, k = 2
     t, h = data[:, 0], 0.05
     assert np.allclose(data[:, header.index("integ.x")], X0 + 2 * (C * t + S * t * (t + h) / 2), rtol=1e-12)
+    # interval 3 does not divide 10 steps: rows at 0, 3, 6, 9 steps and the stop
+    data3 = {"recording": {"variables": ["integ.x"], "interval": 3}}
+    p3 = make_scenario(tmp_path, test_fmus, name="r3.yaml", stop=0.1, **data3)
+    assert main(["run", str(p3), "--quiet", "--out", str(tmp_path / "r3")]) == 0
+    _, d3 = read_csv(tmp_path / "r3" / "results.csv")
+    assert np.allclose(d3[:, 0], [0.0, 0.03, 0.06, 0.09, 0.1])
     assert main(["run", str(path), "--quiet", "--set", "integ.kk=1"]) == 2
     assert "did you mean 'k'" in capsys.readouterr().err
     assert main(["run", str(tmp_path / "missing.yaml")]) == 2
@@ -237,10 +244,14 @@ def test_initialisation_hands_exit_computed_outputs_downstream(tmp_path, test_fm
 
 
 def test_failures_of_several_units_reported_together(tmp_path, test_fmus):
-    ramp = str(test_fmus / "ramp.fmu")
-    data = {"units": {"a": {"fmu": ramp, "parameters": {"fail_init": True}},
-                      "b": {"fmu": ramp},
-                      "c": {"fmu": ramp, "parameters": {"fail_init": True}}},
+    # a and c are separate FMU files: after fmi2Fatal no instance of the same FMU may be
+    # called again (FMI 2.0 sec. 2.1.3), so a second instance of a's FMU would be skipped
+    import shutil
+    copy = tmp_path / "ramp_copy.fmu"
+    shutil.copy(test_fmus / "ramp.fmu", copy)
+    data = {"units": {"a": {"fmu": str(test_fmus / "ramp.fmu"), "parameters": {"fail_init": True}},
+                      "b": {"fmu": str(test_fmus / "integrator.fmu")},
+                      "c": {"fmu": str(copy), "parameters": {"fail_init": True}}},
             "stop": 0.1, "step": 0.01, "output": "o"}
     path = tmp_path / "two.yaml"
     path.write_text(yaml.safe_dump(data))
@@ -253,3 +264,62 @@ def test_failures_of_several_units_reported_together(tmp_path, test_fmus):
     assert all(e["function"] == "fmi2ExitInitializationMode" for e in err["errors"])
     assert any("a: deliberate failure in initialisation" in m for m in err["errors"][0]["log_messages"])
     assert "unit 'a'" in err["message"] and "unit 'c'" in err["message"]
+
+
+def test_registered_algorithm_through_the_public_system_api(tmp_path, test_fmus):
+    """The contract in master/algorithms.py: a class registered by name, stepping with the
+    System helpers. Reverse dependency order (integ before ramp) = one step of delay."""
+    from master.algorithms import REGISTRY, Algorithm, Option, register
+
+    if "test-reverse" not in REGISTRY:
+        @register
+        class Reverse(Algorithm):
+            NAME = "test-reverse"
+            OPTIONS = {"note": Option("", "unused")}
+
+            def initialize(self, t0, h):
+                self.calls = 0
+
+            def step(self, k, t, h):
+                s = self.system
+                for u in reversed([s.unit(n) for n in ("ramp", "integ")]):
+                    s.gather_unit(u)
+                    s.set_inputs(u, t)
+                    s.step_unit(u, t, h)
+                    s.get_outputs(u, t + h)
+                self.calls += 1
+
+            def stats(self):
+                return {"calls": self.calls}
+
+    sc, result, report, col = run_api(make_scenario(tmp_path, test_fmus, {"name": "test-reverse"}))
+    assert result.status == "ok"
+    assert np.allclose(col["integ.x"], jacobi_x(col["time"]), rtol=1e-12)
+    assert report["algorithm"]["stats"] == {"calls": 100}
+    with pytest.raises(scenario.ScenarioError) as info:
+        scenario.load(make_scenario(tmp_path, test_fmus, {"name": "test-reverse", "nte": 1}))
+    assert "algorithm.nte: unknown option 'nte' of algorithm 'test-reverse'; did you mean 'note'?" in str(info.value)
+
+
+def test_build_command_rejects_unknown_units(capsys):
+    assert main(["build", "no_such_unit"]) == 2
+    assert "no_such_unit" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("algorithm, delay", [("jacobi", 1), ({"name": "gauss-seidel", "order": ["a", "b"]}, 0)])
+def test_integer_and_boolean_connections(tmp_path, test_fmus, algorithm, delay):
+    """a.count (Integer) -> b.ni, a.odd (Boolean) -> b.bi; b.echo = ni + 0.5 bi after each
+    step: at t_n it is m + 0.5 (m mod 2) with m = n - delay (Jacobi sees a's count late)."""
+    fmu = str(test_fmus / "counter.fmu")
+    data = {"units": {"a": {"fmu": fmu}, "b": {"fmu": fmu}},
+            "connections": ["a.count -> b.ni", "a.odd -> b.bi"], "algorithm": algorithm,
+            "stop": 0.1, "step": 0.01, "output": "o",
+            "recording": {"variables": ["a.count", "a.odd", "b.ni", "b.bi", "b.echo"]}}
+    path = tmp_path / "counter.yaml"
+    path.write_text(yaml.safe_dump(data))
+    sc, result, report, col = run_api(path)
+    assert result.status == "ok"
+    n = np.arange(11)
+    m = np.maximum(n - delay, 0)
+    assert np.array_equal(col["a.count"], n) and np.array_equal(col["a.odd"], n % 2)
+    assert np.array_equal(col["b.echo"], m + 0.5 * (m % 2))

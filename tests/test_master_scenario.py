@@ -12,7 +12,6 @@ from pathlib import Path
 import pytest
 import yaml
 
-from master import scenario as sc_mod
 from master.scenario import ScenarioError, dependency_order, load
 
 _UNIT_DEFS = {

@@ -117,3 +117,30 @@ def test_libcosim_runs_the_export_like_the_master(scenario, tmp_path):
         assert len(theirs[name]) == len(ours[name]) == scenario.n_steps
         for k, (a, b) in enumerate(zip(ours[name], theirs[name])):
             assert b == pytest.approx(a, rel=1e-12, abs=1e-18), f"{name} at step {k + 1}"
+
+
+def test_command_line_export_and_run(scenario, tmp_path):
+    """`master export-ssp` handler writes the archive; `master run x.ssp` runs it."""
+    import argparse
+
+    from master import cli
+    from master.scenario import load as load_any
+
+    parser = argparse.ArgumentParser()
+    ssp.add_export_arguments(parser)
+    target = tmp_path / "cli.ssp"
+    args = parser.parse_args([str(scenario.source), "-o", str(target), "--stop", "0.2"])
+    assert ssp.cmd_export_ssp(args) == 0
+    back = load_any(target)  # master.scenario.LOADERS[".ssp"]
+    assert back.stop == 0.2 and back.n_steps == 20
+    assert cli.main(["run", str(target), "--quiet", "--no-plots", "--out", str(tmp_path / "run")]) == 0
+    with open(tmp_path / "run" / "results.csv") as f:
+        assert len(f.readlines()) == 1 + 21  # header, t = 0 and 20 steps
+
+
+def test_bad_archive_is_a_clear_error(tmp_path):
+    bad = tmp_path / "bad.ssp"
+    with zipfile.ZipFile(bad, "w") as archive:
+        archive.writestr("readme.txt", "no system structure here")
+    with pytest.raises(ssp.SspError, match="no SystemStructure.ssd"):
+        ssp.load_ssp(bad)

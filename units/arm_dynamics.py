@@ -400,7 +400,13 @@ def step_closed_loop(body: ArmRigidBody, x, cmd, h: float, substeps: int, gains:
         x1 = matrices.reference @ cmd + err
         if not _saturates(body, x1[:n], x1[n:], qdd_cmd - matrices.feedback @ err):
             return x1
-    q, qd = rk4_step(body, gains, x[:n], x[n:], cmd[:n], cmd[n:2 * n], qdd_cmd, h, substeps)
+    return step_rk4(body, x, cmd, h, substeps, gains)
+
+
+def step_rk4(body: ArmRigidBody, x, cmd, h: float, substeps: int, gains: TrackingGains) -> np.ndarray:
+    """rk4_step on the packed x = [q, q'] (12,), cmd = [q_cmd, qd_cmd, qdd_cmd] (18,)."""
+    n = N_RIGID
+    q, qd = rk4_step(body, gains, x[:n], x[n:], cmd[:n], cmd[n:2 * n], cmd[2 * n:], h, substeps)
     return np.concatenate((q, qd))
 
 

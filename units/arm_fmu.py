@@ -7,7 +7,6 @@ initialisation the arm stands at rest at the commanded pose (the inputs' start v
 from operator import attrgetter
 
 import numpy as np
-from pythonfmu import Real
 
 from units import arm_dynamics as dyn
 from units.arm_kinematics import dh_table, forward_kinematics, link_transforms
@@ -48,7 +47,9 @@ def _ports():
         Port("K9", "parameter", "N.m/rad", "spring constant of theta9; 0 = use K", 0.0),
         Port("ctrl_omega", "parameter", "1/s", "computed-torque bandwidth omega (K_p = omega^2)", d.ctrl_omega),
         Port("ctrl_zeta", "parameter", "1", "computed-torque damping ratio (K_d = 2 zeta omega)", d.ctrl_zeta),
-        Port("substeps", "parameter", "1", "RK4 substeps per step when saturated; 0 = automatic", 0),
+        Port("integrator", "parameter", "1", "'exact' (linear closed loop exact, RK4 when saturated) or 'rk4' "
+             "(RK4 on the full dynamics in every step)", "exact"),
+        Port("substeps", "parameter", "1", "RK4 substeps per step; 0 = automatic", 0),
         Port("wrist_inertia", "parameter", "kg.m2", "wrist joint inertia; 0 = massless spring (paper)",
              d.wrist_inertia),
         Port("wrist_damping", "parameter", "N.m.s/rad", "wrist joint damping (dynamic wrist only)",
@@ -66,11 +67,6 @@ class Arm(UnitSlave):
     description = "Endo AM 9-joint arm: Euler-Lagrange extracorporeal joints, spring wrist (Sec. II-A)"
     PORTS = _ports()
 
-    def __init__(self, **kwargs):
-        super().__init__(**kwargs)
-        # value reference -> attribute name of every Real (registration order, see fmu_base)
-        self._real_names = {vr: v.name for vr, v in self.vars.items() if isinstance(v, Real)}
-
     _cmd = attrgetter(*(f"{n}_cmd" for n in _RIGID))
     #: q_cmd, qd_cmd, qdd_cmd of theta1..d6 in one tuple (18 values)
     _rigid_cmd = attrgetter(*(f"{n}{s}_cmd" for s in ("", "_dot", "_ddot") for n in _RIGID))
@@ -84,6 +80,8 @@ class Arm(UnitSlave):
         for name in ("K7", "K8", "K9", "wrist_inertia", "wrist_damping"):
             if getattr(self, name) < 0.0:
                 raise ValueError(f"arm parameter {name} = {getattr(self, name)} must be >= 0")
+        if self.integrator not in ("exact", "rk4"):
+            raise ValueError(f"arm parameter integrator = {self.integrator!r} must be 'exact' or 'rk4'")
         if self.substeps < 0:
             raise ValueError(f"arm parameter substeps = {self.substeps} must be >= 0 (0 = automatic)")
         self._body = dyn.ArmRigidBody(dh_table(ARM_GEOMETRY), ARM_DYNAMICS, ARM_GEOMETRY.gravity,
@@ -111,8 +109,11 @@ class Arm(UnitSlave):
     def advance(self, t, h):
         if h != self._h:
             self._prepare(h)
-        self._x = dyn.step_closed_loop(self._body, self._x, np.array(self._rigid_cmd(self)), h, self._n_sub,
-                                       self._gains, self._matrices)
+        cmd = np.array(self._rigid_cmd(self))
+        if self.integrator == "exact":
+            self._x = dyn.step_closed_loop(self._body, self._x, cmd, h, self._n_sub, self._gains, self._matrices)
+        else:
+            self._x = dyn.step_rk4(self._body, self._x, cmd, h, self._n_sub, self._gains)
         taus = (0.0, self.tau_dis8, self.tau_dis9)
         cmds, rates = self._wrist_cmd(self), self._wrist_rate_cmd(self)
         if self._wrist_phi is None:  # massless springs: equilibrium with the command at t + h
@@ -128,22 +129,3 @@ class Arm(UnitSlave):
         q = self._x[:dyn.N_RIGID].tolist() + list(self._wrist)
         (r11, r12, r13, x), (r21, r22, r23, y), (r31, r32, r33, z), _ = dyn.tip_transform(self._body, q).tolist()
         self.__dict__.update(zip(_OUTPUTS, q + [x, y, z, r11, r12, r13, r21, r22, r23, r31, r32, r33]))
-
-    # pythonfmu's get_real/set_real resolve a lambda per value (about 0.5 us each); for the
-    # ~50 values of a step that would double the arm's cost. Same semantics, direct __dict__.
-    def get_real(self, vrs):
-        names = self._real_names
-        d = self.__dict__
-        try:
-            return [float(d[names[vr]]) for vr in vrs]
-        except KeyError as err:
-            raise TypeError(f"valueReference {err} is not a Real variable of the arm") from None
-
-    def set_real(self, vrs, values):
-        names = self._real_names
-        d = self.__dict__
-        try:
-            for vr, value in zip(vrs, values):
-                d[names[vr]] = value
-        except KeyError as err:
-            raise TypeError(f"valueReference {err} is not a Real variable of the arm") from None

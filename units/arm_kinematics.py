@@ -20,7 +20,9 @@ Inverse kinematics, split at the RCM as in the paper:
 2. Extracorporeal: the RCM is on the theta1 axis, so theta1 = gamma for every pose and
    the planar chain theta2..theta5 (parallel horizontal axes) must put the shaft, at
    angle theta2+theta3+theta4+theta5 = lambda, through the RCM. That leaves two degrees
-   of freedom, fixed by two artificial constraints (ArmGeometry): the holder-to-RCM
+   of freedom (the RCM-on-axis placement satisfies one of the paper's two RCM conditions
+   identically, so the paper's one artificial constraint becomes two), fixed by
+   (ArmGeometry): the holder-to-RCM
    distance along the shaft is constant (``rcm_distance``) and link 3 keeps its
    orientation (theta2 + theta3 = ``link3_angle``, a parallelogram-like coupling). The
    remaining two-link problem (a2, a4) is solved in closed form.

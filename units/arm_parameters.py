@@ -42,7 +42,7 @@ class ArmGeometry:
       a2, a3, a4 [m] 0.30 each: the three links of the planar chain theta2..theta5 (axes
          parallel and horizontal). Xi arm segments are 300-450 mm long; 0.30 m keeps the
          links above the paper's 250 mm and the two-link (a2, a4) problem well
-         conditioned over the whole +-75 deg of shaft elevation the path needs.
+         conditioned over the +-48 deg of shaft elevation the path needs (and more).
     Intracorporeal chain (Table I):
       d7 [m] 0.45: instrument shaft from its carriage (frame 6 origin) to the wrist pitch
          axis; with the wrist and nozzle the instrument is ~0.5 m long (paper: ~500 mm,
@@ -64,7 +64,8 @@ class ArmGeometry:
          needs these two extra conditions to be determined. 120 deg puts the start of
          link 4 (a1 + a3 cos(120 deg), -a3 sin(120 deg)) = (0.15, -0.26) m in frame-1
          plane coordinates, 0.15 m behind the RCM, so the holder's circle of radius
-         rcm_distance about the RCM stays 0.32..0.46 m from it: inside the a2 + a4 reach.
+         rcm_distance about the RCM stays 0.32..0.39 m from it over the path (0.46 m at
+         +-75 deg of shaft elevation): well inside the a2 + a4 = 0.60 m reach.
       elbow [1] +1: branch of the two-link (a2, a4) solution that keeps link 2 above
          the base and every link on the outer side of the body wall.
     Joint limits [rad, m]: lower and upper per joint in chain order. Revolute joints
@@ -152,7 +153,7 @@ class ArmDynamicsParameters:
         critically damped; well below the 1 kHz control rate it stands for.
     wrist_inertia [kg m^2], wrist_damping [N m s/rad]: the optional dynamic wrist; 0 = off
         (the paper's massless spring). Suggested when on: 2e-6 kg m^2 (20 g at 10 mm) and
-        1e-3 N m s/rad (about critical at K = 0.249).
+        1e-3 N m s/rad (damping ratio 0.7 at K = 0.249).
     """
 
     link_mass: tuple = (4.5, 4.0, 3.5, 3.5, 3.0, 3.0)
@@ -185,6 +186,12 @@ class ArmDynamicsParameters:
                 raise ValueError(f"ArmDynamicsParameters.{name} must be >= 0 (SI units), got {getattr(self, name)}")
         if not self.spring_K > 0.0:
             raise ValueError(f"ArmDynamicsParameters.spring_K {self.spring_K} N m/rad must be > 0")
+        if not (self.ctrl_omega > 0.0 and self.ctrl_zeta > 0.0):
+            raise ValueError(f"ArmDynamicsParameters.ctrl_omega {self.ctrl_omega} rad/s and ctrl_zeta "
+                             f"{self.ctrl_zeta} must be > 0")
+        if self.wrist_inertia < 0.0 or self.wrist_damping < 0.0 or self.wrist_mass <= 0.0:
+            raise ValueError("ArmDynamicsParameters.wrist_mass [kg] must be > 0, wrist_inertia [kg m^2] and "
+                             "wrist_damping [N m s/rad] >= 0")
 
 
 ARM_DYNAMICS = ArmDynamicsParameters()

@@ -21,11 +21,15 @@ Two resistance models (``resistance_model``):
   at initialisation. Then Q' = (P_r - P_1)/R_11, Q_out = P_1/(R_12 + R_2),
   P_2 = P_1 R_2/(R_12 + R_2), and the pressure ODE is linear: each step is the exact
   matrix-exponential solution for the held input Q_in, with the reservoir volume
-  V_0r - V_in frozen at its mid-step value (the exact V_in(t) is linear in t).
+  V_0r - V_in frozen at its mid-substep value (the exact V_in(t) is linear in t);
+  about 2 us of Python per step, exact for any step size.
 * ``"nonlinear"``: Q' = Q_HB(P_r - P_1) over the first half of nozzle 1, and Q_out the
   flow through the series R_12 + R_2 found by solving Eq. (1) for P_2 at every
-  evaluation; no flow while a pressure drop is below its yield value 2 L tau_0 / R.
-  Integrated by scipy's implicit Radau method (L-stable) with an analytic Jacobian.
+  evaluation (safeguarded Newton); no flow while a pressure drop is below its yield
+  value 2 L tau_0 / R. Integrated by scipy's implicit Radau method (L-stable) with an
+  analytic Jacobian; about 0.5 ms per 1 ms step.
+
+V_in reaching V_0r raises :class:`ReservoirEmptyError` (state left unchanged).
 
 Run ``python -m units.extruder step-response`` for the open-loop rise and fall of Q_out.
 """
@@ -91,13 +95,17 @@ def hb_flow_derivative(dp: float, radius: float, length: float, tau0: float, m: 
     dQ/dtau_w = (pi R^3 gamma_dot_w - 3 Q) / tau_w, gamma_dot_w = ((tau_w - tau0)/m)^(1/n).
     Even in dp; zero below the yield pressure drop.
     """
-    adp = abs(dp)
-    tau_w = wall_shear_stress(adp, radius, length)
-    if tau_w <= tau0:
-        return 0.0
+    return hb_flow_and_derivative(dp, radius, length, tau0, m, n)[1]
+
+
+def hb_flow_and_derivative(dp: float, radius: float, length: float, tau0: float, m: float, n: float):
+    """(Q [m^3/s], dQ/d(dP) [m^3/(s Pa)]) of Eq. (1) in one evaluation; see the two above."""
+    q = hb_flow_rate(dp, radius, length, tau0, m, n)
+    if q == 0.0:
+        return 0.0, 0.0
+    tau_w = wall_shear_stress(abs(dp), radius, length)
     gamma_w = ((tau_w - tau0) / m) ** (1.0 / n)
-    q = hb_flow_rate(adp, radius, length, tau0, m, n)
-    return radius / (2.0 * length) * (math.pi * radius ** 3 * gamma_w - 3.0 * q) / tau_w
+    return q, radius / (2.0 * length) * (math.pi * radius ** 3 * gamma_w - 3.0 * abs(q)) / tau_w
 
 
 def hb_pressure_drop(q: float, radius: float, length: float, tau0: float, m: float, n: float) -> float:
@@ -119,6 +127,40 @@ def hb_pressure_drop(q: float, radius: float, length: float, tau0: float, m: flo
     dp = brentq(lambda p: hb_flow_rate(p, radius, length, tau0, m, n) - target, lo, hi,
                 xtol=1e-12, rtol=4 * sys.float_info.epsilon, maxiter=200)
     return math.copysign(dp, q)
+
+
+def junction_pressure(p1: float, pipe_a, pipe_b, rheology, guess: float | None = None) -> float:
+    """Pressure P_2 [Pa] between two Herschel-Bulkley pipes in series, inlet p1 [Pa] > 0.
+
+    pipe_a, pipe_b: (radius [m], length [m]) upstream and downstream (outlet at 0 Pa);
+    rheology (tau0 [Pa], m [Pa s^n], n [1]); guess [Pa] optional start (the last value).
+    Solves Q_a(p1 - P_2) = Q_b(P_2) by Newton's method safeguarded by bisection inside
+    the bracket [yield_b, p1 - yield_a] (requires p1 above the sum of the yield drops).
+    """
+    lo = yield_pressure_drop(*pipe_a[:2], rheology[0])
+    lo, hi = yield_pressure_drop(*pipe_b[:2], rheology[0]), p1 - lo
+    if not hi > lo:
+        raise ValueError(f"inlet pressure {p1!r} Pa is below the yield drops of the pipes: no flow")
+    x = guess if guess is not None and lo < guess < hi else 0.5 * (lo + hi)
+    tol = 1e-13 * p1
+    for _ in range(200):
+        qa, ga = hb_flow_and_derivative(p1 - x, *pipe_a, *rheology)
+        qb, gb = hb_flow_and_derivative(x, *pipe_b, *rheology)
+        excess = qa - qb  # decreasing in x
+        if excess > 0.0:
+            lo = x
+        else:
+            hi = x
+        slope = ga + gb
+        x_new = x + excess / slope if slope > 0.0 else 0.5 * (lo + hi)
+        if abs(x_new - x) <= tol:
+            return min(max(x_new, lo), hi)
+        if not lo < x_new < hi:
+            x_new = 0.5 * (lo + hi)  # Newton left the bracket: bisect instead
+        if hi - lo <= tol:
+            return x_new
+        x = x_new
+    raise RuntimeError(f"junction pressure did not converge for p1 = {p1!r} Pa")
 
 
 def tangent_resistance(q: float, radius: float, length: float, tau0: float, m: float, n: float) -> float:
@@ -231,8 +273,11 @@ class Extruder:
     """
 
     #: largest relative change of the reservoir volume V_0r - V_in within one substep of
-    #: the linear model (its capacitance is frozen at the mid-substep value)
+    #: the linear model (its capacitance is frozen at the mid-substep value) ...
     MAX_VOLUME_CHANGE = 1e-3
+    #: ... within at most this many substeps per step (reached only when the reservoir is
+    #: all but empty, where P_r follows Q' quasi-statically anyway)
+    MAX_SUBSTEPS = 100
 
     def __init__(self, params: ExtruderParameters = EXTRUDER, P_r: float = 0.0, P_1: float = 0.0,
                  V_in: float = 0.0):
@@ -241,6 +286,7 @@ class Extruder:
         self.R_11, self.R_12, self.R_2 = resistances["R_11"], resistances["R_12"], resistances["R_2"]
         self.V1 = params.V1
         self._first_step = None  # last internal step of the nonlinear solver [s]
+        self._p2_guess = None    # last junction pressure of the nonlinear outlet [Pa]
         self.set_state(P_r, P_1, V_in)
 
     # -- algebraic part ------------------------------------------------------------------
@@ -258,7 +304,7 @@ class Extruder:
         if V_in >= self.params.V0r:
             raise ReservoirEmptyError(
                 f"extruder reservoir empty: displaced volume V_in = {V_in:.6g} m3 reached the "
-                f"reservoir volume V_0r = {self.params.V0r:.6g} m3")
+                f"reservoir volume V0r = {self.params.V0r:.6g} m3")
 
     def flow_prime(self, P_r: float, P_1: float) -> float:
         """Q' [m^3/s] through the first half of nozzle 1 for pressures P_r, P_1 [Pa]."""
@@ -286,11 +332,8 @@ class Extruder:
             p2 = a * y2 / (y12 + y2) if y12 + y2 > 0 else a * self.R_2 / (self.R_12 + self.R_2)
             return 0.0, math.copysign(p2, P_1)
 
-        def excess(p2):  # decreasing in p2; its root is the junction pressure
-            return (hb_flow_rate(a - p2, *p.pipe12, *p.rheology)
-                    - hb_flow_rate(p2, *p.pipe2, *p.rheology))
-
-        p2 = brentq(excess, y2, a - y12, xtol=1e-9, rtol=4 * sys.float_info.epsilon, maxiter=200)
+        p2 = junction_pressure(a, p.pipe12, p.pipe2, p.rheology, self._p2_guess)
+        self._p2_guess = p2
         q = hb_flow_rate(p2, *p.pipe2, *p.rheology)
         return math.copysign(q, P_1), math.copysign(p2, P_1)
 
@@ -338,7 +381,8 @@ class Extruder:
         free = p.V0r - self.V_in
         dV = Q_in * h
         # substeps so that the frozen reservoir volume changes by < MAX_VOLUME_CHANGE each
-        nsub = max(1, math.ceil(abs(dV) / (self.MAX_VOLUME_CHANGE * min(free, free - dV))))
+        nsub = min(self.MAX_SUBSTEPS,
+                   max(1, math.ceil(abs(dV) / (self.MAX_VOLUME_CHANGE * min(free, free - dV)))))
         hs = h / nsub
         R11, Rout = self.R_11, self.R_12 + self.R_2
         # held-input fixed point: Q' = Q_out = Q_in
@@ -384,7 +428,7 @@ class Extruder:
 
         first = min(self._first_step, h) if self._first_step else None
         sol = solve_ivp(rhs, (0.0, h), [self.P_r, self.P_1], method="Radau", jac=jac,
-                        rtol=1e-8, atol=1e-3, first_step=first)
+                        rtol=1e-7, atol=1e-3, first_step=first)
         if not sol.success:
             raise RuntimeError(f"extruder nonlinear integration failed: {sol.message}")
         if len(sol.t) > 1:
@@ -434,6 +478,7 @@ def main(argv=None) -> int:
     sr.add_argument("--flow", type=float, default=EXTRUDER.Q_nominal, help="step height Q_in [m3/s]")
     sr.add_argument("--duration", type=float, default=200.0, help="time on, then off [s]")
     sr.add_argument("--model", choices=RESISTANCE_MODELS + ("both",), default="both")
+    sr.add_argument("--step", type=float, default=0.05, help="communication/sample step [s]")
     args = parser.parse_args(argv)
     models = RESISTANCE_MODELS if args.model == "both" else (args.model,)
     lin = linearised_resistances(EXTRUDER)
@@ -443,7 +488,7 @@ def main(argv=None) -> int:
           f"t = {args.duration:g} s, from rest")
     for model in models:
         params = replace(EXTRUDER, resistance_model=model)
-        res = step_response(params, args.flow, args.duration)
+        res = step_response(params, args.flow, args.duration, args.step)
         ss = res["extruder"].steady_state(args.flow)
         print(f"  {model:9s}: steady P_r, P_1, P_2 = {ss['P_r'] / 1e3:.1f}, {ss['P_1'] / 1e3:.1f}, "
               f"{ss['P_2'] / 1e3:.1f} kPa; Q_out at t = {args.duration:g} s: "

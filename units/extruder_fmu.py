@@ -1,4 +1,6 @@
 """FMU adapter of the extruder: copies values in and out of ``units.extruder``."""
+from dataclasses import fields
+
 from units.extruder import EXTRUDER, Extruder, ExtruderParameters
 from units.fmu_base import Port, UnitSlave
 
@@ -16,13 +18,13 @@ class ExtruderUnit(UnitSlave):
         Port("Q_prime", "output", "m3/s", "flow at the centre of nozzle 1 (Q')", 0.0),
         Port("Q_out", "output", "m3/s", "flow out of nozzle 2", 0.0),
         Port("V_in", "output", "m3", "volume displaced into the reservoir since start", 0.0),
-        Port("length_1", "parameter", "m", "nozzle 1 length L_11 + L_12 (Table III)", EXTRUDER.length1),
-        Port("length_2", "parameter", "m", "nozzle 2 length L_2 (Table III)", EXTRUDER.length2),
-        Port("radius_1", "parameter", "m", "nozzle 1 radius R_1 (Table III)", EXTRUDER.radius1),
-        Port("radius_2", "parameter", "m", "nozzle 2 radius R_2 (Table III)", EXTRUDER.radius2),
-        Port("V_0r", "parameter", "m3", "initial material volume in the reservoir (Table III)", EXTRUDER.V0r),
+        Port("length1", "parameter", "m", "nozzle 1 length L_11 + L_12 (Table III)", EXTRUDER.length1),
+        Port("length2", "parameter", "m", "nozzle 2 length L_2 (Table III)", EXTRUDER.length2),
+        Port("radius1", "parameter", "m", "nozzle 1 radius R_1 (Table III)", EXTRUDER.radius1),
+        Port("radius2", "parameter", "m", "nozzle 2 radius R_2 (Table III)", EXTRUDER.radius2),
+        Port("V0r", "parameter", "m3", "initial material volume in the reservoir (Table III)", EXTRUDER.V0r),
         Port("beta", "parameter", "Pa", "fluid bulk modulus (Table III)", EXTRUDER.beta),
-        Port("tau_0", "parameter", "Pa", "fluid yield stress (Table III)", EXTRUDER.tau0),
+        Port("tau0", "parameter", "Pa", "fluid yield stress (Table III)", EXTRUDER.tau0),
         Port("m", "parameter", "Pa.s^n", "fluid consistency index (Table III)", EXTRUDER.m),
         Port("n", "parameter", "1", "fluid behaviour index (Table III)", EXTRUDER.n),
         Port("Q_nominal", "parameter", "m3/s", "nominal flow of the resistance linearisation",
@@ -40,10 +42,8 @@ class ExtruderUnit(UnitSlave):
     )
 
     def initialize(self):
-        params = ExtruderParameters(
-            length1=self.length_1, length2=self.length_2, radius1=self.radius_1, radius2=self.radius_2,
-            V0r=self.V_0r, beta=self.beta, tau0=self.tau_0, m=self.m, n=self.n,
-            Q_nominal=self.Q_nominal, resistance_model=self.resistance_model)
+        # FMU parameter names are the ExtruderParameters field names (errors name them)
+        params = ExtruderParameters(**{f.name: getattr(self, f.name) for f in fields(ExtruderParameters)})
         self.extruder = Extruder(params, V_in=self.V_in_start)
         if self.start_steady:
             ss = self.extruder.steady_state(self.Q_in)

@@ -93,13 +93,32 @@ class UnitSlave(Fmi2Slave):
 
     PORTS: ClassVar[Tuple[Port, ...]] = ()
     #: attributes of Fmi2Slave itself, never part of the saved FMU state
-    _NOT_STATE = frozenset({"vars", "log_queue", "instance_name", "resources", "visible", "guid"})
+    _NOT_STATE = frozenset({"vars", "log_queue", "instance_name", "resources", "visible", "guid",
+                            "_real_names"})
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         for port in self.PORTS:
             setattr(self, port.name, port.start)
             self.register_variable(self._make_variable(port))
+        self._real_names = {vr: v.name for vr, v in self.vars.items() if isinstance(v, Real)}
+
+    # pythonfmu's get_real/set_real call a lambda per value (about 0.5 us each); for the ~50
+    # values of an arm step that doubles its cost. Same semantics, straight to __dict__.
+    def get_real(self, vrs):
+        names, d = self._real_names, self.__dict__
+        try:
+            return [float(d[names[vr]]) for vr in vrs]
+        except KeyError as err:
+            raise TypeError(f"{type(self).__name__}: valueReference {err} is not a Real variable") from None
+
+    def set_real(self, vrs, values):
+        names, d = self._real_names, self.__dict__
+        try:
+            for vr, value in zip(vrs, values):
+                d[names[vr]] = value
+        except KeyError as err:
+            raise TypeError(f"{type(self).__name__}: valueReference {err} is not a Real variable") from None
 
     @staticmethod
     def _make_variable(port: Port):

@@ -6,7 +6,7 @@ from units.fmu_base import Port, UnitSlave
 from units.path import PATH_PARAMETERS, FLOW_CONSTANT, planned_path
 
 _CMD = [f"{name}_cmd" for name in JOINT_NAMES]
-_DOT = [f"{name}_dot_cmd" for name in JOINT_NAMES[:6]]
+_DOT = [f"{name}_dot_cmd" for name in JOINT_NAMES]
 _DDOT = [f"{name}_ddot_cmd" for name in JOINT_NAMES[:6]]
 _ROT = [f"R{i}{j}_des" for i in (1, 2, 3) for j in (1, 2, 3)]
 
@@ -54,7 +54,7 @@ class Path(UnitSlave):
     def initialize(self):
         # only the (small, frozen) parameters are instance state; the precomputed plan is
         # cached per parameter set in units.path, so FMU state save/restore stays cheap
-        self.params = dataclasses.replace(
+        self._path_params = dataclasses.replace(
             PATH_PARAMETERS, pitch=float(self.pitch), speed=float(self.speed), standoff=float(self.standoff),
             dwell=float(self.dwell), flow_pattern=int(self.flow_pattern),
             centre_square=float(self.centre_square), q_nominal=float(self.Q_nominal))
@@ -64,14 +64,15 @@ class Path(UnitSlave):
         self._update(t + h)
 
     def _update(self, t: float):
-        path, trajectory = planned_path(self.params)
+        path, trajectory = planned_path(self._path_params)
         value, rate, accel = trajectory.evaluate(t)   # q (9), p (3), R row-major (9), n (3)
         value, rate, accel = value.tolist(), rate.tolist(), accel.tolist()
         for i, name in enumerate(_CMD):
             setattr(self, name, value[i])
-        for i in range(6):
-            setattr(self, _DOT[i], rate[i])
-            setattr(self, _DDOT[i], accel[i])
+        for i, name in enumerate(_DOT):  # all 9: the arm feeds the wrist rates forward
+            setattr(self, name, rate[i])
+        for i, name in enumerate(_DDOT):
+            setattr(self, name, accel[i])
         self.x_des, self.y_des, self.z_des = value[9:12]
         for k, name in enumerate(_ROT):
             setattr(self, name, value[12 + k])

@@ -1,0 +1,84 @@
+"""The monolithic reference (master.reference) and the co-simulation converging to it."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from master import execution, observers, reference, scenario, sweep
+from master.plots import read_results
+
+QUICK = Path(__file__).resolve().parents[1] / "scenarios" / "quick.yaml"
+
+
+def quick(tmp, step, stop, sets=(), recording_interval=1):
+    data = yaml.safe_load(QUICK.read_text())
+    data["recording"]["interval"] = recording_interval
+    return scenario.parse(data, QUICK, step=step, stop=stop, sets=sets, output=str(tmp))
+
+
+@pytest.mark.parametrize("K", [0.249, 0.003])
+def test_wrist_spring_balances_the_pressure_torque_exactly(fmu_dir, tmp_path, K):
+    sc = quick(tmp_path / "ref", 0.05, 4.0, sets=[f"arm.K={K}"])
+    info = reference.reference(sc, tmp_path / "ref", log=lambda *_: None)
+    c = read_results(Path(info["results"]))
+    # quasi-static wrist: K (theta8 - theta8_cmd) = tau_dis8 (root solved, no delay)
+    balance = K * (c["arm.theta8"] - c["arm.theta8_cmd"]) - c["coupling.tau_dis8"]
+    assert np.max(np.abs(balance)) < 1e-14
+    # tau_dis opposes the bend, so theta8 is pulled towards 0 by tau/K
+    bent = c["coupling.tau_dis8"][c["arm.theta8"] > 0.1]
+    assert np.all(bent <= 0) and np.min(bent) < 0
+    deflection = np.max(np.abs(c["arm.theta8"] - c["arm.theta8_cmd"]))
+    assert (deflection > 0.05) if K == 0.003 else (deflection < 5e-3)
+
+
+def test_flow_loop_reaches_its_closed_loop_fixed_point_and_overrides_count(fmu_dir, tmp_path):
+    sc = quick(tmp_path / "a", 0.5, 10.0)
+    c = read_results(Path(reference.reference(sc, tmp_path / "a", log=lambda *_: None)["results"]))
+    q_ref = c["path.Q_ref"][-1]
+    # feedforward 1 + proportional feedback: Q_out -> Q_ref (closed-loop poles -0.78, -2.35 1/s)
+    assert c["extruder.Q_out"][-1] == pytest.approx(q_ref, rel=1e-3)
+    # circuit: the same flow through nozzle 2, P_2 = Q_out R_2 (linearised model)
+    from units.extruder import EXTRUDER, linearised_resistances
+    assert c["extruder.P_2"][-1] == pytest.approx(q_ref * linearised_resistances(EXTRUDER)["R_2"], rel=1e-3)
+    # without feedback (gain 0) the open loop is far slower (time constant ~10 s)
+    sc = quick(tmp_path / "b", 0.5, 5.0, sets=["flow_controller.gain=0"])
+    c = read_results(Path(reference.reference(sc, tmp_path / "b", log=lambda *_: None)["results"]))
+    assert c["extruder.Q_out"][-1] < 0.6 * q_ref
+
+
+def _run(sc):
+    rec = observers.CsvRecorder(sc.output)
+    result = execution.run(sc, [rec])
+    assert result.status == "ok", result.error
+    return read_results(rec.path)
+
+
+def test_cosimulation_converges_to_the_reference(fmu_dir, tmp_path):
+    stop, grid = 4.0, 0.008  # dwell and the first second of motion, compared every 8 ms
+    sc = quick(tmp_path / "ref", grid, stop)
+    ref = read_results(Path(reference.reference(sc, tmp_path / "ref", log=lambda *_: None)["results"]))
+    errors = {}
+    for label in ("gauss-seidel", "jacobi-x1"):
+        variant = sweep.preset(label, sc)
+        for h in (0.002, 0.004):
+            run_sc = sweep.load_variant(QUICK, variant, h, stop, (), tmp_path / f"{label}{h}", grid)
+            e = sweep.errors_against(_run(run_sc), ref, ["arm.theta8", "extruder.P_2"])
+            errors[label, h] = e
+    for name in ("arm.theta8", "extruder.P_2"):
+        gs = np.log2(errors["gauss-seidel", 0.004][name][0] / errors["gauss-seidel", 0.002][name][0])
+        x1 = np.log2(errors["jacobi-x1", 0.004][name][0] / errors["jacobi-x1", 0.002][name][0])
+        assert gs == pytest.approx(1.0, abs=0.25), name
+        assert x1 == pytest.approx(2.0, abs=0.3), name
+    assert errors["jacobi-x1", 0.002]["extruder.P_2"][0] < 1.0  # Pa, on ~2e5 Pa
+
+
+def test_reference_refuses_a_scenario_without_the_endo_am_units(tmp_path):
+    from study_fmus import build_study_fmus
+    from study_fmus.harness import two_mass_scenario
+    fmu = build_study_fmus(tmp_path)["mass"]
+    sc = two_mass_scenario(fmu, tmp_path, "jacobi", 0.01, 0.1)
+    with pytest.raises(reference.ReferenceError, match="no monolithic counterpart"):
+        reference.reference(sc, tmp_path / "ref")

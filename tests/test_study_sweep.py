@@ -1,0 +1,78 @@
+"""master sweep on the two-mass system (no monolithic counterpart: Richardson fallback)."""
+from __future__ import annotations
+
+import csv
+import math
+
+import numpy as np
+import pytest
+import yaml
+
+from master import sweep
+from study_fmus import build_study_fmus
+from study_fmus.harness import CONNECTIONS
+from study_fmus.two_mass import TwoMassParameters
+
+P = TwoMassParameters()
+
+
+@pytest.fixture(scope="module")
+def scenario_file(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("sweep")
+    fmu = build_study_fmus(folder)["mass"]
+    unit = lambda m, k, x0: {"fmu": str(fmu), "parameters": {  # noqa: E731
+        "m": m, "k": k, "c": P.c1, "kc": P.kc, "dc": P.dc, "x0": x0}}
+    data = {"name": "two_mass", "units": {"m1": unit(P.m1, P.k1, P.x1_0), "m2": unit(P.m2, P.k2, P.x2_0)},
+            "connections": CONNECTIONS, "algorithm": "jacobi", "start": 0.0, "stop": 3.2, "step": 0.001,
+            "recording": {"variables": ["m1.x", "m2.x"]}, "output": str(folder / "out")}
+    path = folder / "two_mass.yaml"
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
+def test_sweep_orders_failures_and_files(scenario_file, tmp_path):
+    steps = [0.0005, 0.001, 0.002, 0.004, 0.032]  # 32 ms: 3x Jacobi's limit (10.8 ms)
+    algorithms = ["jacobi", "jacobi-x1", "strong:method=fixed_point;relaxation=0.05;max_iter=2"]
+    summary = sweep.sweep(scenario_file, steps, algorithms, jobs=2, out=tmp_path,
+                          compare_interval=0.032, names=["m1.x"], log=lambda *_: None)
+    rows = {(r["algorithm"], r["step"]): r for r in summary["rows"]}
+    assert "Richardson" in (tmp_path / "sweep.md").read_text()  # no monolithic reference here
+    # orders between neighbouring steps (against the finest run of the same algorithm):
+    # differences e(h) - e(h_min) follow C (h^p - h_min^p), so the slope between 2 and 4 ms
+    # is log((4^p - 0.5^p) / (2^p - 0.5^p)) / log 2 = 1.22 for p = 1, 2.07 for p = 2
+    assert rows[("jacobi", 0.004)]["order_m1.x"] == pytest.approx(1.22, abs=0.15)
+    assert rows[("jacobi-x1", 0.004)]["order_m1.x"] == pytest.approx(2.07, abs=0.15)
+    assert rows[("jacobi", 0.032)]["status"] == "unstable"
+    assert rows[("jacobi-x1", 0.001)]["status"] == "ok"
+    failed = [r for r in summary["rows"] if r["algorithm"].startswith("strong")]
+    assert failed and all(r["status"] == "failed" and "NotConverged" in r["reason"] for r in failed)
+    with open(tmp_path / "sweep.csv") as f:
+        table = list(csv.DictReader(f))
+    assert len(table) == len(steps) * len(algorithms)
+    for name in ("study_error.png", "study_walltime.png"):
+        assert (tmp_path / name).stat().st_size > 1000
+    assert all(math.isfinite(float(r["wall_time"])) for r in table)
+
+
+def test_sweep_rejects_steps_that_miss_the_comparison_grid(scenario_file, tmp_path):
+    with pytest.raises(ValueError, match="does not divide the comparison interval"):
+        sweep.sweep(scenario_file, [0.003, 0.004], ["jacobi"], out=tmp_path, log=lambda *_: None)
+
+
+def test_algorithm_specifications(scenario_file):
+    from master import scenario
+    sc = scenario.load(scenario_file)
+    v = sweep.preset("jacobi-extrapolated:extrapolation=2;hold=end", sc)
+    assert (v.name, v.options) == ("jacobi-extrapolated", {"extrapolation": 2, "hold": "end"})
+    assert sweep.preset("strong", sc).options["connections"] == {}  # not the Endo AM roles
+    with pytest.raises(ValueError, match="unknown algorithm or preset"):
+        sweep.preset("jacobbi", sc)
+
+
+def test_resume_keeps_finished_runs_and_min_step_skips(scenario_file, tmp_path):
+    kwargs = dict(out=tmp_path, compare_interval=0.004, names=["m1.x"], log=lambda *_: None)
+    first = sweep.sweep(scenario_file, [0.002, 0.004], ["jacobi"], jobs=2, **kwargs)
+    again = sweep.sweep(scenario_file, [0.001, 0.002, 0.004], ["jacobi"], jobs=2, resume=True,
+                        min_step={"jacobi": 0.002}, **kwargs)
+    walls = lambda s: {r["step"]: r["wall_time"] for r in s["rows"]}  # noqa: E731
+    assert walls(again) == walls(first)  # nothing re-run, 1 ms skipped
