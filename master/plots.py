@@ -6,8 +6,10 @@ extruder, flow_controller) and the variable names of docs/interfaces.md.
 
 * ``fig4`` (paper Fig. 4): Q_out against Q_ref [mm^3/s]; P_r, P_1, P_2 [kPa] over time.
 * ``fig5`` (paper Fig. 5): nozzle path in the Y0-Z0 plane, desired vs actual [mm]; signed
-  stand-off error n.(p_tip - p_des) [mm] over time (positive away from the dome);
-  orientation error ||R - R_des||_F [1] over time.
+  stand-off error along X0, x_tip - x_des [mm], over time (the paper's definition, Sec. III:
+  the dome's outward axis is +X0, so positive is away from the dome), with the distance
+  along the local surface normal n.(p_tip - p_des) beside it; orientation error
+  ||R - R_des||_F [1] over time.
 
 Only :func:`standoff_error` and :func:`orientation_error` compute anything; they are
 shared with reports and tests.
@@ -41,7 +43,16 @@ def read_results(path: Path) -> Dict[str, np.ndarray]:
 
 
 def standoff_error(c: Dict[str, np.ndarray]) -> np.ndarray:
-    """Signed stand-off error n.(p_tip - p_des) [m]; n is the outward dome normal."""
+    """Signed stand-off error along X0, x_tip - x_des [m] (paper Sec. III; MODEL-NOTES).
+
+    X0 is the dome's outward axis, so negative means into the printing surface. On the
+    dome's flanks a tangential slip of the tip shows here too, as it does in the paper.
+    """
+    return c["arm.x_tip"] - c["path.x_des"]
+
+
+def normal_standoff_error(c: Dict[str, np.ndarray]) -> np.ndarray:
+    """Signed error along the local outward dome normal, n.(p_tip - p_des) [m]."""
     d = [c[f"arm.{a}_tip"] - c[f"path.{a}_des"] for a in "xyz"]
     return c["path.n_x"] * d[0] + c["path.n_y"] * d[1] + c["path.n_z"] * d[2]
 
@@ -101,7 +112,8 @@ def fig5(c: Dict[str, np.ndarray], out: Path, title: str = "") -> Optional[Path]
     a.legend(loc="best")
     a.grid(alpha=0.3)
     b = fig.add_subplot(2, 2, 2)
-    b.plot(t, standoff_error(c) * MM)
+    b.plot(t, standoff_error(c) * MM, label="along X$_0$ (paper)")
+    b.plot(t, normal_standoff_error(c) * MM, lw=0.7, ls="--", label="along the surface normal")
     b.axhline(-0.4, color="r", ls=":", lw=0.8, label="surface (-0.4 mm)")
     b.set_ylabel("stand-off error [mm]")
     b.legend(loc="best")

@@ -58,7 +58,7 @@ JOINTS = ("theta1", "theta2", "theta3", "theta4", "theta5", "d6", "theta7", "the
 N_RIGID = 6
 
 
-class ReferenceError(Exception):
+class MonolithicReferenceError(Exception):
     """The scenario has no monolithic counterpart, or the reference integration failed."""
 
 
@@ -87,7 +87,7 @@ ROLE_OUTPUTS = {"path": ("Q_ref", "x_des"), "arm": ("x_tip", "theta8"), "extrude
 
 
 def find_roles(sc) -> Dict[str, str]:
-    """role -> unit name, from each unit's outputs; ReferenceError if a role is missing."""
+    """role -> unit name, from each unit's outputs; MonolithicReferenceError if a role is missing."""
     roles: Dict[str, str] = {}
     for spec in sc.units:
         outputs = {v.name for v in sc.infos[spec.name].by_causality("output")}
@@ -97,7 +97,7 @@ def find_roles(sc) -> Dict[str, str]:
                 break
     missing = [r for r in ROLE_OUTPUTS if r not in roles]
     if missing:
-        raise ReferenceError(f"scenario {sc.source}: no monolithic counterpart, no unit for "
+        raise MonolithicReferenceError(f"scenario {sc.source}: no monolithic counterpart, no unit for "
                              + ", ".join(f"{r} (outputs {', '.join(ROLE_OUTPUTS[r])})" for r in missing))
     return roles
 
@@ -130,8 +130,12 @@ def _replace_fields(obj, values: dict, rename: Optional[dict] = None):
         field = rename.get(key, key)
         if field in names:
             current = getattr(obj, field)
-            changes[field] = type(current)(value) if isinstance(current, (int, float, str, bool)) and \
-                not isinstance(current, bool) else value
+            if isinstance(current, bool):
+                changes[field] = bool(value)
+            elif isinstance(current, (int, float, str)):
+                changes[field] = type(current)(value)  # FMU Reals may carry integer-valued fields
+            else:
+                changes[field] = value
     return dataclasses.replace(obj, **changes) if changes else obj
 
 
@@ -143,14 +147,16 @@ class EndoAmReference:
         from units import arm_dynamics as dyn
         from units.arm_kinematics import R_9_TIP, dh_table
         from units.arm_parameters import ARM_DYNAMICS, ARM_GEOMETRY
-        from units.coupling import COUPLING
+        from units.coupling import COUPLING, disturbance_torque
         from units.extruder import EXTRUDER, Extruder
-        from units.flow_controller import FLOW_CONTROLLER
+        from units.flow_controller import FLOW_CONTROLLER, control_flow
         from units.path import PATH_PARAMETERS, planned_path
 
         self.sc = sc
         self.roles = find_roles(sc)
         self.dyn = dyn
+        self.tau = disturbance_torque
+        self.control_flow = control_flow
         r = self.roles
         # path
         pp = _params(sc, r["path"])
@@ -189,7 +195,7 @@ class EndoAmReference:
         for c in sc.connections:
             if c.dst_unit == r["coupling"] and c.dst_var in ("p8", "p9"):
                 if c.src_unit != r["extruder"] or c.src_var not in ("P_r", "P_1", "P_2"):
-                    raise ReferenceError(f"coupling.{c.dst_var} is fed by {c.src_unit}.{c.src_var}; the "
+                    raise MonolithicReferenceError(f"coupling.{c.dst_var} is fed by {c.src_unit}.{c.src_var}; the "
                                          f"reference knows only extruder pressures P_r, P_1, P_2")
                 self.pressure_of[c.dst_var] = (c.src_var, c.scale, c.offset)
         self.max_loop_gain = 0.0
@@ -199,8 +205,7 @@ class EndoAmReference:
         return float(self.path.q_ref(t))
 
     def control(self, t: float, q_out: float) -> float:
-        from units.flow_controller import control_flow
-        return control_flow(self.q_ref(t), q_out, self.ctrl.gain, self.ctrl.feedforward, self.allow_retraction)
+        return self.control_flow(self.q_ref(t), q_out, self.ctrl.gain, self.ctrl.feedforward, self.allow_retraction)
 
     def pressures(self, P_r: float, P_1: float) -> Dict[str, float]:
         q_out, p2 = self.extruder.outlet(P_1)
@@ -215,7 +220,7 @@ class EndoAmReference:
 
     def wrist_angle(self, theta_cmd: float, pressure: float, K: float, R: float, L: float) -> float:
         """theta [rad] with K (theta - theta_cmd) = tau_dis(theta, pressure), bracketed root."""
-        from units.coupling import disturbance_torque
+        disturbance_torque = self.tau
         bound = BRACKET_BOUND * 4.0 * R * R * L * abs(pressure) / K
         if bound == 0.0:
             return theta_cmd
@@ -259,7 +264,7 @@ class EndoAmReference:
         return 0.0 if j == 0 else self.channel_pressure(("p8", "p9")[j - 1], pres)
 
     def rhs(self, t: float, y: np.ndarray) -> np.ndarray:
-        from units.coupling import disturbance_torque
+        disturbance_torque = self.tau
         q_cmd, qd_cmd, qdd_cmd = self.traj(t)
         q, qd = y[:N_RIGID], y[N_RIGID:12]
         qdd = self.dyn.closed_loop_acceleration(self.body, self.gains, q, qd, q_cmd[:N_RIGID],
@@ -270,7 +275,7 @@ class EndoAmReference:
         e = self.ext_params
         free = e.V0r - V_in
         if free <= 0.0:
-            raise ReferenceError(f"extruder reservoir empty at t = {t:.6g} s (V_in = {V_in:.6g} m3)")
+            raise MonolithicReferenceError(f"extruder reservoir empty at t = {t:.6g} s (V_in = {V_in:.6g} m3)")
         dy = np.empty_like(y)
         dy[:N_RIGID] = qd
         dy[N_RIGID:12] = qdd
@@ -329,7 +334,7 @@ class EndoAmReference:
             sol = solve_ivp(self.rhs, (a, b), y, method=opts.method, t_eval=t_eval,
                             rtol=opts.rtol, atol=atol)
             if not sol.success:
-                raise ReferenceError(f"reference integration failed in [{a:.6g}, {b:.6g}] s: {sol.message}")
+                raise MonolithicReferenceError(f"reference integration failed in [{a:.6g}, {b:.6g}] s: {sol.message}")
             if inside.size:
                 out[filled:filled + inside.size] = sol.y.T[:inside.size]
                 filled += inside.size
@@ -340,7 +345,7 @@ class EndoAmReference:
     def outputs(self, times: np.ndarray, states: np.ndarray) -> Dict[Tuple[str, str], np.ndarray]:
         """(role, variable) -> values at the times, for every port of the five units."""
         from units.arm_kinematics import forward_kinematics
-        from units.coupling import disturbance_torque
+        disturbance_torque = self.tau
         n = len(times)
         cols: Dict[Tuple[str, str], np.ndarray] = {}
 
@@ -496,7 +501,7 @@ def cmd_reference(args) -> int:
         return EXIT_USAGE
     try:
         info = reference(sc, args.out, opts)
-    except ReferenceError as exc:
+    except MonolithicReferenceError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_FMU
     print(f"reference of {sc.name}: {info['rows']} rows, wall {info['wall_time']:.1f} s, "

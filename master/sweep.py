@@ -69,20 +69,20 @@ class Variant:
 def endo_am_holds(sc) -> Tuple[dict, dict]:
     """(extrapolation holds, strong input modes) per connection pattern for the Endo AM units.
 
-    * arm commands of the rigid joints theta1..d6 (given with their rates, extrapolated by
-      the arm itself from the step start): 'start';
-    * wrist commands theta7..9_cmd and tau_dis8/9 (the wrist angle is algebraic in them),
-      every input of the coupling and of the flow controller (algebraic units): 'end';
+    * the arm's commands (given with their rates at the step start; the arm extrapolates
+      them itself, the rigid joints with q + q' s + q'' s^2/2, the wrist to
+      theta_cmd + theta_cmd' h at the step end): 'start';
+    * tau_dis8/9 into the arm (the wrist angle at t_{k+1} is algebraic in them) and every
+      input of the coupling and of the flow controller (algebraic units): 'end';
     * the extruder's Q_in (integrated): 'mean' / 'interpolated'.
     Empty when the scenario's units are not the Endo AM roles.
     """
-    from master.reference import ReferenceError, find_roles
+    from master.reference import MonolithicReferenceError, find_roles
     try:
         r = find_roles(sc)
-    except ReferenceError:
+    except MonolithicReferenceError:
         return {}, {}
-    patterns = [(f"{r['arm']}.*_cmd", "start"), (f"{r['arm']}.theta[789]_cmd", "end"),
-                (f"{r['arm']}.tau_dis*", "end"), (f"{r['coupling']}.*", "end"),
+    patterns = [(f"{r['arm']}.*_cmd", "start"), (f"{r['arm']}.tau_dis*", "end"), (f"{r['coupling']}.*", "end"),
                 (f"{r['controller']}.*", "end"), (f"{r['extruder']}.*", "mean")]
     fed = {f"{c.dst_unit}.{c.dst_var}" for c in sc.connections if c.type == "Real"}
     import fnmatch
@@ -123,12 +123,23 @@ def preset(label: str, sc) -> Variant:
 
 
 # ----------------------------------------------------------------------------- one run
+def _with_fmus(data: dict, fmus: Optional[Dict[str, str]]) -> dict:
+    """The scenario mapping with the units' FMU files replaced by the sweep's snapshot."""
+    for unit, path in (fmus or {}).items():
+        spec = data["units"][unit]
+        if isinstance(spec, str):
+            data["units"][unit] = {"fmu": path}
+        else:
+            spec["fmu"] = path
+    return data
+
+
 def load_variant(path: Path, variant: Variant, step: float, stop: Optional[float], sets: Sequence[str],
-                 output: Path, compare_interval: float):
+                 output: Path, compare_interval: float, fmus: Optional[Dict[str, str]] = None):
     """The scenario with the variant's algorithm (replacing the file's), the step, and a
     recording interval that lands on the comparison grid."""
     from master import scenario
-    data = yaml.safe_load(Path(path).read_text())
+    data = _with_fmus(yaml.safe_load(Path(path).read_text()), fmus)
     data["algorithm"] = {"name": variant.name, **copy.deepcopy(variant.options)}
     interval = compare_interval / step
     if abs(interval - round(interval)) > 1e-6 * interval or round(interval) < 1:
@@ -148,7 +159,7 @@ def run_one(job: dict) -> dict:
     t0 = time.perf_counter()
     try:
         sc = load_variant(Path(job["scenario"]), variant, step, job["stop"], job["sets"], Path(job["output"]),
-                          job["compare_interval"])
+                          job["compare_interval"], job.get("fmus"))
         recorder = observers.CsvRecorder(sc.output)
         report = observers.JsonReport(sc.output, recorder, extra={"sweep": {"algorithm": variant.label,
                                                                               "options": variant.options}})
@@ -197,7 +208,7 @@ def run_reference_job(job: dict) -> dict:
     """Worker: the monolithic reference on the comparison grid."""
     from master import reference, scenario
     try:
-        data = yaml.safe_load(Path(job["scenario"]).read_text())
+        data = _with_fmus(yaml.safe_load(Path(job["scenario"]).read_text()), job.get("fmus"))
         data["recording"] = dict(data.get("recording") or {})
         data["recording"]["interval"] = 1
         sc = scenario.parse(data, Path(job["scenario"]), step=job["compare_interval"], stop=job["stop"],
@@ -446,8 +457,18 @@ def sweep(scenario_path: Path, steps: Sequence[float], algorithms: Sequence[str]
                              f"(set --compare-interval to a common multiple of the steps)")
     out = Path(out) if out else base.output.parent / f"{base.output.name}_sweep"
     out.mkdir(parents=True, exist_ok=True)
+    # every run uses the same FMU files even if fmus/ is rebuilt during the sweep
+    import shutil
+    snapshot = out / "fmus"
+    snapshot.mkdir(exist_ok=True)
+    fmus = {}
+    for spec in base.units:
+        target = snapshot / f"{spec.name}.fmu"
+        if not (resume and target.exists()):
+            shutil.copy2(spec.fmu, target)
+        fmus[spec.name] = str(target)
     common = {"scenario": str(Path(scenario_path).resolve()), "stop": stop, "sets": list(sets),
-              "compare_interval": interval}
+              "compare_interval": interval, "fmus": fmus}
     min_step = dict(min_step or {})
     unknown = sorted(set(min_step) - set(labels))
     if unknown:

@@ -30,10 +30,21 @@ def synthetic(n=50):
 
 def test_standoff_and_orientation_error_formulas():
     c, offset, a = synthetic()
-    # only the normal component counts; the tangential shift does not
+    # normal +x0: both stand-off errors are the offset; the tangential shift does not count
     assert np.allclose(plots.standoff_error(c), offset, rtol=0, atol=1e-15)  # 0.1 m + 1e-4 m rounding
+    assert np.allclose(plots.normal_standoff_error(c), offset, rtol=0, atol=1e-15)
     # ||Rz(a) - I||_F = 2 sqrt(2) |sin(a/2)|
     assert np.allclose(plots.orientation_error(c), 2 * math.sqrt(2) * np.abs(np.sin(a / 2)), rtol=1e-12)
+
+
+def test_standoff_on_a_tilted_normal():
+    # normal tilted by 30 deg towards +y0; tip displaced by 1 mm along y0 only
+    c, _, _ = synthetic()
+    c["path.n_x"][:], c["path.n_y"][:] = math.cos(math.pi / 6), math.sin(math.pi / 6)
+    for ax in "xyz":
+        c[f"arm.{ax}_tip"] = c[f"path.{ax}_des"] + (1e-3 if ax == "y" else 0.0)
+    assert np.allclose(plots.standoff_error(c), 0.0, atol=1e-15)                 # no X0 change
+    assert np.allclose(plots.normal_standoff_error(c), 0.5e-3, rtol=1e-12)       # 1 mm * sin 30
 
 
 def test_pngs_written_only_for_recorded_columns(tmp_path):

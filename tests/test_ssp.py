@@ -1,14 +1,15 @@
 """SSP 1.0 export/import (master/ssp.py): read by fmpy's SSP reader, run by libcosim.
 
-The scenario is the closed loop of arm (compliant wrist bent by constant commands),
+The first scenario is the closed loop of arm (compliant wrist bent by constant commands),
 coupling, extruder and flow controller: every kind of element SSP has to carry
 (components with parameters and start values, connections, units, the step). libcosim's
 fixed-step algorithm is a Jacobi scheme (all units step from the same exchanged values),
-as is the master's default; the two runs are compared step by step.
+as is the master's default; the two runs are compared step by step. Then paper case I.
 """
 from __future__ import annotations
 
 import csv
+import dataclasses
 import zipfile
 
 import pytest
@@ -17,7 +18,8 @@ from fmpy.ssp.ssd import read_ssd
 
 from master import execution, ssp
 from master.observers import CsvRecorder
-from master.scenario import load
+from master.scenario import Recording, load
+from units import build
 
 RECORDED = ["arm.theta8", "arm.theta9", "coupling.tau_dis8", "extruder.P_2", "extruder.Q_out",
             "flow_controller.Q_in"]
@@ -51,15 +53,17 @@ def scenario(tmp_path, fmu_dir):
     return load(path)
 
 
-def master_trajectories(sc, folder):
+def master_trajectories(sc, folder, names=RECORDED, every=1):
+    """Recorded columns after each recorded step (the scenario records every `every` steps)."""
+    assert sc.recording.interval == every
     result = execution.run(sc, observers=[CsvRecorder(folder)], logging_on=False)
     assert result.status == "ok", result.error
     with open(folder / "results.csv") as f:
         rows = list(csv.DictReader(f))
-    return {k: [float(r[k]) for r in rows[1:]] for k in RECORDED}  # rows after each step
+    return {k: [float(r[k]) for r in rows[1:]] for k in names}  # rows after t0
 
 
-def libcosim_trajectories(ssp_path, n_steps):
+def libcosim_trajectories(ssp_path, n_steps, names=RECORDED, every=1):
     from libcosimpy.CosimExecution import CosimExecution
     from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
     from libcosimpy.CosimObserver import CosimObserver
@@ -69,14 +73,14 @@ def libcosim_trajectories(ssp_path, n_steps):
     observer = CosimObserver.create_last_value()
     ex.add_observer(observer)
     refs = {}
-    for name in RECORDED:
+    for name in names:
         unit, var = name.split(".")
         index = ex.slave_index_from_instance_name(unit)
         vr = next(v.reference for v in ex.slave_variables(index) if v.name.decode() == var)
         refs[name] = (index, vr)
-    out = {name: [] for name in RECORDED}
-    for _ in range(n_steps):
-        assert ex.step()
+    out = {name: [] for name in names}
+    for _ in range(n_steps // every):
+        assert ex.step(every)
         for name, (index, vr) in refs.items():
             out[name].append(observer.last_real_values(index, [vr])[0])
     return out
@@ -144,3 +148,52 @@ def test_bad_archive_is_a_clear_error(tmp_path):
         archive.writestr("readme.txt", "no system structure here")
     with pytest.raises(ssp.SspError, match="no SystemStructure.ssd"):
         ssp.load_ssp(bad)
+
+
+CASE_NAMES = ["path.theta8_cmd", "path.Q_ref", "arm.theta8", "arm.x_tip", "coupling.tau_dis8",
+              "extruder.P_2", "extruder.Q_out", "flow_controller.Q_in"]
+
+
+def case1_runs(tmp_path, stop=0.3):
+    """Case I (Jacobi, every step recorded) run by the master and, exported, by libcosim."""
+    case = build.PROJECT_DIR / "scenarios" / "case1.yaml"
+    sc = load(case, stop=stop, algorithm="jacobi", output=str(tmp_path / "case1"))
+    sc = dataclasses.replace(sc, recording=Recording(tuple(tuple(n.split(".")) for n in CASE_NAMES), 1))
+    path = ssp.export_ssp(sc, tmp_path / "case1.ssp")
+    ours = master_trajectories(ssp.load_ssp(path), tmp_path / "master", CASE_NAMES)
+    theirs = libcosim_trajectories(path, sc.n_steps, CASE_NAMES)
+    assert ours["extruder.P_2"][-1] > 1e3 and ours["coupling.tau_dis8"][-1] < 0  # the loop is live
+    return sc, ours, theirs
+
+
+def test_paper_case_export_runs_in_libcosim(tmp_path, fmu_dir):
+    """Case I exported and run by libcosim; the flow/pressure/wrist chain against the master.
+
+    libcosim's fixed-step algorithm is Jacobi, so the master runs the case with its Jacobi
+    algorithm too (the file says Gauss-Seidel). libcosim propagates initial values while
+    the FMUs are in initialization mode, where our units still hold their start values
+    (they compute at fmi2ExitInitializationMode): its first step sees Q_in = 0, so the
+    extruder/coupling/wrist chain lags the master by exactly one communication step.
+    During the 3 s dwell the path's outputs are constant, so the lag is a pure time shift:
+    libcosim after step k + 1 equals the master after step k, to rounding.
+    """
+    sc, ours, theirs = case1_runs(tmp_path)
+    lags = {"path.theta8_cmd": 0, "path.Q_ref": 0, "arm.theta8": 1, "coupling.tau_dis8": 1,
+            "extruder.P_2": 1, "extruder.Q_out": 1, "flow_controller.Q_in": 1}
+    for name, lag in lags.items():
+        assert len(theirs[name]) == len(ours[name]) == sc.n_steps
+        for k in range(sc.n_steps - lag):
+            a, b = ours[name][k], theirs[name][k + lag]
+            assert b == pytest.approx(a, rel=1e-12, abs=1e-300), f"{name}: master step {k + 1}"
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "libcosim reads outputs in initialization mode, where our pythonfmu units still hold "
+    "their start values: the arm starts from joint commands 0 (x_tip 1.2 m instead of "
+    "-0.04 m) and the flow chain lags one step. Needs units.fmu_base to compute outputs "
+    "during initialization mode (issue 6 report)."))
+def test_paper_case_libcosim_equals_master(tmp_path, fmu_dir):
+    sc, ours, theirs = case1_runs(tmp_path)
+    for name in CASE_NAMES:
+        for k, (a, b) in enumerate(zip(ours[name], theirs[name])):
+            assert b == pytest.approx(a, rel=1e-9, abs=1e-15), f"{name} at step {k + 1}"

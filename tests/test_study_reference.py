@@ -80,5 +80,5 @@ def test_reference_refuses_a_scenario_without_the_endo_am_units(tmp_path):
     from study_fmus.harness import two_mass_scenario
     fmu = build_study_fmus(tmp_path)["mass"]
     sc = two_mass_scenario(fmu, tmp_path, "jacobi", 0.01, 0.1)
-    with pytest.raises(reference.ReferenceError, match="no monolithic counterpart"):
+    with pytest.raises(reference.MonolithicReferenceError, match="no monolithic counterpart"):
         reference.reference(sc, tmp_path / "ref")
