@@ -4,7 +4,9 @@ An adapter declares its interface as a tuple of :class:`Port` (name, causality, 
 description, start) and implements two hooks:
 
 * ``initialize(self)``: called at fmi2ExitInitializationMode, after parameters and start
-  values have been set; builds the physics object and computes the first outputs.
+  values have been set, and in initialization mode before a get that follows a set;
+  builds the physics object from parameters and inputs and computes the first outputs
+  (so it must depend on parameters, start values and inputs only: idempotent).
 * ``advance(self, t, h)``: called by fmi2DoStep; integrates the physics from t to t + h
   and copies outputs into the output attributes.
 
@@ -106,6 +108,8 @@ class UnitSlave(Fmi2Slave):
     # pythonfmu's get_real/set_real call a lambda per value (about 0.5 us each); for the ~50
     # values of an arm step that doubles its cost. Same semantics, straight to __dict__.
     def get_real(self, vrs):
+        if self._outputs_stale:
+            self._refresh_initial_outputs()
         names, d = self._real_names, self.__dict__
         try:
             return [float(d[names[vr]]) for vr in vrs]
@@ -119,6 +123,25 @@ class UnitSlave(Fmi2Slave):
                 d[names[vr]] = value
         except KeyError as err:
             raise TypeError(f"{type(self).__name__}: valueReference {err} is not a Real variable") from None
+        self._outputs_stale = self._initializing
+
+    def get_integer(self, vrs):
+        if self._outputs_stale:
+            self._refresh_initial_outputs()
+        return super().get_integer(vrs)
+
+    def get_boolean(self, vrs):
+        if self._outputs_stale:
+            self._refresh_initial_outputs()
+        return super().get_boolean(vrs)
+
+    def set_integer(self, vrs, values):
+        super().set_integer(vrs, values)
+        self._outputs_stale = self._initializing
+
+    def set_boolean(self, vrs, values):
+        super().set_boolean(vrs, values)
+        self._outputs_stale = self._initializing
 
     @staticmethod
     def _make_variable(port: Port):
@@ -135,7 +158,20 @@ class UnitSlave(Fmi2Slave):
         return cls(port.name, **kwargs)
 
     # -- FMI call order: instantiate, set parameters/starts, enter/exit init, do_step ---------
+    # In initialization mode a host may read outputs (libcosim does, before exiting), so
+    # outputs are recomputed by initialize() on the first get after any set there.
+    _initializing = False
+    _outputs_stale = False
+
+    def enter_initialization_mode(self):
+        self._initializing = self._outputs_stale = True
+
+    def _refresh_initial_outputs(self):
+        self._outputs_stale = False
+        self.initialize()
+
     def exit_initialization_mode(self):
+        self._initializing = self._outputs_stale = False
         self.initialize()
 
     def do_step(self, current_time: float, step_size: float) -> bool:

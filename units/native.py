@@ -42,12 +42,17 @@ INFO_MEMBER = "resources/native_host.txt"
 
 
 def default_libpython() -> str:
-    """Path of the shared libpython of the running interpreter."""
-    libdir = sysconfig.get_config_var("LIBDIR")
-    soname = sysconfig.get_config_var("INSTSONAME") or sysconfig.get_config_var("LDLIBRARY")
-    if not sysconfig.get_config_var("Py_ENABLE_SHARED") or not libdir or not soname:
-        raise CFmuBuildError("this Python has no shared libpython (built without --enable-shared); "
-                             "non-Python hosts need one: set ENDO_AM_LIBPYTHON on the host")
+    """Path of the shared libpython of the running interpreter (the shim's default).
+
+    Also for interpreters linked statically (Debian's python3 with the separate
+    libpython3.X package): LIBDIR/INSTSONAME is where that library lives; if it does not
+    exist the shim says so at run time and ENDO_AM_LIBPYTHON points elsewhere.
+    """
+    version = f"{sys.version_info[0]}.{sys.version_info[1]}"
+    libdir = sysconfig.get_config_var("LIBDIR") or "/usr/lib"
+    soname = sysconfig.get_config_var("INSTSONAME") or f"libpython{version}.so.1.0"
+    if soname.endswith(".a"):  # static-only build: name the shared library it would have
+        soname = f"libpython{version}{getattr(sys, 'abiflags', '')}.so.1.0"
     return str(Path(libdir) / soname)
 
 
@@ -61,10 +66,14 @@ def shim_binary(libpython: str, python: str) -> bytes:
     gcc = shutil.which("gcc")
     if gcc is None:
         raise CFmuBuildError("gcc not found on PATH: needed to build the non-Python-host shim")
+    include = Path(sysconfig.get_paths()["include"])
+    if not (include / "Python.h").is_file():
+        raise CFmuBuildError(f"Python.h not found in {include}: the non-Python-host shim needs the Python "
+                             f"development headers (Debian/Ubuntu: python{sys.version_info[0]}.{sys.version_info[1]}-dev)")
     with tempfile.TemporaryDirectory(prefix="pyshim_") as tmp:
         out = Path(tmp) / "shim.so"
         cmd = [gcc, "-shared", "-fPIC", "-O2", "-Wall", "-Wno-unused-variable", "-fvisibility=hidden",
-               f"-I{sysconfig.get_paths()['include']}", f"-I{FMI2_HEADERS}",
+               f"-I{include}", f"-I{FMI2_HEADERS}",
                f"-DENDO_AM_DEFAULT_LIBPYTHON={_c_string(libpython)}",
                f"-DENDO_AM_DEFAULT_PYTHON={_c_string(python)}",
                str(SHIM_SOURCE), "-o", str(out), "-ldl", "-lpthread"]

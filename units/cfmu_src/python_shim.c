@@ -120,13 +120,13 @@ static void load(void) {
         }
         is_initialized = (int (*)(void))dlsym(libpython, "Py_IsInitialized");
     }
-    {   /* the shim was compiled against this Python's headers (PyConfig layout) */
+    if (libpython != RTLD_DEFAULT) {  /* we start it: the shim was compiled against this Python's headers */
         const char *(*get_version)(void) = (const char *(*)(void))dlsym(libpython, "Py_GetVersion");
         char expected[16];
         snprintf(expected, sizeof expected, "%d.%d.", PY_MAJOR_VERSION, PY_MINOR_VERSION);
         if (!is_initialized || !get_version || strncmp(get_version(), expected, strlen(expected)) != 0) {
-            snprintf(load_error, sizeof load_error, "the Python library %s is not Python %d.%d, which this FMU was built with",
-                     libpython == RTLD_DEFAULT ? "of the host" : libpython_path, PY_MAJOR_VERSION, PY_MINOR_VERSION);
+            snprintf(load_error, sizeof load_error, "the Python library %s is not Python %d.%d, which this FMU "
+                     "was built with (set ENDO_AM_LIBPYTHON)", libpython_path, PY_MAJOR_VERSION, PY_MINOR_VERSION);
             return;
         }
     }
