@@ -197,10 +197,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("units", nargs="*", help="units to build (default: all)")
     p.add_argument("--force", action="store_true", help="rebuild even if up to date")
     p.set_defaults(handler=cmd_build)
-    # -- study subcommands (issue 5): reference, sweep register themselves in SUBCOMMANDS
-    from master import reference as _reference, sweep as _sweep
+    # -- study (issue 5) and exchange (issue 6) subcommands
+    from master import reference as _reference, ssp as _ssp, sweep as _sweep
     _reference.register_cli()
     _sweep.register_cli()
+    SUBCOMMANDS.setdefault("export-ssp", ("write a scenario as an SSP 1.0 archive (FMUs, connections, parameters)",
+                                          _ssp.add_export_arguments, _ssp.cmd_export_ssp))
     for name, (help_, add_args, handler) in SUBCOMMANDS.items():
         p = sub.add_parser(name, help=help_)
         add_args(p)

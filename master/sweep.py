@@ -24,7 +24,9 @@ per-connection input treatment the Endo AM units need (found from the units' rol
 
 * ``jacobi``, ``gauss-seidel``: the plain algorithms (gauss-seidel keeps the
   scenario's order if it has one);
-* ``jacobi-x1`` / ``jacobi-x2``: Jacobi with order 1 / 2 extrapolation;
+* ``jacobi-x1`` / ``jacobi-x2``: Jacobi with order 1 / 2 extrapolation, except on the
+  wrist's algebraic loop (order 0 there, see :func:`endo_am_holds`);
+* ``jacobi-x1-loop``: order 1 on every connection, the loop included (less stable);
 * ``strong``: strong coupling, Newton, with input end values for direct feedthrough,
   interpolated for integrated inputs, start values for the arm's commands;
 * ``strong-fp``: the same with Aitken-relaxed fixed-point iteration.
@@ -66,7 +68,7 @@ class Variant:
 
 
 # ----------------------------------------------------------------------------- presets
-def endo_am_holds(sc) -> Tuple[dict, dict]:
+def endo_am_holds(sc, loop_order: Optional[int] = 0) -> Tuple[dict, dict]:
     """(extrapolation holds, strong input modes) per connection pattern for the Endo AM units.
 
     * the arm's commands (given with their rates at the step start; the arm extrapolates
@@ -75,6 +77,9 @@ def endo_am_holds(sc) -> Tuple[dict, dict]:
     * tau_dis8/9 into the arm (the wrist angle at t_{k+1} is algebraic in them) and every
       input of the coupling and of the flow controller (algebraic units): 'end';
     * the extruder's Q_in (integrated): 'mean' / 'interpolated'.
+    loop_order: extrapolation order forced on the wrist loop itself (arm.tau_dis*,
+    coupling.theta*); 0 by default because extrapolating a delayed algebraic loop shrinks
+    its stability region (docs/study.md); None leaves the global order.
     Empty when the scenario's units are not the Endo AM roles.
     """
     from master.reference import MonolithicReferenceError, find_roles
@@ -82,13 +87,16 @@ def endo_am_holds(sc) -> Tuple[dict, dict]:
         r = find_roles(sc)
     except MonolithicReferenceError:
         return {}, {}
-    patterns = [(f"{r['arm']}.*_cmd", "start"), (f"{r['arm']}.tau_dis*", "end"), (f"{r['coupling']}.*", "end"),
-                (f"{r['controller']}.*", "end"), (f"{r['extruder']}.*", "mean")]
-    fed = {f"{c.dst_unit}.{c.dst_var}" for c in sc.connections if c.type == "Real"}
+    loop = {} if loop_order is None else {"extrapolation": loop_order}
+    patterns = [(f"{r['arm']}.*_cmd", {"hold": "start"}), (f"{r['coupling']}.*", {"hold": "end"}),
+                (f"{r['controller']}.*", {"hold": "end"}), (f"{r['extruder']}.*", {"hold": "mean"}),
+                (f"{r['arm']}.tau_dis*", {"hold": "end", **loop}),
+                (f"{r['coupling']}.theta*", {"hold": "end", **loop})]
+    fed = sorted({f"{c.dst_unit}.{c.dst_var}" for c in sc.connections if c.type == "Real"})
     import fnmatch
-    patterns = [(p, m) for p, m in patterns if fnmatch.filter(sorted(fed), p)]
-    holds = {p: {"hold": m} for p, m in patterns}
-    modes = {p: {"inputs": {"mean": "interpolated"}.get(m, m)} for p, m in patterns}
+    patterns = [(p, e) for p, e in patterns if fnmatch.filter(fed, p)]
+    holds = {p: e for p, e in patterns}
+    modes = {p: {"inputs": {"mean": "interpolated"}.get(e["hold"], e["hold"])} for p, e in patterns}
     return holds, modes
 
 
@@ -96,6 +104,7 @@ def preset(label: str, sc) -> Variant:
     """The Variant of a preset label or of 'name:key=value;...' (see the module doc)."""
     from master import algorithms
     holds, modes = endo_am_holds(sc)
+    loop_holds, _ = endo_am_holds(sc, loop_order=None)
     presets = {
         "jacobi": Variant("jacobi", "jacobi"),
         "gauss-seidel": Variant("gauss-seidel", "gauss-seidel",
@@ -103,6 +112,8 @@ def preset(label: str, sc) -> Variant:
                                 if sc.algorithm.name == "gauss-seidel" else {}),
         "jacobi-x1": Variant("jacobi-x1", "jacobi-extrapolated", {"extrapolation": 1, "connections": holds}),
         "jacobi-x2": Variant("jacobi-x2", "jacobi-extrapolated", {"extrapolation": 2, "connections": holds}),
+        "jacobi-x1-loop": Variant("jacobi-x1-loop", "jacobi-extrapolated",
+                                  {"extrapolation": 1, "connections": loop_holds}),
         "strong": Variant("strong", "strong", {"method": "newton", "connections": modes}),
         "strong-fp": Variant("strong-fp", "strong", {"method": "fixed_point", "relaxation": "aitken",
                                                       "connections": modes}),
@@ -588,7 +599,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("scenario", type=Path, help="scenario YAML file")
     p.add_argument("--steps", type=float, nargs="+", required=True, help="communication steps [s]")
     p.add_argument("--algorithms", nargs="+", default=["jacobi", "gauss-seidel"],
-                   help="presets (jacobi, gauss-seidel, jacobi-x1, jacobi-x2, strong, strong-fp), "
+                   help="presets (jacobi, gauss-seidel, jacobi-x1, jacobi-x2, jacobi-x1-loop, strong, strong-fp), "
                         "registered names, or name:key=value;key=value")
     p.add_argument("--jobs", type=int, default=None, help="worker processes (default: every core)")
     p.add_argument("--stop", type=float, help="stop time [s] (overrides the scenario)")

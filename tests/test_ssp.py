@@ -166,33 +166,14 @@ def case1_runs(tmp_path, stop=0.3):
     return sc, ours, theirs
 
 
-def test_paper_case_export_runs_in_libcosim(tmp_path, fmu_dir):
-    """Case I exported and run by libcosim; the flow/pressure/wrist chain against the master.
+def test_paper_case_libcosim_equals_master(tmp_path, fmu_dir):
+    """Case I exported and run by libcosim gives the master's trajectories.
 
     libcosim's fixed-step algorithm is Jacobi, so the master runs the case with its Jacobi
-    algorithm too (the file says Gauss-Seidel). libcosim propagates initial values while
-    the FMUs are in initialization mode, where our units still hold their start values
-    (they compute at fmi2ExitInitializationMode): its first step sees Q_in = 0, so the
-    extruder/coupling/wrist chain lags the master by exactly one communication step.
-    During the 3 s dwell the path's outputs are constant, so the lag is a pure time shift:
-    libcosim after step k + 1 equals the master after step k, to rounding.
+    algorithm too (the file says Gauss-Seidel). libcosim reads outputs while the FMUs are
+    in initialization mode; our units compute them there (units.fmu_base), so both start
+    from the same initial values and agree step by step.
     """
-    sc, ours, theirs = case1_runs(tmp_path)
-    lags = {"path.theta8_cmd": 0, "path.Q_ref": 0, "arm.theta8": 1, "coupling.tau_dis8": 1,
-            "extruder.P_2": 1, "extruder.Q_out": 1, "flow_controller.Q_in": 1}
-    for name, lag in lags.items():
-        assert len(theirs[name]) == len(ours[name]) == sc.n_steps
-        for k in range(sc.n_steps - lag):
-            a, b = ours[name][k], theirs[name][k + lag]
-            assert b == pytest.approx(a, rel=1e-12, abs=1e-300), f"{name}: master step {k + 1}"
-
-
-@pytest.mark.xfail(strict=True, reason=(
-    "libcosim reads outputs in initialization mode, where our pythonfmu units still hold "
-    "their start values: the arm starts from joint commands 0 (x_tip 1.2 m instead of "
-    "-0.04 m) and the flow chain lags one step. Needs units.fmu_base to compute outputs "
-    "during initialization mode (issue 6 report)."))
-def test_paper_case_libcosim_equals_master(tmp_path, fmu_dir):
     sc, ours, theirs = case1_runs(tmp_path)
     for name in CASE_NAMES:
         for k, (a, b) in enumerate(zip(ours[name], theirs[name])):

@@ -36,6 +36,7 @@ typedef struct ModelInstance {
     char *resource_location;     /* fmuResourceLocation URI as given by the host */
     const fmi2CallbackFunctions *functions;
     int logging_on;
+    int outputs_stale;           /* initialization mode: a value was set since outputs were computed */
 } ModelInstance;
 
 #define R(name) (m->s.v.r[V_##name])

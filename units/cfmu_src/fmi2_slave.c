@@ -161,13 +161,25 @@ fmi2Status fmi2EnterInitializationMode(fmi2Component c) {
     ModelInstance *m = (ModelInstance *)c;
     if (!allowed(m, "fmi2EnterInitializationMode", M_INST)) return fmi2Error;
     m->s.mode = CFMU_INIT;
+    m->outputs_stale = 1;
     return fmi2OK;
+}
+
+/* In initialization mode a host may read outputs (libcosim does): compute them from the
+ * parameters and inputs set so far, as units/fmu_base.py does for the Python units. */
+static fmi2Status refresh_initial_outputs(ModelInstance *m) {
+    fmi2Status status;
+    m->outputs_stale = 0;
+    status = cfmu_initialize(m);
+    if (status > fmi2Warning) m->s.mode = CFMU_ERROR;
+    return status;
 }
 
 fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
     ModelInstance *m = (ModelInstance *)c;
     fmi2Status status;
     if (!allowed(m, "fmi2ExitInitializationMode", M_INIT)) return fmi2Error;
+    m->outputs_stale = 0;
     status = cfmu_initialize(m);
     if (status > fmi2Warning) { m->s.mode = CFMU_ERROR; return status; }
     m->s.mode = CFMU_STEP;
@@ -196,6 +208,7 @@ fmi2Status fmi2Get##Type(fmi2Component c, const fmi2ValueReference vr[], size_t 
     ModelInstance *m = (ModelInstance *)c;                                                     \
     size_t k;                                                                                  \
     if (!allowed(m, "fmi2Get" #Type, M_INST | M_INIT | M_STEP | M_TERM | M_ERR)) return fmi2Error; \
+    if (m->outputs_stale && refresh_initial_outputs(m) > fmi2Warning) return fmi2Error;       \
     for (k = 0; k < nvr; k++) {                                                                \
         long slot = find_slot(CFMU_##TABLE##_VR, CFMU_N_##TABLE, vr[k]);                       \
         if (slot < 0) {                                                                        \
@@ -226,6 +239,7 @@ fmi2Status fmi2Set##Type(fmi2Component c, const fmi2ValueReference vr[], size_t 
         }                                                                                      \
         m->s.v.field[slot] = value[k];                                                         \
     }                                                                                          \
+    m->outputs_stale = m->s.mode == CFMU_INIT;                                                 \
     return fmi2OK;                                                                             \
 }
 

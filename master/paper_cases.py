@@ -1,0 +1,137 @@
+"""The paper's four cases (Table IV): run them, measure them, compare with Sec. IV.
+
+    python -m master.paper_cases [--step H] [--jobs N] [--out results/paper] [--docs docs]
+
+Runs ``scenarios/case1.yaml`` .. ``case4.yaml`` (in parallel worker processes), computes
+the figures the paper reports from each results.csv (:func:`case_metrics`) and writes
+``docs/results.md`` (the table against the paper) with the Fig. 4 / Fig. 5 PNGs copied to
+``docs/img/caseN_fig4.png`` / ``caseN_fig5.png``.
+"""
+from __future__ import annotations
+
+import argparse
+import shutil
+import subprocess
+import sys
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+from typing import Dict
+
+import numpy as np
+
+from master.plots import orientation_error, read_results, standoff_error
+
+PROJECT = Path(__file__).resolve().parent.parent
+CASES = {1: ("constant", 0.249), 2: ("constant", 0.003), 3: ("pulsed", 0.249), 4: ("pulsed", 0.003)}
+#: what Sec. IV of the paper reports, per case
+PAPER = {
+    1: "hits the surface (error beyond -0.4 mm)",
+    2: "hits the surface",
+    3: "closest to desired; about 10 % of the stand-off (-0.04 mm) into the surface",
+    4: "hits the surface",
+}
+STANDOFF = 0.4e-3      # m, the nominal stand-off: an error below -STANDOFF is in the surface
+CENTRE_HALF = 10e-3    # m, half side of the centre square (path default, not printed in III, IV)
+FAR = 20e-3            # m, "far from the centre": more than this from the raster centre
+
+
+def case_metrics(c: Dict[str, np.ndarray]) -> Dict[str, float]:
+    """The paper's Sec. IV figures from a run's columns (SI in, SI out).
+
+    The raster centre is the middle of the desired path's Y0-Z0 extent (the dome apex).
+    """
+    y, z = c["path.y_des"], c["path.z_des"]
+    dy = y - 0.5 * (y.max() + y.min())
+    dz = z - 0.5 * (z.max() + z.min())
+    r = np.hypot(dy, dz)
+    printing = c["path.Q_ref"] > 0.0
+    inside = (np.abs(dy) < CENTRE_HALF) & (np.abs(dz) < CENTRE_HALF)
+    far = r > FAR
+    e = standoff_error(c)
+    theta8 = c["arm.theta8"]
+    return {
+        "theta8_centre": float(theta8[np.argmin(r)]),
+        "theta8_far_min": float(theta8[far].min()),
+        "theta8_far_max": float(theta8[far].max()),
+        "standoff_min": float(e.min()),
+        "standoff_max": float(e.max()),
+        "standoff_rms": float(np.sqrt(np.mean(e ** 2))),
+        "standoff_rms_centre": float(np.sqrt(np.mean(e[inside] ** 2))),
+        "standoff_min_printing": float(e[printing].min()) if printing.any() else float("nan"),
+        "hits_surface": bool(e.min() < -STANDOFF),
+        "orientation_max": float(orientation_error(c).max()),
+        "P2_max": float(c["extruder.P_2"].max()),
+        "P2_mean_centre": float(c["extruder.P_2"][inside].mean()),
+        "tau_dis8_max": float(np.abs(c["coupling.tau_dis8"]).max()),
+    }
+
+
+def run_case(case: int, out: Path, step: float | None) -> Path:
+    """`master run scenarios/caseN.yaml` in its own process; returns its output folder."""
+    folder = out / f"case{case}"
+    cmd = [sys.executable, "-m", "master", "run", str(PROJECT / "scenarios" / f"case{case}.yaml"),
+           "--out", str(folder), "--quiet"]
+    if step:
+        cmd += ["--step", repr(step)]
+    done = subprocess.run(cmd, capture_output=True, text=True)
+    if done.returncode != 0:
+        raise RuntimeError(f"case {case} failed (exit {done.returncode}):\n{done.stderr[-2000:]}")
+    return folder
+
+
+def write_results_md(metrics: Dict[int, Dict[str, float]], path: Path, step: float | None) -> None:
+    mm = 1e3
+    lines = [
+        "# The paper's four cases: what we get",
+        "",
+        "Made by `python -m master.paper_cases` (runs `scenarios/case1.yaml` .. `case4.yaml`"
+        f"{'' if not step else f' at a {step * 1e3:g} ms step'}; the scenarios' own step otherwise).",
+        "Stand-off error is along X0, actual minus desired (the paper's definition; negative is",
+        "into the dome); -0.4 mm puts the nozzle tip in the surface. theta8 is the actual wrist",
+        f"angle; 'far' is every point more than {FAR * mm:g} mm from the raster centre.",
+        "",
+        "| case | Q_ref | K [N m/rad] | theta8 centre [rad] | theta8 far [rad] | stand-off error min / max [mm] "
+        "| RMS [mm] | RMS in centre square [mm] | hits surface | max orientation error [1] | max P_2 [kPa] "
+        "| max tau_dis8 [mN m] | paper (Sec. IV) |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for case, m in sorted(metrics.items()):
+        flow, k = CASES[case]
+        lines.append(
+            f"| {case} | {flow} | {k} | {m['theta8_centre']:.2f} | {m['theta8_far_min']:.2f} .. "
+            f"{m['theta8_far_max']:.2f} | {m['standoff_min'] * mm:.3f} / {m['standoff_max'] * mm:.3f} | "
+            f"{m['standoff_rms'] * mm:.4f} | {m['standoff_rms_centre'] * mm:.4f} | "
+            f"{'yes' if m['hits_surface'] else 'no'} | {m['orientation_max']:.3f} | {m['P2_max'] / 1e3:.0f} | "
+            f"{m['tau_dis8_max'] * 1e3:.2f} | {PAPER[case]} |")
+    lines += ["", "Paper, all cases: theta8 about 1.3 rad at the path centre and about 0.2 rad far from it;",
+              "stiff springs deflect less than compliant; pulsed flow improves on constant flow.", "",
+              "Plots: `docs/img/caseN_fig4.png` (flows and pressures, paper Fig. 4) and",
+              "`docs/img/caseN_fig5.png` (nozzle path, stand-off and orientation error, paper Fig. 5).", ""]
+    path.write_text("\n".join(lines))
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m master.paper_cases", description=__doc__.splitlines()[0])
+    parser.add_argument("--step", type=float, default=None, help="communication step [s] (default: the scenarios')")
+    parser.add_argument("--jobs", type=int, default=2, help="cases run at once (default 2)")
+    parser.add_argument("--out", type=Path, default=PROJECT / "results" / "paper", help="run folders")
+    parser.add_argument("--docs", type=Path, default=PROJECT / "docs", help="where results.md and img/ go")
+    args = parser.parse_args(argv)
+    with ThreadPoolExecutor(args.jobs) as pool:
+        folders = dict(zip(CASES, pool.map(lambda c: run_case(c, args.out, args.step), CASES)))
+    metrics = {c: case_metrics(read_results(f / "results.csv")) for c, f in folders.items()}
+    img = args.docs / "img"
+    img.mkdir(parents=True, exist_ok=True)
+    for case, folder in folders.items():
+        for fig in ("fig4", "fig5"):
+            if (folder / f"{fig}.png").exists():
+                shutil.copy(folder / f"{fig}.png", img / f"case{case}_{fig}.png")
+    write_results_md(metrics, args.docs / "results.md", args.step)
+    for case, m in sorted(metrics.items()):
+        print(f"case {case}: " + ", ".join(f"{k} = {v:.6g}" for k, v in m.items()))
+    print(f"wrote {args.docs / 'results.md'}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
