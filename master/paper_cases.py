@@ -35,6 +35,33 @@ CENTRE_HALF = 10e-3    # m, half side of the centre square (path default, not pr
 FAR = 20e-3            # m, "far from the centre": more than this from the raster centre
 
 
+DISCUSSION = """## What agrees and what does not
+
+* **Stiff below compliant** holds in every measure (tested in `tests/test_paper_cases.py`):
+  the same torque deflects K = 0.003 N m/rad 83 times more than K = 0.249 N m/rad.
+* **Compliant cases hit the surface** (II and IV), as the paper reports.
+* **Case I does not hit the surface here**: its worst stand-off error is a few per cent of
+  the stand-off, close to what the paper reports for case III. The torque the paper's own
+  formula gives with Table III pressures is small: 4 R^2 L P ~ 10 mN m at P_2 ~ 230 kPa,
+  R = 1.15 mm, L = 8 mm, times a bracket of -0.08 at theta = 1.3 rad, about 1 mN m, which
+  deflects the stiff wrist by 3 to 5 mrad. Making case I reach -0.4 mm would need a channel
+  pressure or bent length about 15 times larger than any reading of Table III gives; we
+  chose not to fit the unknowns to the paper's plot.
+* **Pulsed below constant** holds (tested) but the gain is modest: with Q_in >= 0 the
+  capacitances of the instrument discharge with the circuit's ~10 s time constant, while
+  a pass through the 20 mm centre square takes 2 s, so P_2 there falls by ~10 % only
+  (Fig. 4 of case III/IV). With `flow_controller.allow_retraction=true` the controller
+  sucks back and P_2 in the square falls much further (mean ~140 kPa instead of ~210).
+* **theta8 ~1.3 rad at the centre** holds; **~0.2 rad far from it** holds only on the side
+  nearest the RCM: with a fixed RCM the total wrist bend grows with the distance from the
+  point under the RCM, so it cannot peak at the centre of the raster
+  (`docs/arm-kinematics-and-path.md`). The largest bends, and so the largest errors, are
+  on the far edge, outside the unprinted square, which also limits what pulsing can gain.
+* Errors depend on the communication step (the arm-coupling loop is an algebraic loop
+  across two FMUs): `docs/study.md`.
+"""
+
+
 def case_metrics(c: Dict[str, np.ndarray]) -> Dict[str, float]:
     """The paper's Sec. IV figures from a run's columns (SI in, SI out).
 
@@ -84,8 +111,9 @@ def write_results_md(metrics: Dict[int, Dict[str, float]], path: Path, step: flo
     lines = [
         "# The paper's four cases: what we get",
         "",
-        "Made by `python -m master.paper_cases` (runs `scenarios/case1.yaml` .. `case4.yaml`"
-        f"{'' if not step else f' at a {step * 1e3:g} ms step'}; the scenarios' own step otherwise).",
+        "Made by `python -m master.paper_cases`, which runs `scenarios/case1.yaml` .. `case4.yaml`"
+        + (f" at a {step * 1e3:g} ms communication step." if step else
+           " with the scenarios' own settings (Gauss-Seidel, 1 ms communication step)."),
         "Stand-off error is along X0, actual minus desired (the paper's definition; negative is",
         "into the dome); -0.4 mm puts the nozzle tip in the surface. theta8 is the actual wrist",
         f"angle; 'far' is every point more than {FAR * mm:g} mm from the raster centre.",
@@ -105,6 +133,7 @@ def write_results_md(metrics: Dict[int, Dict[str, float]], path: Path, step: flo
             f"{m['tau_dis8_max'] * 1e3:.2f} | {PAPER[case]} |")
     lines += ["", "Paper, all cases: theta8 about 1.3 rad at the path centre and about 0.2 rad far from it;",
               "stiff springs deflect less than compliant; pulsed flow improves on constant flow.", "",
+              DISCUSSION, "",
               "Plots: `docs/img/caseN_fig4.png` (flows and pressures, paper Fig. 4) and",
               "`docs/img/caseN_fig5.png` (nozzle path, stand-off and orientation error, paper Fig. 5).", ""]
     path.write_text("\n".join(lines))

@@ -56,6 +56,8 @@ DEFAULT_COMPARE = ("standoff", "arm.theta8", "extruder.P_2", "extruder.Q_out")
 DISPLAY = {"standoff": ("mm", 1e3), "arm.theta8": ("rad", 1.0), "extruder.P_2": ("kPa", 1e-3),
            "extruder.Q_out": ("mm3/s", 1e9)}
 STEP_RTOL = 1e-9
+#: accuracy targets drawn in the plots and summarised in sweep.md (SI): the study's 1 um
+TARGETS = {"standoff": 1e-6}
 
 
 @dataclass(frozen=True)
@@ -392,8 +394,33 @@ def write_tables(out: Path, rows: List[dict], names, reference_kind: str) -> Tup
         cells += [fmt(r.get("wall_time"), 3), fmt(r.get("rtf"), 3), fmt(r.get("iterations"), 3),
                   (r.get("reason") or "").replace("|", "/")[:120]]
         lines.append("| " + " | ".join(cells) + " |")
+    lines += [""] + summary_lines(rows, names)
     md.write_text("\n".join(lines) + "\n")
     return csv_path, md
+
+
+def summary_lines(rows: List[dict], names) -> List[str]:
+    """Per algorithm: the largest step meeting each target, the largest stable step, the
+    unstable/failed steps, and the cost at the target step."""
+    lines = ["| algorithm | " + " | ".join(f"largest step with {n} error <= {TARGETS[n] * DISPLAY[n][1]:g} "
+                                          f"{DISPLAY[n][0]} [ms]" for n in names if n in TARGETS)
+             + " | largest ok step [ms] | unstable / failed at [ms] | wall time at the target step [s] |",
+             "|---|" + "---|" * (len([n for n in names if n in TARGETS]) + 3)]
+    for alg in dict.fromkeys(r["algorithm"] for r in rows):
+        group = sorted((r for r in rows if r["algorithm"] == alg), key=lambda r: r["step"])
+        cells, wall = [], "-"
+        for n in names:
+            if n not in TARGETS:
+                continue
+            good = [r for r in group if r["status"] == "ok" and r.get(f"max_{n}", math.inf) <= TARGETS[n]]
+            cells.append(f"{good[-1]['step'] * 1e3:g}" if good else "none")
+            if good and wall == "-":
+                wall = f"{good[-1]['wall_time']:.3g}"
+        ok = [r for r in group if r["status"] == "ok"]
+        bad = [f"{r['step'] * 1e3:g}" for r in group if r["status"] != "ok"]
+        largest_ok = f"{ok[-1]['step'] * 1e3:g}" if ok else "none"
+        lines.append(f"| {alg} | " + " | ".join(cells + [largest_ok, ", ".join(bad) or "-", wall]) + " |")
+    return lines
 
 
 def write_plots(out: Path, rows: List[dict], names, prefix: str = "study") -> List[Path]:
@@ -416,6 +443,10 @@ def write_plots(out: Path, rows: List[dict], names, prefix: str = "study") -> Li
             if bad.any():
                 top = np.nanmax(e[good]) if good.any() else 1.0
                 ax.loglog(h[bad], np.full(bad.sum(), top * 3), "x", color=f"C{i}", ms=9)
+        if name in TARGETS:
+            ax.axhline(TARGETS[name] * scale, color="k", ls="--", lw=0.8)
+            ax.annotate(f"{TARGETS[name] * scale:g} {unit}", (0.02, TARGETS[name] * scale), fontsize=7,
+                        xycoords=("axes fraction", "data"), va="bottom")
         ax.set_xlabel("communication step [ms]")
         ax.set_ylabel(f"max |error| [{unit}]")
         ax.set_title(name)
@@ -526,7 +557,6 @@ def sweep(scenario_path: Path, steps: Sequence[float], algorithms: Sequence[str]
         ref_table = read_results(Path(ref_info["results"]))
         reference_kind = (f"the monolithic reference (scipy {ref_info['method']}, rtol {ref_info['rtol']:g}; "
                           f"max wrist loop gain |dtau/dtheta|/K = {ref_info['max_wrist_loop_gain']:.3g})")
-        tables = {}
         for r in rows:
             if r["status"] in ("ok", "failed") and Path(r["folder"], "results.csv").exists():
                 try:

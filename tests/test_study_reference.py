@@ -61,18 +61,24 @@ def test_cosimulation_converges_to_the_reference(fmu_dir, tmp_path):
     sc = quick(tmp_path / "ref", grid, stop)
     ref = read_results(Path(reference.reference(sc, tmp_path / "ref", log=lambda *_: None)["results"]))
     errors = {}
-    for label in ("gauss-seidel", "jacobi-x1"):
+    for label in ("gauss-seidel", "jacobi-x1", "strong"):
         variant = sweep.preset(label, sc)
         for h in (0.002, 0.004):
             run_sc = sweep.load_variant(QUICK, variant, h, stop, (), tmp_path / f"{label}{h}", grid)
-            e = sweep.errors_against(_run(run_sc), ref, ["arm.theta8", "extruder.P_2"])
-            errors[label, h] = e
-    for name in ("arm.theta8", "extruder.P_2"):
-        gs = np.log2(errors["gauss-seidel", 0.004][name][0] / errors["gauss-seidel", 0.002][name][0])
-        x1 = np.log2(errors["jacobi-x1", 0.004][name][0] / errors["jacobi-x1", 0.002][name][0])
-        assert gs == pytest.approx(1.0, abs=0.25), name
-        assert x1 == pytest.approx(2.0, abs=0.3), name
-    assert errors["jacobi-x1", 0.002]["extruder.P_2"][0] < 1.0  # Pa, on ~2e5 Pa
+            errors[label, h] = sweep.errors_against(_run(run_sc), ref, ["arm.theta8", "extruder.P_2"])
+
+    def order(label, name):
+        return np.log2(errors[label, 0.004][name][0] / errors[label, 0.002][name][0])
+    # zero-order hold, and the wrist loop one step behind: first order
+    assert order("gauss-seidel", "arm.theta8") == pytest.approx(1.0, abs=0.25)
+    assert order("gauss-seidel", "extruder.P_2") == pytest.approx(1.0, abs=0.25)
+    # extrapolated flow loop: second order; its wrist loop (order 0, delayed) stays first order
+    assert order("jacobi-x1", "extruder.P_2") == pytest.approx(2.0, abs=0.3)
+    assert order("jacobi-x1", "arm.theta8") == pytest.approx(1.0, abs=0.25)
+    # strong coupling solves the wrist loop at every point: second order everywhere
+    assert order("strong", "arm.theta8") == pytest.approx(2.0, abs=0.3)
+    assert order("strong", "extruder.P_2") == pytest.approx(2.0, abs=0.3)
+    assert errors["strong", 0.002]["extruder.P_2"][0] < 1.0  # Pa, on ~2e5 Pa
 
 
 def test_reference_refuses_a_scenario_without_the_endo_am_units(tmp_path):

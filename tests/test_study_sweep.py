@@ -4,7 +4,6 @@ from __future__ import annotations
 import csv
 import math
 
-import numpy as np
 import pytest
 import yaml
 
@@ -36,7 +35,9 @@ def test_sweep_orders_failures_and_files(scenario_file, tmp_path):
     summary = sweep.sweep(scenario_file, steps, algorithms, jobs=2, out=tmp_path,
                           compare_interval=0.032, names=["m1.x"], log=lambda *_: None)
     rows = {(r["algorithm"], r["step"]): r for r in summary["rows"]}
-    assert "Richardson" in (tmp_path / "sweep.md").read_text()  # no monolithic reference here
+    md = (tmp_path / "sweep.md").read_text()
+    assert "Richardson" in md  # no monolithic reference here
+    assert "| jacobi | 4 | 32 |" in md  # summary: largest ok step 4 ms, unstable at 32 ms
     # orders between neighbouring steps (against the finest run of the same algorithm):
     # differences e(h) - e(h_min) follow C (h^p - h_min^p), so the slope between 2 and 4 ms
     # is log((4^p - 0.5^p) / (2^p - 0.5^p)) / log 2 = 1.22 for p = 1, 2.07 for p = 2

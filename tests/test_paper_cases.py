@@ -1,0 +1,46 @@
+"""The four paper cases end to end, and the physical orderings the paper reports.
+
+Each case runs whole (112 s simulated) through `master run` at a 5 ms communication step
+to keep the suite short; the orderings are physics, not numbers copied from a run:
+
+* stiff below compliant: at the same flow, the disturbance torque deflects a spring of
+  K = 0.249 N m/rad 83 times less than one of 0.003 N m/rad, so its stand-off and
+  orientation errors are smaller;
+* pulsed below constant: with no flow in the centre square the channel pressure there
+  falls (Q_in = 0, the capacitances discharge), so the torque and the errors there fall.
+"""
+from __future__ import annotations
+
+from concurrent.futures import ThreadPoolExecutor
+
+import pytest
+
+from master.paper_cases import CASES, case_metrics, run_case
+from master.plots import read_results
+
+STEP = 0.005
+
+
+@pytest.fixture(scope="module")
+def metrics(tmp_path_factory, fmu_dir):
+    out = tmp_path_factory.mktemp("paper")
+    with ThreadPoolExecutor(2) as pool:
+        folders = dict(zip(CASES, pool.map(lambda c: run_case(c, out, STEP), CASES)))
+    return {c: case_metrics(read_results(f / "results.csv")) for c, f in folders.items()}
+
+
+@pytest.mark.parametrize("stiff, compliant", [(1, 2), (3, 4)])
+def test_stiff_below_compliant(metrics, stiff, compliant):
+    s, c = metrics[stiff], metrics[compliant]
+    assert abs(s["standoff_min"]) < abs(c["standoff_min"])
+    assert s["standoff_rms"] < c["standoff_rms"]
+    assert s["orientation_max"] < c["orientation_max"]
+
+
+@pytest.mark.parametrize("pulsed, constant", [(3, 1), (4, 2)])
+def test_pulsed_below_constant(metrics, pulsed, constant):
+    p, c = metrics[pulsed], metrics[constant]
+    assert p["P2_mean_centre"] < c["P2_mean_centre"]
+    assert p["standoff_rms_centre"] < c["standoff_rms_centre"]
+    assert p["standoff_rms"] < c["standoff_rms"]
+
