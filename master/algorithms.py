@@ -29,12 +29,11 @@ scenario is loaded):
   (e.g. iterations per step).
 
 Time spent inside fmi2DoStep is measured by :meth:`master.system.System.step_unit`
-(or inline, as here, adding to ``UnitRuntime.step_ns``); time inside the exchange's
+(``UnitRuntime.step_ns``); time inside the exchange's
 fmi2Get/Set calls by ``System.set_inputs``/``get_outputs`` (``UnitRuntime.io_ns``).
 """
 from __future__ import annotations
 
-import time
 from dataclasses import dataclass
 from typing import Any, ClassVar, Dict, List, Mapping, Sequence, Tuple
 
@@ -115,27 +114,11 @@ class Jacobi(Algorithm):
     def step(self, k, t, h):
         system = self.system
         system.gather()
-        perf = time.perf_counter_ns
         for u in system.units:
-            t0 = perf()
-            for fn, c, vr, n, buf, fname in u.set_calls:
-                st = fn(c, vr, n, buf)
-                if st:
-                    u.inst.check(fname, st, t)
-            t1 = perf()
-            st = u.do_step_c(u.component, t, h, 1)
-            t2 = perf()
-            u.io_ns += t1 - t0
-            u.step_ns += t2 - t1
-            if st:
-                u.inst.check("fmi2DoStep", st, t)
+            system.set_inputs(u, t)
+            system.step_unit(u, t, h)
         for u in system.units:
-            t0 = perf()
-            for fn, c, vr, n, buf, fname in u.get_calls:
-                st = fn(c, vr, n, buf)
-                if st:
-                    u.inst.check(fname, st, t + h)
-            u.io_ns += perf() - t0
+            system.get_outputs(u, t + h)
 
 
 @register
@@ -182,29 +165,12 @@ class GaussSeidel(Algorithm):
         self.ordered = [system.unit(name) for name in self.options["order"]]
 
     def step(self, k, t, h):
-        perf = time.perf_counter_ns
+        system = self.system
         for u in self.ordered:
-            for take, idx, dst, conv in u.gather_plan:  # = System.gather_unit, inlined
-                take(idx, None, dst, "clip")
-                if conv is not None:
-                    at, scale, offset = conv
-                    dst[at] = dst[at] * scale + offset
-            t0 = perf()
-            for fn, c, vr, n, buf, fname in u.set_calls:
-                st = fn(c, vr, n, buf)
-                if st:
-                    u.inst.check(fname, st, t)
-            t1 = perf()
-            st = u.do_step_c(u.component, t, h, 1)
-            t2 = perf()
-            if st:
-                u.inst.check("fmi2DoStep", st, t)
-            for fn, c, vr, n, buf, fname in u.get_calls:
-                st = fn(c, vr, n, buf)
-                if st:
-                    u.inst.check(fname, st, t + h)
-            u.io_ns += t1 - t0 + perf() - t2
-            u.step_ns += t2 - t1
+            system.gather_unit(u)
+            system.set_inputs(u, t)
+            system.step_unit(u, t, h)
+            system.get_outputs(u, t + h)
 
 
 # -- study algorithms (issue 5: master/extrapolation.py, master/strong_coupling.py) ---------

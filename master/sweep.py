@@ -402,10 +402,11 @@ def write_tables(out: Path, rows: List[dict], names, reference_kind: str) -> Tup
 def summary_lines(rows: List[dict], names) -> List[str]:
     """Per algorithm: the largest step meeting each target, the largest stable step, the
     unstable/failed steps, and the cost at the target step."""
-    lines = ["| algorithm | " + " | ".join(f"largest step with {n} error <= {TARGETS[n] * DISPLAY[n][1]:g} "
-                                          f"{DISPLAY[n][0]} [ms]" for n in names if n in TARGETS)
-             + " | largest ok step [ms] | unstable / failed at [ms] | wall time at the target step [s] |",
-             "|---|" + "---|" * (len([n for n in names if n in TARGETS]) + 3)]
+    targets = [f"largest step with {n} error <= {TARGETS[n] * DISPLAY[n][1]:g} {DISPLAY[n][0]} [ms]"
+               for n in names if n in TARGETS]
+    head = ["algorithm", *targets, "largest ok step [ms]", "unstable / failed at [ms]",
+            "wall time at the target step [s]"]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for alg in dict.fromkeys(r["algorithm"] for r in rows):
         group = sorted((r for r in rows if r["algorithm"] == alg), key=lambda r: r["step"])
         cells, wall = [], "-"

@@ -121,32 +121,41 @@ def _fix_model_description(xml: bytes, ports_by_name: dict) -> bytes:
     return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
 
 
-def build_unit(unit: str, dest: Path = FMU_DIR) -> Path:
-    """Build one unit's FMU into dest and return its path."""
-    cls = adapter_class(unit)
-    script = UNITS_DIR / f"{ADAPTERS[unit]}.py"
-    dest = Path(dest)
-    dest.mkdir(parents=True, exist_ok=True)
-    target = fmu_path(unit, dest)
-    with tempfile.TemporaryDirectory(prefix=f"build_{unit}_") as tmp:
-        raw = FmuBuilder.build_FMU(
-            script, dest=Path(tmp) / f"{unit}.fmu", project_files=[UNITS_DIR],
-            canGetAndSetFMUstate=True, canSerializeFMUstate=True,
-        )
-        ports = {p.name: p for p in cls.PORTS}
+def package_fmu(script: Path, ports, target: Path, project_files=(UNITS_DIR,),
+                extra_members: Dict[str, str] | None = None, **options) -> Path:
+    """pythonfmu-build ``script`` into ``target`` with our modelDescription fix-up.
+
+    ports: the adapter's PORTS (units and causalities for the fix-up); extra_members:
+    archive name -> text added to the FMU; options: pythonfmu model options (for example
+    canGetAndSetFMUstate=True). Written atomically (a reader never sees half an FMU).
+    """
+    target = Path(target)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    by_name = {p.name: p for p in ports}
+    with tempfile.TemporaryDirectory(prefix=f"build_{target.stem}_") as tmp:
+        raw = FmuBuilder.build_FMU(script, dest=Path(tmp) / target.name,
+                                   project_files=list(project_files), **options)
         out = io.BytesIO()
         with zipfile.ZipFile(raw) as src, zipfile.ZipFile(out, "w", zipfile.ZIP_DEFLATED) as dst:
             for item in src.infolist():
                 data = src.read(item.filename)
                 if item.filename == "modelDescription.xml":
-                    data = _fix_model_description(data, ports)
+                    data = _fix_model_description(data, by_name)
                 dst.writestr(item.filename, data)
-            dst.writestr(HASH_MEMBER, source_hash() + "\n")
+            for name, text in (extra_members or {}).items():
+                dst.writestr(name, text)
         tmp_target = target.with_suffix(".fmu.tmp")
         tmp_target.write_bytes(out.getvalue())
         native.make_host_independent(tmp_target)  # loads in non-Python hosts too
-        tmp_target.replace(target)  # atomic: a reader never sees half an FMU
+        tmp_target.replace(target)
     return target
+
+
+def build_unit(unit: str, dest: Path = FMU_DIR) -> Path:
+    """Build one unit's FMU into dest and return its path."""
+    return package_fmu(UNITS_DIR / f"{ADAPTERS[unit]}.py", adapter_class(unit).PORTS, fmu_path(unit, dest),
+                       extra_members={HASH_MEMBER: source_hash() + "\n"},
+                       canGetAndSetFMUstate=True, canSerializeFMUstate=True)
 
 
 def build(units: Iterable[str] | None = None, dest: Path = FMU_DIR, force: bool = False,

@@ -8,36 +8,19 @@
 """
 from __future__ import annotations
 
-import io
-import tempfile
-import zipfile
 from pathlib import Path
 from typing import Dict
-
-from pythonfmu.builder import FmuBuilder
 
 HERE = Path(__file__).resolve().parent
 UNITS_DIR = HERE.parents[1] / "units"
 
 
 def _build(dest: Path, name: str, **options) -> Path:
-    from units.build import _fix_model_description  # the units' modelDescription fix-up
+    from units.build import package_fmu
     import mass_fmu  # noqa: F401  (importable once HERE is on sys.path, see below)
 
-    target = dest / f"{name}.fmu"
-    with tempfile.TemporaryDirectory(prefix=f"build_{name}_") as tmp:
-        raw = FmuBuilder.build_FMU(HERE / "mass_fmu.py", dest=Path(tmp) / f"{name}.fmu",
-                                   project_files=[UNITS_DIR, HERE / "two_mass.py"], **options)
-        ports = {p.name: p for p in mass_fmu.Mass.PORTS}
-        out = io.BytesIO()
-        with zipfile.ZipFile(raw) as src, zipfile.ZipFile(out, "w", zipfile.ZIP_DEFLATED) as dst:
-            for item in src.infolist():
-                data = src.read(item.filename)
-                if item.filename == "modelDescription.xml":
-                    data = _fix_model_description(data, ports)
-                dst.writestr(item.filename, data)
-        target.write_bytes(out.getvalue())
-    return target
+    return package_fmu(HERE / "mass_fmu.py", mass_fmu.Mass.PORTS, Path(dest) / f"{name}.fmu",
+                       project_files=[UNITS_DIR, HERE / "two_mass.py"], **options)
 
 
 def build_study_fmus(dest) -> Dict[str, Path]:
