@@ -200,15 +200,16 @@ def test_c_coupling_swapped_in_gives_the_same_trajectories(tmp_path, fmu_dir):
 PAPER_CASE = build.PROJECT_DIR / "scenarios" / "case4.yaml"  # pulsed, compliant: most sensitive
 
 
-def paper_case(tmp_path, fmu_dir, coupling_fmu: str, stop):
-    """scenarios/case4.yaml with the given coupling FMU, run to stop [s] (None: whole case)."""
+def paper_case(tmp_path, fmu_dir, coupling_fmu: str, stop, step=None):
+    """scenarios/case4.yaml with the given coupling FMU, run to stop [s] (None: whole case)
+    at the communication step [s] (None: the scenario's)."""
     data = yaml.safe_load(PAPER_CASE.read_text())
     for name, unit in data["units"].items():
         unit["fmu"] = str(fmu_dir / (coupling_fmu if name == "coupling" else f"{name}.fmu"))
     data.pop("plots", None)
     path = tmp_path / f"case4_{coupling_fmu}.yaml"
     path.write_text(yaml.safe_dump(data, sort_keys=False))
-    sc = load(path, stop=stop, output=str(tmp_path / coupling_fmu))
+    sc = load(path, stop=stop, step=step, output=str(tmp_path / coupling_fmu))
     out = tmp_path / f"out_{coupling_fmu}"
     result = execution.run(sc, observers=[CsvRecorder(out)], logging_on=False)
     assert result.status == "ok", result.error
@@ -225,10 +226,10 @@ def assert_same_trajectories(py, c):
             assert b == pytest.approx(a, rel=1e-12, abs=1e-300), f"{name} at row {k}"
 
 
-def test_paper_case_start_with_c_coupling(tmp_path, fmu_dir):
-    """Case IV through the dwell (flow rising) and the first 2 s of the raster."""
-    sc, py = paper_case(tmp_path, fmu_dir, "coupling.fmu", stop=5.0)
-    _, c = paper_case(tmp_path, fmu_dir, "coupling_c.fmu", stop=5.0)
+def test_whole_paper_case_with_c_coupling_at_5ms(tmp_path, fmu_dir):
+    """The whole of case IV (112 s) at a 5 ms step: equal to 1e-12 relative."""
+    sc, py = paper_case(tmp_path, fmu_dir, "coupling.fmu", stop=None, step=0.005)
+    _, c = paper_case(tmp_path, fmu_dir, "coupling_c.fmu", stop=None, step=0.005)
     assert len(py["time"]) == sc.n_steps // sc.recording.interval + 1
     assert min(py["coupling.tau_dis8"]) < 0 < max(py["extruder.P_2"])  # the coupling acts
     assert_same_trajectories(py, c)
