@@ -332,15 +332,15 @@ def observed_orders(rows: List[dict], names) -> None:
                 cur[f"order_{name}"] = math.log(e1 / e0) / math.log(cur["step"] / prev["step"]) if ok else math.nan
 
 
-#: error beyond which a run counts as unstable (diverged), per compared output, SI: the
-#: stand-off height itself (0.4 mm: the nozzle would be in the surface), 0.1 rad of wrist
-#: angle; other outputs: the reference signal's own magnitude
+#: error beyond which a run counts as unstable (diverged or oscillating), per compared
+#: output, SI: the stand-off height itself (0.4 mm: the nozzle would be in the surface),
+#: 0.1 rad of wrist angle; other outputs: the reference signal's own magnitude
 UNSTABLE_FLOOR = {"standoff": 0.4e-3, "arm.theta8": 0.1}
 
 
 def classify(row: dict, ref: Dict[str, np.ndarray], names) -> None:
-    """ok -> unstable when an output is non-finite or its error exceeds
-    max(UNSTABLE_FLOOR, max |reference|): the coupling error is as large as the signal."""
+    """ok -> unstable when an output is non-finite or its error exceeds its
+    UNSTABLE_FLOOR (or, without one, max |reference|: an error as large as the signal)."""
     if row["status"] != "ok":
         return
     for name in names:
@@ -348,7 +348,7 @@ def classify(row: dict, ref: Dict[str, np.ndarray], names) -> None:
         series = compared_series(ref, name)
         if series is None or (isinstance(e, float) and math.isnan(e)):
             continue
-        scale = max(UNSTABLE_FLOOR.get(name, 0.0), float(np.max(np.abs(series))))
+        scale = UNSTABLE_FLOOR.get(name, float(np.max(np.abs(series))))
         if not np.isfinite(e) or e > scale:
             row["status"] = "unstable"
             row["reason"] = f"{name}: error {e:.3g} exceeds {scale:.3g}"
