@@ -113,7 +113,7 @@ def write_results_md(metrics: Dict[int, Dict[str, float]], path: Path, step: flo
         "",
         "Made by `python -m master.paper_cases`, which runs `scenarios/case1.yaml` .. `case4.yaml`"
         + (f" at a {step * 1e3:g} ms communication step." if step else
-           " with the scenarios' own settings (Gauss-Seidel, 1 ms communication step)."),
+           " with the scenarios' own settings (Gauss-Seidel with the arm first, 1 ms communication step)."),
         "Stand-off error is along X0, actual minus desired (the paper's definition; negative is",
         "into the dome); -0.4 mm puts the nozzle tip in the surface. theta8 is the actual wrist",
         f"angle; 'far' is every point more than {FAR * mm:g} mm from the raster centre.",

@@ -31,7 +31,9 @@ connections:                             # docs/interfaces.md
 
 algorithm:
   name: gauss-seidel
-  order: [path, flow_controller, extruder, coupling, arm]
+  # arm first: it takes the path's commands of the step START (it extrapolates them itself);
+  # the coupling then sees the new wrist angles and the new P_2 (docs/study.md, section 4)
+  order: [arm, path, flow_controller, extruder, coupling]
 
 start: 0.0
 stop: 112.0                              # the raster takes 111.08 s (dwell 3 s included)

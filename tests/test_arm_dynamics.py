@@ -414,6 +414,45 @@ def test_adapter_tracks_the_raster_path_without_saturating(monkeypatch):
     assert worst < 0.01 * 0.4e-3
 
 
+def _track_cubic_command(jerk_estimate: int, h: float, jerk: float = 0.2, duration: float = 1.0) -> float:
+    """theta2 error q - r at t = duration under the command r = r0 + jerk t^3 / 6."""
+    arm = _arm(**Q_CMD, jerk_estimate=jerk_estimate)
+    arm.exit_initialization_mode()
+    r0 = Q_CMD["theta2_cmd"]
+    steps = round(duration / h)
+    for k in range(steps):
+        t = k * h
+        arm.theta2_cmd, arm.theta2_dot_cmd, arm.theta2_ddot_cmd = r0 + jerk * t ** 3 / 6, jerk * t * t / 2, jerk * t
+        arm.do_step(t, h)
+    return arm.theta2 - (r0 + jerk * duration ** 3 / 6)
+
+
+def test_jerk_estimate_removes_the_first_order_tracking_error():
+    """Command r = r0 + j t^3/6 from rest at r0 (so the exact reference tracks with e = 0).
+    Holding qdd_cmd over a step, the reference acceleration falls short by j s on
+    [0, h], mean j h/2, so after the transient e -> -j h / (2 K_p) (first order in h;
+    exactly the fixed point of the step map below).
+    With the jerk estimated from successive qdd_cmd inputs the only error left is the
+    first step's (no previous input yet): -j h^3/6 at t = h, decaying as the critically
+    damped closed loop from there, far below the first-order one."""
+    from scipy.linalg import expm
+
+    jerk, omega = 0.2, ARM_DYNAMICS.ctrl_omega
+    kp, kd = omega ** 2, 2 * ARM_DYNAMICS.ctrl_zeta * omega
+    for h in (1e-3, 2e-3):
+        held = _track_cubic_command(0, h, jerk)
+        # per step the error (vs the true r) follows Phi = expm(A h), then loses the Taylor
+        # remainder d = (j h^3/6, j h^2/2): its fixed point e* = -(I - Phi)^-1 d
+        phi = expm(np.array([[0.0, 1.0], [-kp, -kd]]) * h)
+        fixed_point = -np.linalg.solve(np.eye(2) - phi, [jerk * h ** 3 / 6, jerk * h ** 2 / 2])
+        assert held == pytest.approx(fixed_point[0], rel=1e-6)
+        assert held == pytest.approx(-jerk * h / (2 * kp), rel=0.06)  # its leading term
+        estimated = _track_cubic_command(1, h, jerk)
+        # first-step error (e, e') = (-j h^3/6, -j h^2/2) evolving as (1 + w t) e^{-w t} terms: bound it
+        bound = (jerk * h ** 3 / 6 + jerk * h ** 2 / 2 * 1.0) * math.exp(-omega * (1.0 - h)) * (1 + omega)
+        assert abs(estimated) <= bound + 1e-13  # + rounding of ~1000 steps at |theta2| = 2.4 rad
+
+
 def test_adapter_state_survives_pickle():
     arm = _arm(**Q_CMD)
     arm.exit_initialization_mode()

@@ -30,7 +30,10 @@ The tracking controller is computed torque with saturation:
 Unsaturated, every joint error obeys e'' + K_d e' + K_p e = 0.
 
 Integration over one communication step h (step_closed_loop): the command (q, q', q'' at
-the step start) is extrapolated as q_cmd + qd_cmd s + qdd_cmd s^2/2 inside the step. While
+the step start) is extrapolated as q_cmd + qd_cmd s + qdd_cmd s^2/2 + j s^3/6 inside the
+step, j the command jerk (0, or the arm unit's estimate from successive qdd_cmd inputs:
+without it the mean reference acceleration over a step falls short by j h/2, a first-order
+tracking error e ~ j h / (2 K_p) that no master algorithm can remove). While
 the torque stays inside the limits (checked at both ends of the step) the closed loop is
 linear in the error and is advanced exactly (matrix exponential, precomputed per h);
 otherwise the step is redone by classical RK4 on the full saturated nonlinear dynamics
@@ -383,11 +386,11 @@ def step_matrices(gains: TrackingGains, h: float) -> StepMatrices:
 
 
 def step_closed_loop(body: ArmRigidBody, x, cmd, h: float, substeps: int, gains: TrackingGains,
-                     matrices: StepMatrices) -> np.ndarray:
+                     matrices: StepMatrices, jerk=None) -> np.ndarray:
     """Advance x = [q, q'] (12,) [rad, m, rad/s, m/s] over h [s]; the FMU's step.
 
-    cmd = [q_cmd, qd_cmd, qdd_cmd] (18,) at the start of the step; matrices =
-    step_matrices(gains, h). While no joint saturates, the error relative to the
+    cmd = [q_cmd, qd_cmd, qdd_cmd] (18,) at the start of the step; jerk (6,) [rad/s^3,
+    m/s^3] of the command over the step, or None for 0; matrices = step_matrices(gains, h). While no joint saturates, the error relative to the
     extrapolated reference (see rk4_step) evolves linearly and is advanced exactly. If the
     controller saturates at the start or at the end of that step, the step is redone from
     the start with rk4_step on the full nonlinear, saturated dynamics.
@@ -398,15 +401,21 @@ def step_closed_loop(body: ArmRigidBody, x, cmd, h: float, substeps: int, gains:
     if not _saturates(body, x[:n], x[n:], qdd_cmd - matrices.feedback @ err):
         err = matrices.error @ err
         x1 = matrices.reference @ cmd + err
-        if not _saturates(body, x1[:n], x1[n:], qdd_cmd - matrices.feedback @ err):
+        qdd_end = qdd_cmd
+        if jerk is not None:  # r(h) += j h^3/6, r'(h) += j h^2/2, r''(h) += j h
+            x1[:n] += (h * h * h / 6.0) * jerk
+            x1[n:] += (0.5 * h * h) * jerk
+            qdd_end = qdd_cmd + h * jerk
+        if not _saturates(body, x1[:n], x1[n:], qdd_end - matrices.feedback @ err):
             return x1
-    return step_rk4(body, x, cmd, h, substeps, gains)
+    return step_rk4(body, x, cmd, h, substeps, gains, jerk)
 
 
-def step_rk4(body: ArmRigidBody, x, cmd, h: float, substeps: int, gains: TrackingGains) -> np.ndarray:
+def step_rk4(body: ArmRigidBody, x, cmd, h: float, substeps: int, gains: TrackingGains,
+             jerk=None) -> np.ndarray:
     """rk4_step on the packed x = [q, q'] (12,), cmd = [q_cmd, qd_cmd, qdd_cmd] (18,)."""
     n = N_RIGID
-    q, qd = rk4_step(body, gains, x[:n], x[n:], cmd[:n], cmd[n:2 * n], cmd[2 * n:], h, substeps)
+    q, qd = rk4_step(body, gains, x[:n], x[n:], cmd[:n], cmd[n:2 * n], cmd[2 * n:], h, substeps, jerk)
     return np.concatenate((q, qd))
 
 
@@ -427,30 +436,34 @@ def auto_substeps(body: ArmRigidBody, gains: TrackingGains, q, h: float, rho: fl
 
 
 def rk4_step(body: ArmRigidBody, gains: TrackingGains, q, qd, q_cmd, qd_cmd, qdd_cmd,
-             h: float, substeps: int = 1):
+             h: float, substeps: int = 1, jerk=None):
     """Advance (q (6,), q' (6,)) over h [s] under the controller; returns the new (q, q').
 
     The command is given at the start of the step; inside it the reference is its
-    Taylor extrapolation q_cmd + qd_cmd s + qdd_cmd s^2 / 2 (qdd_cmd held), what a
-    joint interpolator between 1 ms set points does. Classical RK4, equal substeps.
+    Taylor extrapolation q_cmd + qd_cmd s + qdd_cmd s^2/2 + jerk s^3/6 (jerk None: 0),
+    what a joint interpolator between 1 ms set points does. Classical RK4, equal substeps.
     """
     dt = h / substeps
     half = 0.5 * dt
     acc = closed_loop_acceleration
+    j = np.zeros_like(qdd_cmd) if jerk is None else jerk
+
+    def reference(s):
+        return (q_cmd + (qd_cmd + (0.5 * qdd_cmd + j * (s / 6.0)) * s) * s,
+                qd_cmd + (qdd_cmd + 0.5 * s * j) * s, qdd_cmd + s * j)
+
     for k in range(substeps):
         s = k * dt
-        r0, v0 = q_cmd + (qd_cmd + 0.5 * s * qdd_cmd) * s, qd_cmd + s * qdd_cmd
-        s += half
-        r1, v1 = q_cmd + (qd_cmd + 0.5 * s * qdd_cmd) * s, qd_cmd + s * qdd_cmd
-        s += half
-        r2, v2 = q_cmd + (qd_cmd + 0.5 * s * qdd_cmd) * s, qd_cmd + s * qdd_cmd
-        a1 = acc(body, gains, q, qd, r0, v0, qdd_cmd)
+        r0, v0, a0 = reference(s)
+        r1, v1, a1_ref = reference(s + half)
+        r2, v2, a2_ref = reference(s + dt)
+        a1 = acc(body, gains, q, qd, r0, v0, a0)
         v2_ = qd + half * a1
-        a2 = acc(body, gains, q + half * qd, v2_, r1, v1, qdd_cmd)
+        a2 = acc(body, gains, q + half * qd, v2_, r1, v1, a1_ref)
         v3_ = qd + half * a2
-        a3 = acc(body, gains, q + half * v2_, v3_, r1, v1, qdd_cmd)
+        a3 = acc(body, gains, q + half * v2_, v3_, r1, v1, a1_ref)
         v4_ = qd + dt * a3
-        a4 = acc(body, gains, q + dt * v3_, v4_, r2, v2, qdd_cmd)
+        a4 = acc(body, gains, q + dt * v3_, v4_, r2, v2, a2_ref)
         q = q + (dt / 6.0) * (qd + 2.0 * (v2_ + v3_) + v4_)
         qd = qd + (dt / 6.0) * (a1 + 2.0 * (a2 + a3) + a4)
     return q, qd
