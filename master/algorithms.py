@@ -112,13 +112,8 @@ class Jacobi(Algorithm):
     ALIASES = ("parallel",)
 
     def step(self, k, t, h):
-        system = self.system
-        system.gather()
-        for u in system.units:
-            system.set_inputs(u, t)
-            system.step_unit(u, t, h)
-        for u in system.units:
-            system.get_outputs(u, t + h)
+        self.system.gather()
+        self.system.step_all_in_parallel(t, h)
 
 
 @register

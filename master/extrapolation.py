@@ -280,15 +280,10 @@ class ExtrapolatedJacobi(_Extrapolated):
     ALIASES = ("jacobi_extrapolated", "jacobi-x")
 
     def step(self, k, t, h):
-        system = self.system
-        system.gather()
+        self.system.gather()
         self._predict()
         np.copyto(self.inputs, self.pred)
-        for u in system.units:
-            system.set_inputs(u, t)
-            system.step_unit(u, t, h)
-        for u in system.units:
-            system.get_outputs(u, t + h)
+        self.system.step_all_in_parallel(t, h)
 
 
 @register

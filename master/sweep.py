@@ -163,6 +163,14 @@ def load_variant(path: Path, variant: Variant, step: float, stop: Optional[float
     return scenario.parse(data, Path(path), step=step, stop=stop, sets=sets, output=str(output))
 
 
+def _one_line(exc: Exception, limit: int = 300) -> str:
+    """The exception as one table cell: every line of its message (a ScenarioError lists
+    its problems on the following lines), joined with '; ', at most limit characters."""
+    lines = [ln.strip() for ln in f"{type(exc).__name__}: {exc}".splitlines() if ln.strip()]
+    text = "; ".join(lines)
+    return text if len(text) <= limit else text[:limit - 3] + "..."
+
+
 def run_one(job: dict) -> dict:
     """Worker: one (variant, step) run; never raises (the reason goes into the row)."""
     from master import execution, observers
@@ -189,7 +197,7 @@ def run_one(job: dict) -> dict:
             row["time_reached"] = result.time_reached
     except Exception as exc:  # a failing run must not stop the sweep (strong: NotConverged)
         row["wall_time"] = time.perf_counter() - t0
-        row["reason"] = f"{type(exc).__name__}: {exc}".splitlines()[0][:300]
+        row["reason"] = _one_line(exc)
     return row
 
 
@@ -229,7 +237,7 @@ def run_reference_job(job: dict) -> dict:
         info = reference.reference(sc, Path(job["output"]), log=lambda *_: None)
         return {"ok": True, **info}
     except Exception as exc:
-        return {"ok": False, "reason": f"{type(exc).__name__}: {exc}".splitlines()[0][:300]}
+        return {"ok": False, "reason": _one_line(exc)}
 
 
 def _child(fn, job, conn):
@@ -502,7 +510,7 @@ def sweep(scenario_path: Path, steps: Sequence[float], algorithms: Sequence[str]
     out.mkdir(parents=True, exist_ok=True)
     # every run uses the same FMU files even if fmus/ is rebuilt during the sweep
     import shutil
-    snapshot = out / "fmus"
+    snapshot = (out / "fmus").resolve()  # absolute: the scenario resolves relative FMU paths from its own folder
     snapshot.mkdir(exist_ok=True)
     fmus = {}
     for spec in base.units:

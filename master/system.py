@@ -226,6 +226,15 @@ class System:
         if st:
             u.inst.check("fmi2DoStep", st, t)
 
+    def step_all_in_parallel(self, t: float, h: float) -> None:
+        """Every unit: inputs set from the input bank, stepped t -> t + h; then every
+        unit's outputs read (no unit sees another's t + h outputs: the Jacobi pattern)."""
+        for u in self.units:
+            self.set_inputs(u, t)
+            self.step_unit(u, t, h)
+        for u in self.units:
+            self.get_outputs(u, t + h)
+
     def output_value(self, unit: str, var: str) -> float:
         kind, i = self.unit(unit).outputs[var]
         return self.out_bank[kind][i].item()

@@ -491,23 +491,13 @@ def test_adapter_integrators_agree_on_a_moving_command():
     np.testing.assert_allclose(a, b, atol=1e-12)
 
 
-def test_built_fmu_through_fmpy(fmu_dir):
-    from fmpy import extract, read_model_description
-    from fmpy.fmi2 import FMU2Slave
-
-    path = fmu_dir / "arm.fmu"
-    md = read_model_description(str(path))
-    names = {v.name for v in md.modelVariables}
+def test_built_fmu_through_fmpy(fmu_dir, open_fmu):
+    opened = open_fmu(fmu_dir / "arm.fmu", "arm")
+    slave, vr = opened.slave, opened.vr
+    names = set(vr)
     for n in JOINT_NAMES:
         assert {f"{n}_cmd", n} <= names
     assert {"tau_dis8", "tau_dis9", "x_tip", "y_tip", "z_tip", "R11", "R33", "theta1_ddot_cmd", "d6_dot_cmd"} <= names
-    vr = {v.name: v.valueReference for v in md.modelVariables}
-    unzipdir = extract(str(path))
-    slave = FMU2Slave(guid=md.guid, unzipDirectory=unzipdir, modelIdentifier=md.coSimulation.modelIdentifier,
-                      instanceName="arm")
-    slave.instantiate()
-    slave.setupExperiment(startTime=0.0)
-    slave.enterInitializationMode()
     slave.setReal([vr[k] for k in Q_CMD], list(Q_CMD.values()))
     slave.exitInitializationMode()
     out = [vr[n] for n in JOINT_NAMES]
@@ -528,4 +518,3 @@ def test_built_fmu_through_fmpy(fmu_dir):
     assert runs[0] == runs[1] and runs[0][0] != Q_CMD["theta2_cmd"]
     slave.freeFMUstate(state)
     slave.terminate()
-    slave.freeInstance()

@@ -303,37 +303,25 @@ def test_fmu_nonlinear_steady_start(fmu_dir):
 
 
 @pytest.mark.parametrize("model", ["linear", "nonlinear"])
-def test_fmu_state_rollback_repeats_the_step(fmu_dir, tmp_path, model):
+def test_fmu_state_rollback_repeats_the_step(fmu_dir, open_fmu, model):
     """fmi2Get/SetFMUstate (and its serialisation) restore the physics state exactly."""
-    from fmpy import extract, read_model_description
-    from fmpy.fmi2 import FMU2Slave
-    path = str(fmu_dir / "extruder.fmu")
-    md = read_model_description(path)
-    vr = {v.name: v.valueReference for v in md.modelVariables}
-    fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(path, str(tmp_path)),
-                    modelIdentifier=md.coSimulation.modelIdentifier, instanceName="ext")
-    fmu.instantiate()
-    try:
-        fmu.setupExperiment(startTime=0.0)
-        fmu.enterInitializationMode()
-        fmu.setString([vr["resistance_model"]], [model])
-        fmu.exitInitializationMode()
-        outs = [vr[n] for n in ("P_r", "P_1", "P_2", "Q_out", "V_in")]
-        t = 0.0
-        for _ in range(20):
-            fmu.doStep(t, 0.05)
-            t += 0.05
-        state = fmu.getFMUstate()
-        blob = fmu.serializeFMUstate(state)
-        fmu.setReal([vr["Q_in"]], [5e-9])
-        fmu.doStep(t, 0.05)
-        first = fmu.getReal(outs)
-        fmu.setFMUstate(fmu.deSerializeFMUstate(blob))
-        assert fmu.getReal([vr["Q_in"]]) == [2e-9]  # the FMU state includes the inputs
-        fmu.setReal([vr["Q_in"]], [5e-9])
-        fmu.doStep(t, 0.05)
-        assert fmu.getReal(outs) == first
-        fmu.freeFMUstate(state)
-        fmu.terminate()
-    finally:
-        fmu.freeInstance()
+    opened = open_fmu(fmu_dir / "extruder.fmu", "ext")
+    fmu, vr = opened.slave, opened.vr
+    fmu.setString([vr["resistance_model"]], [model])
+    fmu.exitInitializationMode()
+    outs = opened.refs("P_r", "P_1", "P_2", "Q_out", "V_in")
+    for k in range(20):
+        fmu.doStep(k * 0.05, 0.05)
+    t = 20 * 0.05
+    state = fmu.getFMUstate()
+    blob = fmu.serializeFMUstate(state)
+    fmu.setReal([vr["Q_in"]], [5e-9])
+    fmu.doStep(t, 0.05)
+    first = fmu.getReal(outs)
+    fmu.setFMUstate(fmu.deSerializeFMUstate(blob))
+    assert fmu.getReal([vr["Q_in"]]) == [2e-9]  # the FMU state includes the inputs
+    fmu.setReal([vr["Q_in"]], [5e-9])
+    fmu.doStep(t, 0.05)
+    assert fmu.getReal(outs) == first
+    fmu.freeFMUstate(state)
+    fmu.terminate()

@@ -62,26 +62,15 @@ def test_closed_loop_is_faster_than_open_loop():
     assert open_loop.Q_out < 0.5 * Q_REF
 
 
-def test_fmu_direct_feedthrough(fmu_dir, tmp_path):
+def test_fmu_direct_feedthrough(fmu_dir, open_fmu):
     """Q_in follows Q_out as soon as it is set, without a step (algebraic unit)."""
-    from fmpy import extract, read_model_description
-    from fmpy.fmi2 import FMU2Slave
-    path = str(fmu_dir / "flow_controller.fmu")
-    md = read_model_description(path)
-    vr = {v.name: v.valueReference for v in md.modelVariables}
-    fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(path, str(tmp_path)),
-                    modelIdentifier=md.coSimulation.modelIdentifier, instanceName="fc")
-    fmu.instantiate()
-    try:
-        fmu.setupExperiment(startTime=0.0)
-        fmu.enterInitializationMode()
-        fmu.setReal([vr["gain"]], [4.0])
-        fmu.exitInitializationMode()
-        fmu.setReal([vr["Q_ref"], vr["Q_out"]], [2e-9, 1e-9])
-        assert fmu.getReal([vr["Q_in"]])[0] == pytest.approx(2e-9 + 4.0 * 1e-9, rel=1e-14)
-        fmu.doStep(0.0, 0.01)
-        fmu.setReal([vr["Q_out"]], [4e-9])  # 2 + 4 (2 - 4) < 0: clipped
-        assert fmu.getReal([vr["Q_in"]])[0] == 0.0
-        fmu.terminate()
-    finally:
-        fmu.freeInstance()
+    opened = open_fmu(fmu_dir / "flow_controller.fmu", "fc")
+    fmu, vr = opened.slave, opened.vr
+    fmu.setReal([vr["gain"]], [4.0])
+    fmu.exitInitializationMode()
+    fmu.setReal(opened.refs("Q_ref", "Q_out"), [2e-9, 1e-9])
+    assert fmu.getReal([vr["Q_in"]])[0] == pytest.approx(2e-9 + 4.0 * 1e-9, rel=1e-14)
+    fmu.doStep(0.0, 0.01)
+    fmu.setReal([vr["Q_out"]], [4e-9])  # 2 + 4 (2 - 4) < 0: clipped
+    assert fmu.getReal([vr["Q_in"]])[0] == 0.0
+    fmu.terminate()

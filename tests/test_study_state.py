@@ -8,10 +8,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from fmpy import read_model_description
-from fmpy.fmi2 import FMU2Slave
-
-from master import fmi as mfmi
 from units import build
 
 #: a plausible nonzero input per SI unit, so the units do something during the steps
@@ -20,25 +16,15 @@ INPUT_VALUE = {"rad": 0.3, "rad/s": 0.05, "rad/s2": 0.01, "m": 0.02, "m/s": 1e-3
 H = 1e-3
 
 
-def _open(path, name):
-    md = read_model_description(str(path))
-    unzip = mfmi.extracted(path)
-    slave = FMU2Slave(guid=md.guid, unzipDirectory=unzip,
-                      modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
-    slave.instantiate()
-    slave.setupExperiment(startTime=0.0)
-    slave.enterInitializationMode()
-    slave.exitInitializationMode()
-    return md, slave
-
-
 def _reals(md, causality):
     return [v for v in md.modelVariables if v.type == "Real" and v.causality == causality]
 
 
 @pytest.mark.parametrize("unit", sorted(build.ADAPTERS))
-def test_save_restore_reproduces_steps_bit_for_bit(fmu_dir, unit):
-    md, slave = _open(build.fmu_path(unit, fmu_dir), f"{unit}_state")
+def test_save_restore_reproduces_steps_bit_for_bit(fmu_dir, open_fmu, unit):
+    opened = open_fmu(build.fmu_path(unit, fmu_dir), f"{unit}_state")
+    md, slave = opened.md, opened.slave
+    slave.exitInitializationMode()
     assert md.coSimulation.canGetAndSetFMUstate, f"{unit}.fmu must declare canGetAndSetFMUstate"
     inputs = _reals(md, "input")
     observed = _reals(md, "output") + _reals(md, "local")
@@ -67,7 +53,6 @@ def test_save_restore_reproduces_steps_bit_for_bit(fmu_dir, unit):
         second.append(np.array(slave.getReal(out_vr)))
     slave.freeFMUstate(state)
     slave.terminate()
-    slave.freeInstance()
     for a, b in zip(first, second):
         assert a.tobytes() == b.tobytes(), (
             f"{unit}: outputs after restore differ: "

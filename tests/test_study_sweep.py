@@ -77,3 +77,14 @@ def test_resume_keeps_finished_runs_and_min_step_skips(scenario_file, tmp_path):
                         min_step={"jacobi": 0.002}, **kwargs)
     walls = lambda s: {r["step"]: r["wall_time"] for r in s["rows"]}  # noqa: E731
     assert walls(again) == walls(first)  # nothing re-run, 1 ms skipped
+
+
+def test_relative_output_folder_from_another_working_directory(scenario_file, tmp_path, monkeypatch):
+    """`master sweep x.yaml --out results/s` run from a folder that is not the scenario's:
+    the runs must find the FMU snapshot (relative paths in a scenario are taken from the
+    scenario's folder, so the sweep must hand them absolute paths)."""
+    monkeypatch.chdir(tmp_path)
+    summary = sweep.sweep(scenario_file, [0.002, 0.004], ["jacobi"], jobs=1, out="relative/out",
+                          compare_interval=0.004, names=["m1.x"], log=lambda *_: None)
+    assert [r["status"] for r in summary["rows"]] == ["ok", "ok"], [r["reason"] for r in summary["rows"]]
+    assert (tmp_path / "relative" / "out" / "sweep.csv").exists()
