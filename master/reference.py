@@ -149,7 +149,7 @@ class EndoAmReference:
         from units.coupling import COUPLING, disturbance_torque
         from units.extruder import EXTRUDER, Extruder
         from units.flow_controller import FLOW_CONTROLLER, control_flow
-        from units.path import PATH_PARAMETERS, planned_path
+        from units.path import PATH_PARAMETERS, flow_schedule, planned_path
 
         self.sc = sc
         self.roles = find_roles(sc)
@@ -161,6 +161,7 @@ class EndoAmReference:
         pp = _params(sc, r["path"])
         self.path_params = _path_parameters(PATH_PARAMETERS, pp)
         self.path, self.traj = planned_path(self.path_params)  # the path unit's own plan
+        self.flow_jumps = flow_schedule(self.path_params)     # where Q_ref jumps
         # arm
         ap = _params(sc, r["arm"])
         self.arm_params = _replace_fields(ARM_DYNAMICS, {
@@ -299,22 +300,9 @@ class EndoAmReference:
         return np.array(s)
 
     def jump_times(self, t0: float, t1: float) -> List[float]:
-        """Times in (t0, t1) where the flow reference jumps, located by bisection."""
-        grid = np.arange(t0, t1, 1e-3)
-        grid = np.append(grid, t1)
-        q = self.path.q_ref(grid)
-        jumps = []
-        for i in np.flatnonzero(np.diff(q) != 0.0):
-            a, b = grid[i], grid[i + 1]
-            qa = self.q_ref(a)
-            while b - a > 1e-12:
-                m = 0.5 * (a + b)
-                if self.q_ref(m) == qa:
-                    a = m
-                else:
-                    b = m
-            jumps.append(b)
-        return jumps
+        """Times in (t0, t1) where the flow reference jumps (units.path.FlowSchedule: located
+        by bisection to 1e-12 s; Q_ref itself is still evaluated exactly by RasterPath)."""
+        return self.flow_jumps.jumps_between(t0, t1)
 
     def solve(self, times: np.ndarray, opts: ReferenceOptions = ReferenceOptions()) -> np.ndarray:
         """States at the given (increasing) times, integrated piecewise between jumps."""

@@ -9,7 +9,7 @@ import pytest
 
 from units.arm_kinematics import inverse_kinematics
 from units.arm_parameters import ARM_GEOMETRY as G
-from units.path import FLOW_PULSED, PATH_PARAMETERS, PathParameters, RasterPath, planned_path
+from units.path import FLOW_PULSED, PATH_PARAMETERS, FlowSchedule, PathParameters, RasterPath, planned_path
 
 P = PATH_PARAMETERS
 #: documented bound on the commanded joint accelerations (docs/arm-kinematics-and-path.md)
@@ -184,6 +184,26 @@ def test_constant_and_pulsed_flow_reference(plan):
     assert inside.any() and (~inside & running).any()
     assert np.all(q[inside] == 0.0)
     assert np.all(q[~inside & running] == P.q_nominal)
+
+
+@pytest.mark.parametrize("pattern", [0, FLOW_PULSED])
+def test_flow_schedule_equals_the_analytic_flow_reference(pattern):
+    """The path FMU's table of Q_ref jumps against RasterPath.q_ref at 20 000 random times
+    (away from the jumps by more than the bisection tolerance), and the number of jumps
+    against the geometry: two per row that crosses the centre square, plus the path's end."""
+    path = RasterPath(dataclasses.replace(P, flow_pattern=pattern))
+    schedule = FlowSchedule(path)
+    t = np.random.default_rng(7).uniform(-1.0, path.duration + 5.0, 20000)
+    jumps = np.array(schedule.times)
+    far = np.min(np.abs(t[:, None] - jumps[None, :]), axis=1) > 1e-9
+    assert far.sum() > 19000
+    np.testing.assert_array_equal([schedule(x) for x in t[far]], path.q_ref(t[far]))
+    a = 0.5 * P.centre_square
+    rows_z = path.seg_point[path.seg_kind == 0, 1]
+    crossing = int(np.sum(np.abs(rows_z) < a)) if pattern == FLOW_PULSED else 0
+    assert len(schedule.times) == 2 * crossing + 1
+    assert schedule.times[-1] == path.duration and schedule(path.duration) == 0.0
+    assert schedule.jumps_between(0.0, path.duration) == schedule.times[:-1]
 
 
 def test_bad_parameters_raise():

@@ -41,6 +41,7 @@ derivatives. The desired pose is splined on the same grid for cheap FMU steps.
 """
 from __future__ import annotations
 
+import bisect
 import functools
 import math
 import sys
@@ -321,6 +322,48 @@ class JointTrajectory:
         """Interpolated desired tip position (3,) [m], rotation (3, 3) [1], normal (3,) [1]."""
         value = self.evaluate(t)[0]
         return value[self._P], value[self._R].reshape(3, 3), value[self._N]
+
+
+class FlowSchedule:
+    """Q_ref(t) of a RasterPath as a table of its jumps: one bisect per call instead of
+    RasterPath.q_ref's vectorised geometry (~40 us per scalar call constant, ~140 us pulsed).
+
+    Q_ref is piecewise constant. Its jumps are found on a grid of `grid` [s] (the centre
+    square is crossed along rows tens of mm long, so no inside/outside interval is shorter
+    than a grid step) and located by bisection to `tol` [s]; the end of the path is exact.
+    Equal to RasterPath.q_ref except within tol of a jump (tested).
+    """
+
+    def __init__(self, path: RasterPath, grid: float = 1e-3, tol: float = 1e-12):
+        self.path = path
+        times = np.append(np.arange(0.0, path.duration, grid), path.duration)
+        q = path.q_ref(times)
+        jumps = []
+        for i in np.flatnonzero(np.diff(q[:-1]) != 0.0):  # inside the path; its end is added exactly
+            a, b = float(times[i]), float(times[i + 1])
+            qa = float(path.q_ref(a))
+            while b - a > tol:
+                m = 0.5 * (a + b)
+                a, b = (m, b) if float(path.q_ref(m)) == qa else (a, m)
+            jumps.append(b)
+        jumps.append(path.duration)
+        #: jump times [s], increasing; Q_ref is values[k] on [times[k-1], times[k])
+        self.times = jumps
+        self.values = [float(path.q_ref(0.0))] + [float(path.q_ref(t)) for t in jumps]
+
+    def __call__(self, t: float) -> float:
+        """Q_ref [m^3/s] at t [s]."""
+        return self.values[bisect.bisect_right(self.times, t)]
+
+    def jumps_between(self, t0: float, t1: float):
+        """Jump times [s] strictly inside (t0, t1)."""
+        return [t for t in self.times if t0 < t < t1]
+
+
+@functools.lru_cache(maxsize=8)
+def flow_schedule(params: PathParameters = PATH_PARAMETERS, geometry: ArmGeometry = ARM_GEOMETRY) -> FlowSchedule:
+    """The FlowSchedule of one parameter set, computed once and cached."""
+    return FlowSchedule(planned_path(params, geometry)[0])
 
 
 @functools.lru_cache(maxsize=8)

@@ -3,7 +3,7 @@ import dataclasses
 
 from units.arm_parameters import JOINT_NAMES
 from units.fmu_base import Port, UnitSlave
-from units.path import PATH_PARAMETERS, FLOW_CONSTANT, planned_path
+from units.path import PATH_PARAMETERS, FLOW_CONSTANT, flow_schedule, planned_path
 
 _CMD = [f"{name}_cmd" for name in JOINT_NAMES]
 _DOT = [f"{name}_dot_cmd" for name in JOINT_NAMES]
@@ -77,6 +77,6 @@ class Path(UnitSlave):
         for k, name in enumerate(_ROT):
             setattr(self, name, value[12 + k])
         self.n_x, self.n_y, self.n_z = value[21:24]
-        self.Q_ref = float(path.q_ref(t))
+        self.Q_ref = flow_schedule(self._path_params)(t)
         self.path_duration = float(path.duration)
         self.path_done = int(t >= path.duration)
