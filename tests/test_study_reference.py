@@ -65,7 +65,7 @@ def test_cosimulation_converges_to_the_reference(fmu_dir, tmp_path):
         variant = sweep.preset(label, sc)
         for h in (0.002, 0.004):
             run_sc = sweep.load_variant(QUICK, variant, h, stop, (), tmp_path / f"{label}{h}", grid)
-            errors[label, h] = sweep.errors_against(_run(run_sc), ref, ["arm.theta8", "extruder.P_2"])
+            errors[label, h] = sweep.errors_against(_run(run_sc), ref, ["standoff", "arm.theta8", "extruder.P_2"])
 
     def order(label, name):
         return np.log2(errors[label, 0.004][name][0] / errors[label, 0.002][name][0])
@@ -78,6 +78,9 @@ def test_cosimulation_converges_to_the_reference(fmu_dir, tmp_path):
     # strong coupling solves the wrist loop at every point: second order everywhere
     assert order("strong", "arm.theta8") == pytest.approx(2.0, abs=0.3)
     assert order("strong", "extruder.P_2") == pytest.approx(2.0, abs=0.3)
+    # ... and in the nozzle stand-off, which also needs the arm to track its commands to
+    # second order inside a step (jerk estimate; holding qdd_cmd made it first order)
+    assert order("strong", "standoff") == pytest.approx(2.0, abs=0.3)
     assert errors["strong", 0.002]["extruder.P_2"][0] < 1.0  # Pa, on ~2e5 Pa
 
 
