@@ -390,8 +390,9 @@ def step_closed_loop(body: ArmRigidBody, x, cmd, h: float, substeps: int, gains:
     """Advance x = [q, q'] (12,) [rad, m, rad/s, m/s] over h [s]; the FMU's step.
 
     cmd = [q_cmd, qd_cmd, qdd_cmd] (18,) at the start of the step; jerk (6,) [rad/s^3,
-    m/s^3] of the command over the step, or None for 0; matrices = step_matrices(gains, h). While no joint saturates, the error relative to the
-    extrapolated reference (see rk4_step) evolves linearly and is advanced exactly. If the
+    m/s^3] of the command over the step, or None for 0; matrices = step_matrices(gains, h).
+    While no joint saturates, the error relative to the extrapolated reference (see
+    rk4_step) evolves linearly and is advanced exactly. If the
     controller saturates at the start or at the end of that step, the step is redone from
     the start with rk4_step on the full nonlinear, saturated dynamics.
     """
