@@ -62,18 +62,28 @@ def orientation_error(c: Dict[str, np.ndarray]) -> np.ndarray:
     return np.sqrt(sum((c[f"arm.{r}"] - c[f"path.{r}_des"]) ** 2 for r in _R))
 
 
-def _figure():
+def headless_pyplot():
+    """matplotlib.pyplot on the Agg backend (no display needed)."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     return plt
 
 
+def save_figure(fig, path: Path, dpi: int = 120) -> Path:
+    """Lay out, write the PNG, release the figure; returns path."""
+    import matplotlib.pyplot as plt
+    fig.tight_layout()
+    fig.savefig(path, dpi=dpi)
+    plt.close(fig)
+    return Path(path)
+
+
 def fig4(c: Dict[str, np.ndarray], out: Path, title: str = "") -> Optional[Path]:
     qref = next((q for q in FIG4_QREF if q in c), None)
     if any(k not in c for k in FIG4_COLUMNS) or qref is None:
         return None
-    plt = _figure()
+    plt = headless_pyplot()
     t = c["time"]
     fig, (a, b) = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
     a.plot(t, c[qref] * MM3_S, "k--", label="Q_ref")
@@ -90,17 +100,13 @@ def fig4(c: Dict[str, np.ndarray], out: Path, title: str = "") -> Optional[Path]
     b.legend(loc="best")
     b.grid(alpha=0.3)
     fig.suptitle(title or "Flow rates and pressures (paper Fig. 4)")
-    fig.tight_layout()
-    path = Path(out) / "fig4.png"
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return save_figure(fig, Path(out) / "fig4.png")
 
 
 def fig5(c: Dict[str, np.ndarray], out: Path, title: str = "") -> Optional[Path]:
     if any(k not in c for k in FIG5_COLUMNS):
         return None
-    plt = _figure()
+    plt = headless_pyplot()
     t = c["time"]
     fig = plt.figure(figsize=(11, 5))
     a = fig.add_subplot(1, 2, 1)
@@ -124,11 +130,7 @@ def fig5(c: Dict[str, np.ndarray], out: Path, title: str = "") -> Optional[Path]
     d.set_xlabel("time [s]")
     d.grid(alpha=0.3)
     fig.suptitle(title or "Nozzle position and orientation (paper Fig. 5)")
-    fig.tight_layout()
-    path = Path(out) / "fig5.png"
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return save_figure(fig, Path(out) / "fig5.png")
 
 
 FIGURES = {"fig4": fig4, "fig5": fig5}

@@ -582,18 +582,14 @@ class _Checker:
         si, di = self.infos[su], self.infos[du]
         s, d = si.variables.get(sv), di.variables.get(dv)
         ok = True
-        if s is None:
-            self.error(where, f"unit '{su}' has no variable '{sv}'{_hint(sv, si.variables)}")
-            ok = False
-        elif s.causality != "output":
-            self.error(where, f"'{su}.{sv}' has causality {s.causality}; a connection must start at an output")
-            ok = False
-        if d is None:
-            self.error(where, f"unit '{du}' has no variable '{dv}'{_hint(dv, di.variables)}")
-            ok = False
-        elif d.causality != "input":
-            self.error(where, f"'{du}.{dv}' has causality {d.causality}; a connection must end at an input")
-            ok = False
+        for unit, var, info, found, causality, end in ((su, sv, si, s, "output", "start at an output"),
+                                                       (du, dv, di, d, "input", "end at an input")):
+            if found is None:
+                self.error(where, f"unit '{unit}' has no variable '{var}'{_hint(var, info.variables)}")
+                ok = False
+            elif found.causality != causality:
+                self.error(where, f"'{unit}.{var}' has causality {found.causality}; a connection must {end}")
+                ok = False
         if not ok:
             return
         norm = {"Enumeration": "Integer"}

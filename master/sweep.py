@@ -433,9 +433,8 @@ def summary_lines(rows: List[dict], names) -> List[str]:
 
 
 def write_plots(out: Path, rows: List[dict], names, prefix: str = "study") -> List[Path]:
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from master.plots import headless_pyplot, save_figure
+    plt = headless_pyplot()
     algs = list(dict.fromkeys(r["algorithm"] for r in rows))
     made = []
     fig, axes = plt.subplots(1, len(names), figsize=(4.2 * len(names), 3.8), squeeze=False)
@@ -461,11 +460,7 @@ def write_plots(out: Path, rows: List[dict], names, prefix: str = "study") -> Li
         ax.set_title(name)
         ax.grid(True, which="both", alpha=0.3)
     axes[0][0].legend(fontsize=8, title="x: unstable/failed", title_fontsize=7)
-    fig.tight_layout()
-    p = out / f"{prefix}_error.png"
-    fig.savefig(p, dpi=110)
-    plt.close(fig)
-    made.append(p)
+    made.append(save_figure(fig, out / f"{prefix}_error.png", dpi=110))
     fig, ax = plt.subplots(figsize=(5.5, 4))
     for i, alg in enumerate(algs):
         pts = sorted((r["step"] * 1e3, r.get("wall_time", math.nan)) for r in rows if r["algorithm"] == alg)
@@ -474,11 +469,7 @@ def write_plots(out: Path, rows: List[dict], names, prefix: str = "study") -> Li
     ax.set_ylabel("wall time [s]")
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8)
-    fig.tight_layout()
-    p = out / f"{prefix}_walltime.png"
-    fig.savefig(p, dpi=110)
-    plt.close(fig)
-    made.append(p)
+    made.append(save_figure(fig, out / f"{prefix}_walltime.png", dpi=110))
     return made
 
 
