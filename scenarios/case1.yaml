@@ -20,7 +20,7 @@ units:                                   # FMU paths are relative to this file
       K: 0.249                           # K7 = K8 = K9 = K [N m/rad]
 
 connections:                             # docs/interfaces.md
-  - path.*_cmd -> arm.*_cmd              # 9 positions, 6 rates, 6 accelerations
+  - path.*_cmd -> arm.*_cmd              # 9 positions, 9 rates, 6 accelerations
   - path.Q_ref -> flow_controller.Q_ref
   - flow_controller.Q_in -> extruder.Q_in
   - extruder.Q_out -> flow_controller.Q_out

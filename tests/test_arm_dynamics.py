@@ -414,9 +414,9 @@ def test_adapter_tracks_the_raster_path_without_saturating(monkeypatch):
     assert worst < 0.01 * 0.4e-3
 
 
-def _track_cubic_command(jerk_estimate: int, h: float, jerk: float = 0.2, duration: float = 1.0) -> float:
+def _track_cubic_command(derivative_estimate: int, h: float, jerk: float = 0.2, duration: float = 1.0) -> float:
     """theta2 error q - r at t = duration under the command r = r0 + jerk t^3 / 6."""
-    arm = _arm(**Q_CMD, jerk_estimate=jerk_estimate)
+    arm = _arm(**Q_CMD, derivative_estimate=derivative_estimate)
     arm.exit_initialization_mode()
     r0 = Q_CMD["theta2_cmd"]
     steps = round(duration / h)
@@ -427,7 +427,7 @@ def _track_cubic_command(jerk_estimate: int, h: float, jerk: float = 0.2, durati
     return arm.theta2 - (r0 + jerk * duration ** 3 / 6)
 
 
-def test_jerk_estimate_removes_the_first_order_tracking_error():
+def test_derivative_estimate_removes_the_first_order_tracking_error():
     """Command r = r0 + j t^3/6 from rest at r0 (so the exact reference tracks with e = 0).
     Holding qdd_cmd over a step, the reference acceleration falls short by j s on
     [0, h], mean j h/2, so after the transient e -> -j h / (2 K_p) (first order in h;
@@ -451,6 +451,24 @@ def test_jerk_estimate_removes_the_first_order_tracking_error():
         # first-step error (e, e') = (-j h^3/6, -j h^2/2) evolving as (1 + w t) e^{-w t} terms: bound it
         bound = (jerk * h ** 3 / 6 + jerk * h ** 2 / 2 * 1.0) * math.exp(-omega * (1.0 - h)) * (1 + omega)
         assert abs(estimated) <= bound + 1e-13  # + rounding of ~1000 steps at |theta2| = 2.4 rad
+
+
+@pytest.mark.parametrize("estimate", [0, 1])
+def test_wrist_command_extrapolated_with_its_estimated_acceleration(estimate):
+    """theta8_cmd = c0 + a t^2/2 with its exact rate a t, no torque: the massless wrist sits
+    at the command extrapolated to the step end. Held rate: c(t + h) - a h^2/2 (the
+    Taylor remainder). Rate and acceleration (estimated from the last two rates, exact for
+    a linear rate): c(t + h) itself, from the second step on."""
+    a, h, c0 = 3.0, 2e-3, Q_CMD["theta8_cmd"]
+    arm = _arm(**Q_CMD, derivative_estimate=estimate)
+    arm.exit_initialization_mode()
+    for k in range(50):
+        t = k * h
+        arm.theta8_cmd, arm.theta8_dot_cmd = c0 + 0.5 * a * t * t, a * t
+        arm.do_step(t, h)
+    exact = c0 + 0.5 * a * (50 * h) ** 2
+    expected_gap = 0.0 if estimate else -0.5 * a * h * h
+    assert arm.theta8 - exact == pytest.approx(expected_gap, abs=1e-14)
 
 
 def test_adapter_state_survives_pickle():

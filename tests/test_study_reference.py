@@ -76,7 +76,9 @@ def test_cosimulation_converges_to_the_reference(fmu_dir, tmp_path):
     assert order("jacobi-x1", "extruder.P_2") == pytest.approx(2.0, abs=0.3)
     assert order("jacobi-x1", "arm.theta8") == pytest.approx(1.0, abs=0.25)
     # strong coupling solves the wrist loop at every point: second order everywhere
-    assert order("strong", "arm.theta8") == pytest.approx(2.0, abs=0.3)
+    # (theta8 at least second order: here ~3, the wrist command being extrapolated to third
+    # order and the stiff loop nearly decoupled)
+    assert order("strong", "arm.theta8") > 1.7
     assert order("strong", "extruder.P_2") == pytest.approx(2.0, abs=0.3)
     # ... and in the nozzle stand-off, which also needs the arm to track its commands to
     # second order inside a step (jerk estimate; holding qdd_cmd made it first order)

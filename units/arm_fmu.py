@@ -50,9 +50,10 @@ def _ports():
         Port("integrator", "parameter", "1", "'exact' (linear closed loop exact, RK4 when saturated) or 'rk4' "
              "(RK4 on the full dynamics in every step)", "exact"),
         Port("substeps", "parameter", "1", "RK4 substeps per step; 0 = automatic", 0),
-        Port("jerk_estimate", "parameter", "1", "1 = extrapolate the commands inside a step with the jerk "
-             "estimated from the last two acceleration commands (second order); 0 = hold the acceleration "
-             "command (a first-order tracking error jerk h / (2 omega^2))", 1),
+        Port("derivative_estimate", "parameter", "1", "1 = extrapolate the commands inside a step one "
+             "derivative further, estimated from the last two inputs: the rigid joints' jerk from *_ddot_cmd, "
+             "the wrist's acceleration from *_dot_cmd; 0 = hold the acceleration (rigid) and the rate (wrist) "
+             "over the step (a first-order tracking error jerk h / (2 omega^2))", 1),
         Port("wrist_inertia", "parameter", "kg.m2", "wrist joint inertia; 0 = massless spring (paper)",
              d.wrist_inertia),
         Port("wrist_damping", "parameter", "N.m.s/rad", "wrist joint damping (dynamic wrist only)",
@@ -85,8 +86,8 @@ class Arm(UnitSlave):
                 raise ValueError(f"arm parameter {name} = {getattr(self, name)} must be >= 0")
         if self.integrator not in ("exact", "rk4"):
             raise ValueError(f"arm parameter integrator = {self.integrator!r} must be 'exact' or 'rk4'")
-        if self.jerk_estimate not in (0, 1):
-            raise ValueError(f"arm parameter jerk_estimate = {self.jerk_estimate} must be 0 or 1")
+        if self.derivative_estimate not in (0, 1):
+            raise ValueError(f"arm parameter derivative_estimate = {self.derivative_estimate} must be 0 or 1")
         if self.substeps < 0:
             raise ValueError(f"arm parameter substeps = {self.substeps} must be >= 0 (0 = automatic)")
         self._body = dyn.ArmRigidBody(dh_table(ARM_GEOMETRY), ARM_DYNAMICS, ARM_GEOMETRY.gravity,
@@ -95,7 +96,8 @@ class Arm(UnitSlave):
         self._stiffness = tuple(getattr(self, k) or self.K for k in ("K7", "K8", "K9"))
         self._h = None  # step size the transition matrices were made for
         self._x = np.concatenate((np.array(self._cmd(self), dtype=float), np.zeros(dyn.N_RIGID)))  # [q, q']
-        self._last_qdd_cmd = None  # (t, qdd_cmd (6,)) of the previous step, for the jerk estimate
+        # (t, qdd_cmd (6,), wrist rates (3,)) of the previous step, for derivative_estimate
+        self._last_cmd = None
         # wrist: at its spring equilibrium, at rest
         self._wrist = [dyn.wrist_equilibrium(c, tau, k) for c, tau, k in
                        zip(self._wrist_cmd(self), (0.0, self.tau_dis8, self.tau_dis9), self._stiffness)]
@@ -116,23 +118,25 @@ class Arm(UnitSlave):
         if h != self._h:
             self._prepare(h)
         cmd = np.array(self._rigid_cmd(self))
-        jerk = None
-        if self.jerk_estimate:
+        cmds, rates = self._wrist_cmd(self), self._wrist_rate_cmd(self)
+        jerk, wrist_acc = None, (0.0, 0.0, 0.0)
+        if self.derivative_estimate:
             qdd_cmd = cmd[2 * dyn.N_RIGID:]
-            last = self._last_qdd_cmd
+            last = self._last_cmd
             if last is not None and t > last[0]:
-                jerk = (qdd_cmd - last[1]) / (t - last[0])
-            self._last_qdd_cmd = (t, qdd_cmd)
+                dt = t - last[0]
+                jerk = (qdd_cmd - last[1]) / dt
+                wrist_acc = [(r - r0) / dt for r, r0 in zip(rates, last[2])]
+            self._last_cmd = (t, qdd_cmd, rates)
         if self.integrator == "exact":
             self._x = dyn.step_closed_loop(self._body, self._x, cmd, h, self._n_sub, self._gains, self._matrices,
                                            jerk)
         else:
             self._x = dyn.step_rk4(self._body, self._x, cmd, h, self._n_sub, self._gains, jerk)
         taus = (0.0, self.tau_dis8, self.tau_dis9)
-        cmds, rates = self._wrist_cmd(self), self._wrist_rate_cmd(self)
         if self._wrist_phi is None:  # massless springs: equilibrium with the command at t + h
-            self._wrist = [dyn.wrist_equilibrium(c + r * h, tau, k) for c, r, tau, k in zip(cmds, rates, taus,
-                                                                                              self._stiffness)]
+            self._wrist = [dyn.wrist_equilibrium(c + (r + 0.5 * a * h) * h, tau, k)
+                           for c, r, a, tau, k in zip(cmds, rates, wrist_acc, taus, self._stiffness)]
         else:
             for i, (c, r, tau, k, phi) in enumerate(zip(cmds, rates, taus, self._stiffness, self._wrist_phi)):
                 self._wrist[i], self._wrist_rate[i] = dyn.wrist_step(
