@@ -325,8 +325,8 @@ class JointTrajectory:
 
 
 class FlowSchedule:
-    """Q_ref(t) of a RasterPath as a table of its jumps: one bisect per call instead of
-    RasterPath.q_ref's vectorised geometry (~40 us per scalar call constant, ~140 us pulsed).
+    """Q_ref(t) of a RasterPath as a table of its jumps: one bisect per call (0.3 us) instead
+    of RasterPath.q_ref's vectorised geometry (~3 us per scalar call constant, ~115 us pulsed).
 
     Q_ref is piecewise constant. Its jumps are found on a grid of `grid` [s] (the centre
     square is crossed along rows tens of mm long, so no inside/outside interval is shorter
@@ -335,7 +335,6 @@ class FlowSchedule:
     """
 
     def __init__(self, path: RasterPath, grid: float = 1e-3, tol: float = 1e-12):
-        self.path = path
         times = np.append(np.arange(0.0, path.duration, grid), path.duration)
         q = path.q_ref(times)
         jumps = []

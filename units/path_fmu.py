@@ -51,20 +51,24 @@ class Path(UnitSlave):
         Port("path_done", "output", "1", "1 once the path has ended, else 0", 0),
     )
 
+    # the precomputed plan derives from the (frozen) parameters, which are state; keeping it
+    # out of the FMU state keeps save/restore cheap, and holding it here spares the hot path
+    # two lru_cache lookups (hashing the parameters, ~7 us each) per step
+    _NOT_STATE = UnitSlave._NOT_STATE | {"_plan"}
+
     def initialize(self):
-        # only the (small, frozen) parameters are instance state; the precomputed plan is
-        # cached per parameter set in units.path, so FMU state save/restore stays cheap
         self._path_params = dataclasses.replace(
             PATH_PARAMETERS, pitch=float(self.pitch), speed=float(self.speed), standoff=float(self.standoff),
             dwell=float(self.dwell), flow_pattern=int(self.flow_pattern),
             centre_square=float(self.centre_square), q_nominal=float(self.Q_nominal))
+        self._plan = planned_path(self._path_params) + (flow_schedule(self._path_params),)
         self._update(0.0)
 
     def advance(self, t, h):
         self._update(t + h)
 
     def _update(self, t: float):
-        path, trajectory = planned_path(self._path_params)
+        path, trajectory, flow_reference = self._plan
         value, rate, accel = trajectory.evaluate(t)   # q (9), p (3), R row-major (9), n (3)
         value, rate, accel = value.tolist(), rate.tolist(), accel.tolist()
         for i, name in enumerate(_CMD):
@@ -77,6 +81,6 @@ class Path(UnitSlave):
         for k, name in enumerate(_ROT):
             setattr(self, name, value[12 + k])
         self.n_x, self.n_y, self.n_z = value[21:24]
-        self.Q_ref = flow_schedule(self._path_params)(t)
+        self.Q_ref = flow_reference(t)
         self.path_duration = float(path.duration)
         self.path_done = int(t >= path.duration)
