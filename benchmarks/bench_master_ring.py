@@ -2,7 +2,7 @@
 
     python benchmarks/bench_master_ring.py [--units N] [--steps S] [--repeat R]
 
-Each unit (tests/fmus_src/ring_fmu.py) has three inputs and three outputs; unit i's
+Each unit (tests/helpers/fmus/ring_fmu.py) has three inputs and three outputs; unit i's
 outputs y1..y3 feed unit i+1's inputs u1..u3 (the last feeds the first). The same FMU
 file runs, in this one invocation, under
 
@@ -28,8 +28,7 @@ from pathlib import Path
 import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "tests"))
-sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT))  # run as a script from anywhere: the project and its tests package
 
 H = 1e-3
 #: libcosim objects are kept until the process exits: with them destroyed right after use
@@ -39,8 +38,8 @@ _KEEP: list = []
 
 
 def build(dest: Path) -> Path:
-    from fmus_src import build_test_fmu
-    return build_test_fmu("ring_fmu", dest)
+    from tests.helpers import build_python_fmu
+    return build_python_fmu("ring_fmu", dest)
 
 
 def ring_scenario(folder: Path, fmu: Path, n: int, steps: int, algorithm: str) -> Path:

@@ -1,8 +1,10 @@
-"""Shared fixtures: the FMUs are (re)built from units/ before any test uses them."""
+"""Shared fixtures: our units' FMUs (rebuilt from units/ when stale) and the test FMUs of
+``tests/helpers`` (built once per session into a temporary folder)."""
 from __future__ import annotations
 
 import pytest
 
+from tests import helpers
 from units import build
 
 
@@ -47,3 +49,16 @@ def open_fmu():
     yield factory
     for fmu in opened:
         fmu.slave.freeInstance()
+
+
+@pytest.fixture(scope="session")
+def test_fmus(tmp_path_factory):
+    """Folder with the engine's test FMUs: ramp, latch (pythonfmu), integrator,
+    integrator_mm, counter (C); see tests/helpers."""
+    return helpers.build_engine_fmus(tmp_path_factory.mktemp("engine_fmus"))
+
+
+@pytest.fixture(scope="session")
+def study_fmus(tmp_path_factory):
+    """name -> path of mass.fmu and mass_nostate.fmu (the two-mass test problem)."""
+    return helpers.build_study_fmus(tmp_path_factory.mktemp("study_fmus"))

@@ -16,7 +16,7 @@ import pytest
 from scipy.optimize import brentq
 
 from master import execution, scenario
-from study_fmus.harness import Observer
+from master.observers import Observer
 from units.coupling import COUPLING, disturbance_torque
 
 THETA_CMD = 1.3      # rad, the path centre's wrist angle

@@ -1,8 +1,8 @@
 """Runs through the master: a C FMU (not pythonfmu) with a pythonfmu unit, against the
 analytic discrete answers; results files; a failure mid-run; CLI exit codes.
 
-Units: ramp (pythonfmu, tests/fmus_src/ramp_fmu.py): y(t) = c + s t.
-       integ (C, tests/c_fmus/integrator.c): x(t + h) = x(t) + k h u, u held over the step.
+Units: ramp (pythonfmu, tests/helpers/fmus/ramp_fmu.py): y(t) = c + s t.
+       integ (C, tests/helpers/c/integrator.c): x(t + h) = x(t) + k h u, u held over the step.
 With u = y connected, over n steps of h (t_n = n h, t0 = 0):
   Jacobi (u_k = y(t_k)):                x_n = x0 + k (c t_n + s t_n (t_n - h) / 2)
   Gauss-Seidel ramp first (u_k = y(t_{k+1})): x_n = x0 + k (c t_n + s t_n (t_n + h) / 2)
@@ -23,28 +23,14 @@ import numpy as np
 import pytest
 import yaml
 
-TESTS = Path(__file__).resolve().parent
-sys.path.insert(0, str(TESTS))
+from master import execution, observers, scenario
+from master.cli import main
 
-from c_fmus import build_integrator  # noqa: E402
-from fmus_src import HERE as FMUS_SRC, build_test_fmu  # noqa: E402
-from master import execution, observers, scenario  # noqa: E402
-from master.cli import main  # noqa: E402
+PROJECT = Path(__file__).resolve().parents[2]
 
 C, S, K, X0, H = 1.0, 2.0, 3.0, 0.5, 0.01
 
 
-@pytest.fixture(scope="session")
-def test_fmus(tmp_path_factory):
-    from units.cfmu import build_c_fmu
-    d = tmp_path_factory.mktemp("master_fmus")
-    build_test_fmu("ramp_fmu", d)
-    build_test_fmu("latch_fmu", d)
-    build_integrator(d)
-    build_c_fmu("integrator_mm", [TESTS / "c_fmus" / "integrator.c"], FMUS_SRC / "integrator_mm.xml",
-                d / "integrator_mm.fmu")
-    build_c_fmu("counter", [FMUS_SRC / "counter.c"], FMUS_SRC / "counter.xml", d / "counter.fmu")
-    return d
 
 
 def make_scenario(dir_: Path, fmus: Path, algorithm="jacobi", stop=1.0, fail_time=-1.0,
@@ -210,7 +196,7 @@ def test_progress_plain_lines_when_not_a_tty(tmp_path, test_fmus):
 def test_ctrl_c_exits_130_and_keeps_results(tmp_path, test_fmus):
     path = make_scenario(tmp_path, test_fmus, stop=1e5)  # 1e7 steps: far longer than the test
     out = tmp_path / "int"
-    env = dict(os.environ, PYTHONPATH=str(TESTS.parent))
+    env = dict(os.environ, PYTHONPATH=str(PROJECT))
     proc = subprocess.Popen([sys.executable, "-m", "master", "run", str(path), "--out", str(out)],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env)
     results = out / "results.csv"

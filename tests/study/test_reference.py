@@ -10,7 +10,7 @@ import yaml
 from master import execution, observers, reference, scenario, sweep
 from master.plots import read_results
 
-QUICK = Path(__file__).resolve().parents[1] / "scenarios" / "quick.yaml"
+QUICK = Path(__file__).resolve().parents[2] / "scenarios" / "quick.yaml"
 
 
 def quick(tmp, step, stop, sets=(), recording_interval=1):
@@ -86,10 +86,9 @@ def test_cosimulation_converges_to_the_reference(fmu_dir, tmp_path):
     assert errors["strong", 0.002]["extruder.P_2"][0] < 1.0  # Pa, on ~2e5 Pa
 
 
-def test_reference_refuses_a_scenario_without_the_endo_am_units(tmp_path):
-    from study_fmus import build_study_fmus
-    from study_fmus.harness import two_mass_scenario
-    fmu = build_study_fmus(tmp_path)["mass"]
+def test_reference_refuses_a_scenario_without_the_endo_am_units(tmp_path, study_fmus):
+    from tests.helpers.two_mass_harness import two_mass_scenario
+    fmu = study_fmus["mass"]
     sc = two_mass_scenario(fmu, tmp_path, "jacobi", 0.01, 0.1)
     with pytest.raises(reference.MonolithicReferenceError, match="no monolithic counterpart"):
         reference.reference(sc, tmp_path / "ref")

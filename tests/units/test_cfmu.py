@@ -10,13 +10,13 @@ from fmpy import extract, read_model_description, simulate_fmu
 from fmpy.fmi2 import FMU2Slave
 from fmpy.validation import validate_fmu
 
-from c_fmus import HERE, build_integrator
+from tests.helpers import C_DIR as HERE, build_c_test_fmu
 from units.cfmu import CFmuBuildError, build_c_fmu
 
 
 @pytest.fixture(scope="module")
 def integrator_fmu(tmp_path_factory):
-    return build_integrator(tmp_path_factory.mktemp("c_fmus"))
+    return build_c_test_fmu("integrator", tmp_path_factory.mktemp("c_fmus"))
 
 
 @pytest.fixture()

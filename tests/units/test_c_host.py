@@ -16,10 +16,10 @@ import pytest
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 
+from tests.helpers import HOST_SOURCE
 from units import build, cfmu, native
 from units.coupling import COUPLING, disturbance_torque
 
-HOST_SOURCE = build.PROJECT_DIR / "tests" / "c_host" / "host.c"
 STEP, N_STEPS = 1e-3, 3
 CLEAN_ENV = {"PATH": "/usr/bin:/bin", "HOME": os.environ.get("HOME", "/tmp"), "LANG": "C.UTF-8"}
 

@@ -12,9 +12,8 @@ import pytest
 from scipy.optimize import brentq
 
 from master.scenario import ScenarioError
-from study_fmus import build_study_fmus
-from study_fmus.harness import run_two_mass
-from study_fmus.two_mass import TwoMassParameters, exact_solution, held_step, system_matrices
+from tests.helpers.two_mass_harness import run_two_mass
+from tests.helpers.fmus.two_mass import TwoMassParameters, exact_solution, held_step, system_matrices
 
 P = TwoMassParameters()
 STEPS = (0.008, 0.004, 0.002, 0.001)
@@ -22,8 +21,8 @@ STOP = 0.64
 
 
 @pytest.fixture(scope="module")
-def fmus(tmp_path_factory):
-    return build_study_fmus(tmp_path_factory.mktemp("study_fmus"))
+def fmus(study_fmus):
+    return study_fmus
 
 
 def max_error(t, x):

@@ -8,17 +8,16 @@ import pytest
 import yaml
 
 from master import sweep
-from study_fmus import build_study_fmus
-from study_fmus.harness import CONNECTIONS
-from study_fmus.two_mass import TwoMassParameters
+from tests.helpers.fmus.two_mass import TwoMassParameters
+from tests.helpers.two_mass_harness import CONNECTIONS
 
 P = TwoMassParameters()
 
 
 @pytest.fixture(scope="module")
-def scenario_file(tmp_path_factory):
+def scenario_file(tmp_path_factory, study_fmus):
     folder = tmp_path_factory.mktemp("sweep")
-    fmu = build_study_fmus(folder)["mass"]
+    fmu = study_fmus["mass"]
     unit = lambda m, k, x0: {"fmu": str(fmu), "parameters": {  # noqa: E731
         "m": m, "k": k, "c": P.c1, "kc": P.kc, "dc": P.dc, "x0": x0}}
     data = {"name": "two_mass", "units": {"m1": unit(P.m1, P.k1, P.x1_0), "m2": unit(P.m2, P.k2, P.x2_0)},

@@ -9,7 +9,7 @@ import numpy as np
 from master import execution, scenario
 from master.observers import Observer
 
-from .two_mass import TwoMassParameters
+from tests.helpers.fmus.two_mass import TwoMassParameters
 
 CONNECTIONS = ["m1.x -> m2.x_other", "m1.v -> m2.v_other", "m2.x -> m1.x_other", "m2.v -> m1.v_other"]
 

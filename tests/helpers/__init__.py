@@ -1,0 +1,87 @@
+"""Test FMUs shared by the tests and the benchmarks, built on demand into a folder.
+
+* C FMUs (``helpers/c``, built with :func:`units.cfmu.build_c_fmu`): ``integrator``
+  (x(t + h) = x(t) + k h u, u held over the step), ``integrator_mm`` (the same C code with
+  a model description in mm), ``counter`` (Integer and Boolean ports); ``host.c`` is the
+  C host that loads FMUs without Python.
+* pythonfmu FMUs (``helpers/fmus``, one :class:`units.fmu_base.UnitSlave` adapter each,
+  built with :func:`units.build.package_fmu`): ``ramp``, ``latch``, ``ring``, and the
+  two-mass test problem ``mass`` (with state handling) and ``mass_nostate`` (without).
+
+The tests reach these through the fixtures of ``tests/conftest.py``.
+"""
+from __future__ import annotations
+
+import importlib
+import sys
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Dict, Sequence
+
+HERE = Path(__file__).resolve().parent
+C_DIR = HERE / "c"
+PY_DIR = HERE / "fmus"
+UNITS_DIR = HERE.parents[1] / "units"
+HOST_SOURCE = C_DIR / "host.c"
+
+
+@contextmanager
+def _importable(folder: Path):
+    """``folder`` on sys.path while an adapter module is imported for its PORTS (the FMU
+    imports it as a top-level module, so the test process must too), removed after."""
+    sys.path.insert(0, str(folder))
+    try:
+        yield
+    finally:
+        sys.path.remove(str(folder))
+
+
+def _adapter_class(module: str):
+    from units.fmu_base import UnitSlave
+
+    with _importable(PY_DIR):
+        mod = importlib.import_module(module)
+    return next(c for c in vars(mod).values() if isinstance(c, type) and issubclass(c, UnitSlave)
+                and c is not UnitSlave and c.__module__ == mod.__name__)
+
+
+def build_python_fmu(module: str, dest_dir: Path, name: str = "", extra_files: Sequence[Path] = (),
+                     **options) -> Path:
+    """Build ``helpers/fmus/<module>.py`` into ``dest_dir/<name>.fmu`` (default: the module
+    name without ``_fmu``) with our modelDescription fix-up; options go to pythonfmu."""
+    from units.build import package_fmu
+
+    options = {"canGetAndSetFMUstate": True, "canSerializeFMUstate": True, **options}
+    target = Path(dest_dir) / f"{name or module.removesuffix('_fmu')}.fmu"
+    return package_fmu(PY_DIR / f"{module}.py", _adapter_class(module).PORTS, target,
+                       project_files=[UNITS_DIR, *extra_files], **options)
+
+
+def build_c_test_fmu(name: str, dest_dir: Path) -> Path:
+    """Build the C test FMU ``name`` (integrator, integrator_mm, counter) into dest_dir."""
+    from units.cfmu import build_c_fmu
+
+    source = {"integrator_mm": "integrator"}.get(name, name)
+    return build_c_fmu(name, [C_DIR / f"{source}.c"], C_DIR / f"{name}.xml", Path(dest_dir) / f"{name}.fmu")
+
+
+def build_engine_fmus(dest_dir: Path) -> Path:
+    """Every FMU of the engine tests (ramp, latch, integrator, integrator_mm, counter)."""
+    dest_dir = Path(dest_dir)
+    for module in ("ramp_fmu", "latch_fmu"):
+        build_python_fmu(module, dest_dir)
+    for name in ("integrator", "integrator_mm", "counter"):
+        build_c_test_fmu(name, dest_dir)
+    return dest_dir
+
+
+def build_study_fmus(dest_dir: Path) -> Dict[str, Path]:
+    """mass.fmu and mass_nostate.fmu (the two-mass problem) into dest_dir; name -> path."""
+    dest_dir = Path(dest_dir)
+    dest_dir.mkdir(parents=True, exist_ok=True)
+    extra = [PY_DIR / "two_mass.py"]
+    return {
+        "mass": build_python_fmu("mass_fmu", dest_dir, "mass", extra),
+        "mass_nostate": build_python_fmu("mass_fmu", dest_dir, "mass_nostate", extra,
+                                         canGetAndSetFMUstate=False, canSerializeFMUstate=False),
+    }
