@@ -35,10 +35,10 @@ def main(argv=None) -> int:
 
     from units import build
     build.build(log=lambda *_: None)
-    from master import execution, observers, scenario
+    from master.engine import execution, observers, scenario
 
     with tempfile.TemporaryDirectory(prefix="bench_case1_") as tmp:
-        sc = scenario.load(ROOT / "scenarios" / "case1.yaml", step=args.step, stop=args.stop, output=tmp)
+        sc = scenario.load(ROOT / "scenarios" / "case1.yaml", scenario.LoadOptions(step=args.step, stop=args.stop, output=tmp))
         obs = [observers.CsvRecorder(sc.output)] if args.record else []
         result = execution.run(sc, obs)
     if result.status != "ok":

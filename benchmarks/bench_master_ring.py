@@ -58,7 +58,7 @@ def ring_scenario(folder: Path, fmu: Path, n: int, steps: int, algorithm: str) -
 
 
 def run_master(folder, fmu, n, steps, algorithm) -> float:
-    from master import execution, scenario
+    from master.engine import execution, scenario
     sc = scenario.load(ring_scenario(folder, fmu, n, steps, algorithm))
     result = execution.run(sc, [])
     assert result.status == "ok", result.error

@@ -1,6 +1,10 @@
-"""FMI 2.0 co-simulation master on fmpy: scenario files, algorithms, results, plots, CLI.
+"""The Endo AM co-simulation master, in three layers that import one way:
 
-Modules: fmi (FMU layer), scenario (YAML -> checked frozen objects), system (instances and
-exchange banks), algorithms (registry: jacobi, gauss-seidel, ...), execution (call order
-and loop), observers (CSV, JSON report, progress), plots, cli. See docs/master.md.
+* :mod:`master.cli`: the ``master`` command, the composition root (nothing imports it);
+* :mod:`master.endo_am`: the Endo AM study (reference model, metrics, figures, paper
+  cases, sweep profile); it uses the engine and the units;
+* :mod:`master.engine`: the generic FMI co-simulation engine; it imports neither the study
+  nor the units.
+
+See docs/master.md.
 """

@@ -1,6 +1,6 @@
 """python -m master ... (same as the ``master`` console script)."""
 import sys
 
-from master.cli import main
+from master.cli.main import main
 
 sys.exit(main())

@@ -22,7 +22,7 @@ class OpenedFmu:
         from fmpy import read_model_description
         from fmpy.fmi2 import FMU2Slave
 
-        from master import fmi as mfmi
+        from master.engine import fmi as mfmi
 
         self.md = read_model_description(str(path))
         self.vr = {v.name: v.valueReference for v in self.md.modelVariables}

@@ -10,7 +10,7 @@ import numpy as np
 
 from units import arm_dynamics as dyn
 from units.arm_kinematics import dh_table, forward_kinematics, link_transforms
-from units.arm_parameters import ARM_DYNAMICS, ARM_GEOMETRY, JOINT_NAMES
+from units.arm_parameters import ARM_DYNAMICS, ARM_GEOMETRY, JOINT_NAMES, dynamics_from_ports, wrist_stiffness
 from units.fmu_base import Port, UnitSlave
 
 _RIGID = JOINT_NAMES[:dyn.N_RIGID]            # theta1..theta5, d6
@@ -90,10 +90,11 @@ class Arm(UnitSlave):
             raise ValueError(f"arm parameter derivative_estimate = {self.derivative_estimate} must be 0 or 1")
         if self.substeps < 0:
             raise ValueError(f"arm parameter substeps = {self.substeps} must be >= 0 (0 = automatic)")
-        self._body = dyn.ArmRigidBody(dh_table(ARM_GEOMETRY), ARM_DYNAMICS, ARM_GEOMETRY.gravity,
-                                      tool_frame(ARM_GEOMETRY))
-        self._gains = dyn.TrackingGains(self.ctrl_omega, self.ctrl_zeta)
-        self._stiffness = tuple(getattr(self, k) or self.K for k in ("K7", "K8", "K9"))
+        values = self.parameter_values()
+        params = dynamics_from_ports(values)
+        self._body = dyn.ArmRigidBody(dh_table(ARM_GEOMETRY), params, ARM_GEOMETRY.gravity, tool_frame(ARM_GEOMETRY))
+        self._gains = dyn.TrackingGains(params.ctrl_omega, params.ctrl_zeta)
+        self._stiffness = wrist_stiffness(values, params.spring_K)
         self._h = None  # step size the transition matrices were made for
         self._x = np.concatenate((np.array(self._cmd(self), dtype=float), np.zeros(dyn.N_RIGID)))  # [q, q']
         # (t, qdd_cmd (6,), wrist rates (3,)) of the previous step, for derivative_estimate

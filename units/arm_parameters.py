@@ -23,6 +23,8 @@ from typing import Tuple
 
 import numpy as np
 
+from units.ports import replace_from_ports
+
 #: joint names in chain order (FMI names of the arm outputs)
 JOINT_NAMES: Tuple[str, ...] = ("theta1", "theta2", "theta3", "theta4", "theta5", "d6",
                                 "theta7", "theta8", "theta9")
@@ -195,3 +197,18 @@ class ArmDynamicsParameters:
 
 
 ARM_DYNAMICS = ArmDynamicsParameters()
+#: ArmDynamicsParameters field -> FMU parameter port of the arm
+PARAMETER_PORTS = {"spring_K": "K", "ctrl_omega": "ctrl_omega", "ctrl_zeta": "ctrl_zeta",
+                   "wrist_inertia": "wrist_inertia", "wrist_damping": "wrist_damping"}
+#: ports of the per-joint wrist spring constants; 0 means "use K"
+STIFFNESS_PORTS = ("K7", "K8", "K9")
+
+
+def dynamics_from_ports(values, base: ArmDynamicsParameters = ARM_DYNAMICS) -> ArmDynamicsParameters:
+    """The arm's dynamics parameters from FMU parameter values by port name."""
+    return replace_from_ports(base, values, PARAMETER_PORTS)
+
+
+def wrist_stiffness(values, spring_K: float) -> Tuple[float, float, float]:
+    """K7, K8, K9 [N m/rad] from the ports (0 or absent: the common spring_K)."""
+    return tuple(float(values.get(port) or spring_K) for port in STIFFNESS_PORTS)

@@ -12,6 +12,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from units.ports import replace_from_ports
+
 #: below this |theta| [rad] the bracket is evaluated by its Taylor series (no 0/0)
 SERIES_THRESHOLD = 0.1
 
@@ -56,3 +58,10 @@ class CouplingParameters:
 
 
 COUPLING = CouplingParameters()
+#: CouplingParameters field -> FMU parameter port
+PARAMETER_PORTS = {"radius8": "R8", "length8": "L8", "radius9": "R9", "length9": "L9"}
+
+
+def parameters_from_ports(values, base: CouplingParameters = COUPLING) -> CouplingParameters:
+    """The coupling's channel geometry from FMU parameter values by port name."""
+    return replace_from_ports(base, values, PARAMETER_PORTS)

@@ -38,11 +38,13 @@ from __future__ import annotations
 import argparse
 import math
 import sys
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, fields, replace
 from typing import Dict
 
 from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
+
+from units.ports import replace_from_ports
 
 RESISTANCE_MODELS = ("linear", "nonlinear")
 
@@ -247,6 +249,13 @@ class ExtruderParameters:
 
 
 EXTRUDER = ExtruderParameters()
+#: ExtruderParameters field -> FMU parameter port (the ports carry the field names)
+PARAMETER_PORTS = {f.name: f.name for f in fields(ExtruderParameters)}
+
+
+def parameters_from_ports(values, base: ExtruderParameters = EXTRUDER) -> ExtruderParameters:
+    """The extruder's parameters from FMU parameter values by port name."""
+    return replace_from_ports(base, values, PARAMETER_PORTS)
 
 
 def linearised_resistances(params: ExtruderParameters) -> Dict[str, float]:

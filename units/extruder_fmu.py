@@ -1,7 +1,5 @@
 """FMU adapter of the extruder: copies values in and out of ``units.extruder``."""
-from dataclasses import fields
-
-from units.extruder import EXTRUDER, Extruder, ExtruderParameters
+from units.extruder import EXTRUDER, Extruder, parameters_from_ports
 from units.fmu_base import Port, UnitSlave
 
 
@@ -43,7 +41,7 @@ class ExtruderUnit(UnitSlave):
 
     def initialize(self):
         # FMU parameter names are the ExtruderParameters field names (errors name them)
-        params = ExtruderParameters(**{f.name: getattr(self, f.name) for f in fields(ExtruderParameters)})
+        params = parameters_from_ports(self.parameter_values())
         self.extruder = Extruder(params, V_in=self.V_in_start)
         if self.start_steady:
             ss = self.extruder.steady_state(self.Q_in)

@@ -20,6 +20,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from units.ports import replace_from_ports
+
 
 @dataclass(frozen=True)
 class FlowControllerParameters:
@@ -47,6 +49,13 @@ class FlowControllerParameters:
 
 
 FLOW_CONTROLLER = FlowControllerParameters()
+#: FlowControllerParameters field -> FMU parameter port
+PARAMETER_PORTS = {"gain": "gain", "feedforward": "feedforward", "allow_retraction": "allow_retraction"}
+
+
+def parameters_from_ports(values, base: FlowControllerParameters = FLOW_CONTROLLER) -> FlowControllerParameters:
+    """The flow controller's parameters from FMU parameter values by port name."""
+    return replace_from_ports(base, values, PARAMETER_PORTS)
 
 
 def control_flow(Q_ref: float, Q_out: float, gain: float = FLOW_CONTROLLER.gain,

@@ -1,6 +1,6 @@
 """FMU adapter of the flow controller: copies values in and out of ``units.flow_controller``."""
 from units.extruder import EXTRUDER
-from units.flow_controller import FLOW_CONTROLLER, FlowControllerParameters, control_flow
+from units.flow_controller import FLOW_CONTROLLER, control_flow, parameters_from_ports
 from units.fmu_base import Port, UnitSlave
 
 
@@ -21,7 +21,7 @@ class FlowController(UnitSlave):
     )
 
     def initialize(self):
-        self.params = FlowControllerParameters(self.gain, self.feedforward, bool(self.allow_retraction))
+        self.params = parameters_from_ports(self.parameter_values())
         self._update()
 
     def advance(self, t, h):

@@ -178,6 +178,11 @@ class UnitSlave(Fmi2Slave):
         self.advance(current_time, step_size)
         return True  # a falsy return becomes fmi2Discard; errors are raised instead
 
+    def parameter_values(self) -> Dict[str, Any]:
+        """Every parameter port's current value by name (for the physics module's
+        ``parameters_from_ports``)."""
+        return {p.name: getattr(self, p.name) for p in self.PORTS if p.causality == "parameter"}
+
     def initialize(self) -> None:  # pragma: no cover - every adapter overrides
         raise NotImplementedError
 

@@ -53,6 +53,7 @@ from scipy.interpolate import CubicSpline
 
 from units.arm_kinematics import inverse_kinematics
 from units.arm_parameters import ARM_GEOMETRY, ArmGeometry
+from units.ports import replace_from_ports
 
 FLOW_CONSTANT = 0
 FLOW_PULSED = 1
@@ -141,6 +142,14 @@ class PathParameters:
 
 
 PATH_PARAMETERS = PathParameters()
+#: PathParameters field -> FMU parameter port
+PARAMETER_PORTS = {"pitch": "pitch", "speed": "speed", "standoff": "standoff", "dwell": "dwell",
+                   "flow_pattern": "flow_pattern", "centre_square": "centre_square", "q_nominal": "Q_nominal"}
+
+
+def parameters_from_ports(values, base: PathParameters = PATH_PARAMETERS) -> PathParameters:
+    """The path's parameters from FMU parameter values by port name."""
+    return replace_from_ports(base, values, PARAMETER_PORTS)
 
 
 class RasterPath:

@@ -1,9 +1,8 @@
 """FMU adapter of the path unit: desired nozzle path, joint commands and Q_ref (units.path)."""
-import dataclasses
 
 from units.arm_parameters import JOINT_NAMES
 from units.fmu_base import Port, UnitSlave
-from units.path import PATH_PARAMETERS, FLOW_CONSTANT, flow_schedule, planned_path
+from units.path import PATH_PARAMETERS, FLOW_CONSTANT, flow_schedule, parameters_from_ports, planned_path
 
 _CMD = [f"{name}_cmd" for name in JOINT_NAMES]
 _DOT = [f"{name}_dot_cmd" for name in JOINT_NAMES]
@@ -57,10 +56,7 @@ class Path(UnitSlave):
     _NOT_STATE = UnitSlave._NOT_STATE | {"_plan"}
 
     def initialize(self):
-        self._path_params = dataclasses.replace(
-            PATH_PARAMETERS, pitch=float(self.pitch), speed=float(self.speed), standoff=float(self.standoff),
-            dwell=float(self.dwell), flow_pattern=int(self.flow_pattern),
-            centre_square=float(self.centre_square), q_nominal=float(self.Q_nominal))
+        self._path_params = parameters_from_ports(self.parameter_values())
         self._plan = planned_path(self._path_params) + (flow_schedule(self._path_params),)
         self._update(0.0)
 

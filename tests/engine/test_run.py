@@ -23,8 +23,8 @@ import numpy as np
 import pytest
 import yaml
 
-from master import execution, observers, scenario
-from master.cli import main
+from master.engine import execution, observers, scenario
+from master.cli.main import main
 
 PROJECT = Path(__file__).resolve().parents[2]
 
@@ -252,39 +252,48 @@ def test_failures_of_several_units_reported_together(tmp_path, test_fmus):
     assert "unit 'a'" in err["message"] and "unit 'c'" in err["message"]
 
 
-def test_registered_algorithm_through_the_public_system_api(tmp_path, test_fmus):
-    """The contract in master/algorithms.py: a class registered by name, stepping with the
-    System helpers. Reverse dependency order (integ before ramp) = one step of delay."""
-    from master.algorithms import REGISTRY, Algorithm, Option, register
+def test_own_algorithm_through_the_public_system_api(tmp_path, test_fmus):
+    """The contract in master/engine/algorithms/base.py: a user's class, found through a
+    registry of the caller's (the global one is left as it is), stepping with the System
+    helpers. Reverse dependency order (integ before ramp) = one step of delay."""
+    from master.engine.algorithms import REGISTRY, Algorithm, Option, registry
 
-    if "test-reverse" not in REGISTRY:
-        @register
-        class Reverse(Algorithm):
-            NAME = "test-reverse"
-            OPTIONS = {"note": Option("", "unused")}
+    class Reverse(Algorithm):
+        NAME = "test-reverse"
+        OPTIONS = {"note": Option("", "unused")}
 
-            def initialize(self, t0, h):
-                self.calls = 0
+        def initialize(self, t0, h):
+            self.calls = 0
 
-            def step(self, k, t, h):
-                s = self.system
-                for u in reversed([s.unit(n) for n in ("ramp", "integ")]):
-                    s.gather_unit(u)
-                    s.set_inputs(u, t)
-                    s.step_unit(u, t, h)
-                    s.get_outputs(u, t + h)
-                self.calls += 1
+        def step(self, k, t, h):
+            s = self.system
+            for u in reversed([s.unit(n) for n in ("ramp", "integ")]):
+                s.gather_unit(u)
+                s.set_inputs(u, t)
+                s.step_unit(u, t, h)
+                s.get_outputs(u, t + h)
+            self.calls += 1
 
-            def stats(self):
-                return {"calls": self.calls}
+        def stats(self):
+            return {"calls": self.calls}
 
-    sc, result, report, col = run_api(make_scenario(tmp_path, test_fmus, {"name": "test-reverse"}))
+    before = dict(REGISTRY)
+    options = scenario.LoadOptions(algorithms=registry([*set(REGISTRY.values()), Reverse]))
+    sc = scenario.load(make_scenario(tmp_path, test_fmus, {"name": "test-reverse"}), options)
+    rec = observers.CsvRecorder(sc.output)
+    rep = observers.JsonReport(sc.output, rec)
+    result = execution.run(sc, [rec, rep])
+    header, data = read_csv(sc.output / "results.csv")
+    col = {h: data[:, i] for i, h in enumerate(header)}
     assert result.status == "ok"
     assert np.allclose(col["integ.x"], jacobi_x(col["time"]), rtol=1e-12)
-    assert report["algorithm"]["stats"] == {"calls": 100}
+    assert rep.data["algorithm"]["stats"] == {"calls": 100}
     with pytest.raises(scenario.ScenarioError) as info:
-        scenario.load(make_scenario(tmp_path, test_fmus, {"name": "test-reverse", "nte": 1}))
+        scenario.load(make_scenario(tmp_path, test_fmus, {"name": "test-reverse", "nte": 1}), options)
     assert "algorithm.nte: unknown option 'nte' of algorithm 'test-reverse'; did you mean 'note'?" in str(info.value)
+    assert dict(REGISTRY) == before and "test-reverse" not in REGISTRY
+    with pytest.raises(scenario.ScenarioError, match="unknown algorithm 'test-reverse'"):
+        scenario.load(make_scenario(tmp_path, test_fmus, {"name": "test-reverse"}))
 
 
 def test_build_command_rejects_unknown_units(capsys):

@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from master.scenario import ScenarioError, dependency_order, load
+from master.engine.scenario import LoadOptions, ScenarioError, dependency_order, load
 
 _UNIT_DEFS = {
     "m": '<BaseUnit m="1"/>', "mm": '<BaseUnit m="1" factor="0.001"/>',
@@ -164,7 +164,7 @@ def test_unit_conversion_factor_from_unit_definitions(tmp_path, fmus):
     conv = [c for c in sc.connections if c.dst_unit == "probe"][0]
     assert conv.scale == pytest.approx(1e-3, rel=1e-15) and conv.offset == 0.0
     # same factor from the built-in table when the FMU declares no UnitDefinitions
-    from master.units_of_measure import conversion
+    from master.engine.units_of_measure import conversion
     assert conversion("mm", "m")[0] == pytest.approx((1e-3, 0.0))
     assert conversion("degC", "K")[0] == pytest.approx((1.0, 273.15))
     assert conversion("deg", "rad")[0][0] == pytest.approx(math.pi / 180)
@@ -245,7 +245,7 @@ def test_gauss_seidel_order_default_and_errors(tmp_path, fmus):
 
 def test_recording_overrides_and_sets(tmp_path, fmus):
     data = base(recording={"variables": ["arm.theta*", "coupling.tau_dis8", "arm.R11"], "interval": 5})
-    sc = load(write(tmp_path, data), step=0.001, stop=2.0, sets=["arm.K=0.003", "coupling.p8=1e5"])
+    sc = load(write(tmp_path, data), LoadOptions(step=0.001, stop=2.0, sets=["arm.K=0.003", "coupling.p8=1e5"]))
     assert sc.recording.variables == (("arm", "theta8"), ("arm", "theta9"), ("coupling", "tau_dis8"),
                                       ("arm", "R11"))
     assert sc.recording.interval == 5 and sc.n_steps == 2000
@@ -259,7 +259,7 @@ def test_recording_overrides_and_sets(tmp_path, fmus):
     assert "recording.variables[1]: unknown unit 'nope'" in joined
     path = write(tmp_path, base())
     with pytest.raises(ScenarioError) as info:
-        load(path, sets=["arm.Kk=1", "arm.K"])
+        load(path, LoadOptions(sets=["arm.Kk=1", "arm.K"]))
     joined = "\n".join(str(p) for p in info.value.problems)
     assert "--set[0] 'arm.Kk=1': unit 'arm' has no variable 'Kk'; did you mean 'K'?" in joined
     assert "--set[1] 'arm.K': expected unit.variable=value" in joined

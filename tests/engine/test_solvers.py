@@ -4,8 +4,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from master.extrapolation import Extrapolator, extrapolation_weights
-from master.strong_coupling import NotConverged, StrongOptions, fixed_point, newton, solve
+from master.engine.algorithms.polynomial import Extrapolator, extrapolation_weights
+from master.engine.algorithms.interface_solvers import NotConverged, StrongOptions, fixed_point, newton, solve
 
 
 # ---------------------------------------------------------------- extrapolation

@@ -1,4 +1,4 @@
-"""SSP 1.0 export/import (master/ssp.py): read by fmpy's SSP reader, run by libcosim.
+"""SSP 1.0 export/import (master/engine/ssp.py): read by fmpy's SSP reader, run by libcosim.
 
 The first scenario is the closed loop of arm (compliant wrist bent by constant commands),
 coupling, extruder and flow controller: every kind of element SSP has to carry
@@ -16,9 +16,9 @@ import pytest
 import yaml
 from fmpy.ssp.ssd import read_ssd
 
-from master import execution, ssp
-from master.observers import CsvRecorder
-from master.scenario import Recording, load
+from master.engine import execution, ssp
+from master.engine.observers import CsvRecorder
+from master.engine.scenario import LoadOptions, Recording, load
 from units import build
 
 RECORDED = ["arm.theta8", "arm.theta9", "coupling.tau_dis8", "extruder.P_2", "extruder.Q_out",
@@ -124,22 +124,18 @@ def test_libcosim_runs_the_export_like_the_master(scenario, tmp_path):
 
 
 def test_command_line_export_and_run(scenario, tmp_path):
-    """`master export-ssp` handler writes the archive; `master run x.ssp` runs it."""
-    import argparse
+    """`master export-ssp` writes the archive; `master run x.ssp` runs it."""
+    from master.cli.main import main
+    from master.engine.loading import load as load_any
 
-    from master import cli
-    from master.scenario import load as load_any
-
-    parser = argparse.ArgumentParser()
-    ssp.add_export_arguments(parser)
     target = tmp_path / "cli.ssp"
-    args = parser.parse_args([str(scenario.source), "-o", str(target), "--stop", "0.2"])
-    assert ssp.cmd_export_ssp(args) == 0
-    back = load_any(target)  # master.scenario.LOADERS[".ssp"]
+    assert main(["export-ssp", str(scenario.source), "-o", str(target), "--stop", "0.2"]) == 0
+    back = load_any(target)  # by its suffix
     assert back.stop == 0.2 and back.n_steps == 20
-    assert cli.main(["run", str(target), "--quiet", "--no-plots", "--out", str(tmp_path / "run")]) == 0
+    assert main(["run", str(target), "--quiet", "--no-plots", "--out", str(tmp_path / "run")]) == 0
     with open(tmp_path / "run" / "results.csv") as f:
         assert len(f.readlines()) == 1 + 21  # header, t = 0 and 20 steps
+    assert main(["export-ssp", str(tmp_path / "missing.yaml"), "-o", str(tmp_path / "x.ssp")]) == 2
 
 
 def test_bad_archive_is_a_clear_error(tmp_path):
@@ -157,7 +153,7 @@ CASE_NAMES = ["path.theta8_cmd", "path.Q_ref", "arm.theta8", "arm.x_tip", "coupl
 def case1_runs(tmp_path, stop=0.3):
     """Case I (Jacobi, every step recorded) run by the master and, exported, by libcosim."""
     case = build.PROJECT_DIR / "scenarios" / "case1.yaml"
-    sc = load(case, stop=stop, algorithm="jacobi", output=str(tmp_path / "case1"))
+    sc = load(case, LoadOptions(stop=stop, algorithm="jacobi", output=str(tmp_path / "case1")))
     sc = dataclasses.replace(sc, recording=Recording(tuple(tuple(n.split(".")) for n in CASE_NAMES), 1))
     path = ssp.export_ssp(sc, tmp_path / "case1.ssp")
     ours = master_trajectories(ssp.load_ssp(path), tmp_path / "master", CASE_NAMES)

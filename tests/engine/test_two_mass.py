@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from master.scenario import ScenarioError
+from master.engine.scenario import ScenarioError
 from tests.helpers.two_mass_harness import run_two_mass
 from tests.helpers.fmus.two_mass import TwoMassParameters, exact_solution, held_step, system_matrices
 
@@ -149,7 +149,7 @@ def test_strong_coupling_refuses_fmu_without_state_handling(fmus, tmp_path):
 
 
 def test_strong_coupling_reports_non_convergence(fmus, tmp_path):
-    from master.strong_coupling import NotConverged
+    from master.engine.algorithms.interface_solvers import NotConverged
     with pytest.raises(NotConverged, match=r"did not converge at t = 0 s .* in 2 iterations"):
         run_two_mass(fmus["mass"], tmp_path, "strong", 0.004, 0.04, P, method="fixed_point",
                      relaxation=0.05, max_iter=2)

@@ -6,8 +6,8 @@ from pathlib import Path
 
 import numpy as np
 
-from master import execution, scenario
-from master.observers import Observer
+from master.engine import execution, scenario
+from master.engine.observers import Observer
 
 from tests.helpers.fmus.two_mass import TwoMassParameters
 
@@ -38,7 +38,7 @@ def two_mass_scenario(fmu: Path, out: Path, algorithm: str, h: float, stop: floa
     data = {"name": "two_mass", "units": {"m1": unit(1), "m2": unit(2)}, "connections": CONNECTIONS,
             "algorithm": {"name": algorithm, **options}, "start": 0.0, "stop": stop, "step": h,
             "recording": {"variables": ["m1.x", "m2.x"]}, "output": str(out)}
-    return scenario.parse(data, Path(out) / "two_mass.yaml", base_dir=Path(out))
+    return scenario.parse(data, Path(out) / "two_mass.yaml", Path(out))
 
 
 def run_two_mass(fmu, out, algorithm, h, stop, p=TwoMassParameters(), **options):

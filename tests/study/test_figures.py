@@ -6,7 +6,9 @@ import math
 
 import numpy as np
 
-from master import plots
+from master.endo_am import metrics
+from master.endo_am.figures import FIGURES
+from master.engine.plotting import draw
 
 
 def synthetic(n=50):
@@ -31,10 +33,10 @@ def synthetic(n=50):
 def test_standoff_and_orientation_error_formulas():
     c, offset, a = synthetic()
     # normal +x0: both stand-off errors are the offset; the tangential shift does not count
-    assert np.allclose(plots.standoff_error(c), offset, rtol=0, atol=1e-15)  # 0.1 m + 1e-4 m rounding
-    assert np.allclose(plots.normal_standoff_error(c), offset, rtol=0, atol=1e-15)
+    assert np.allclose(metrics.standoff_error(c), offset, rtol=0, atol=1e-15)  # 0.1 m + 1e-4 m rounding
+    assert np.allclose(metrics.normal_standoff_error(c), offset, rtol=0, atol=1e-15)
     # ||Rz(a) - I||_F = 2 sqrt(2) |sin(a/2)|
-    assert np.allclose(plots.orientation_error(c), 2 * math.sqrt(2) * np.abs(np.sin(a / 2)), rtol=1e-12)
+    assert np.allclose(metrics.orientation_error(c), 2 * math.sqrt(2) * np.abs(np.sin(a / 2)), rtol=1e-12)
 
 
 def test_standoff_on_a_tilted_normal():
@@ -43,8 +45,8 @@ def test_standoff_on_a_tilted_normal():
     c["path.n_x"][:], c["path.n_y"][:] = math.cos(math.pi / 6), math.sin(math.pi / 6)
     for ax in "xyz":
         c[f"arm.{ax}_tip"] = c[f"path.{ax}_des"] + (1e-3 if ax == "y" else 0.0)
-    assert np.allclose(plots.standoff_error(c), 0.0, atol=1e-15)                 # no X0 change
-    assert np.allclose(plots.normal_standoff_error(c), 0.5e-3, rtol=1e-12)       # 1 mm * sin 30
+    assert np.allclose(metrics.standoff_error(c), 0.0, atol=1e-15)                 # no X0 change
+    assert np.allclose(metrics.normal_standoff_error(c), 0.5e-3, rtol=1e-12)       # 1 mm * sin 30
 
 
 def test_pngs_written_only_for_recorded_columns(tmp_path):
@@ -52,7 +54,7 @@ def test_pngs_written_only_for_recorded_columns(tmp_path):
     cols = list(c)
     csv = tmp_path / "results.csv"
     np.savetxt(csv, np.column_stack([c[k] for k in cols]), delimiter=",", header=",".join(cols), comments="")
-    made = plots.make_plots(csv, ["auto"], tmp_path)
+    made = draw(csv, ["auto"], FIGURES, tmp_path)
     assert [p.name for p in made] == ["fig5.png"]            # no extruder columns: no fig4
     assert (tmp_path / "fig5.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     n = len(c["time"])
@@ -60,5 +62,5 @@ def test_pngs_written_only_for_recorded_columns(tmp_path):
               "extruder.P_r": np.full(n, 3e5), "extruder.P_1": np.full(n, 2.6e5), "extruder.P_2": np.full(n, 2.2e5)})
     cols = list(c)
     np.savetxt(csv, np.column_stack([c[k] for k in cols]), delimiter=",", header=",".join(cols), comments="")
-    made = plots.make_plots(csv, ["fig4"], tmp_path)
+    made = draw(csv, ["fig4"], FIGURES, tmp_path)
     assert [p.name for p in made] == ["fig4.png"]

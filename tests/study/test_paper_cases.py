@@ -15,8 +15,8 @@ from concurrent.futures import ThreadPoolExecutor
 
 import pytest
 
-from master.paper_cases import CASES, case_metrics, run_case
-from master.plots import read_results
+from master.endo_am.paper_cases import CASES, case_metrics, run_case
+from master.engine.results import read_results
 
 STEP = 0.005
 

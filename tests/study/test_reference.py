@@ -7,8 +7,11 @@ import numpy as np
 import pytest
 import yaml
 
-from master import execution, observers, reference, scenario, sweep
-from master.plots import read_results
+from master.endo_am import reference
+from master.endo_am.sweep_profile import ENDO_AM
+from master.engine import execution, observers, scenario, sweep
+from master.engine.results import read_results
+from master.engine.sweep.compare import errors_against
 
 QUICK = Path(__file__).resolve().parents[2] / "scenarios" / "quick.yaml"
 
@@ -16,7 +19,7 @@ QUICK = Path(__file__).resolve().parents[2] / "scenarios" / "quick.yaml"
 def quick(tmp, step, stop, sets=(), recording_interval=1):
     data = yaml.safe_load(QUICK.read_text())
     data["recording"]["interval"] = recording_interval
-    return scenario.parse(data, QUICK, step=step, stop=stop, sets=sets, output=str(tmp))
+    return scenario.parse(data, QUICK, None, scenario.LoadOptions(step=step, stop=stop, sets=sets, output=str(tmp)))
 
 
 @pytest.mark.parametrize("K", [0.249, 0.003])
@@ -62,10 +65,10 @@ def test_cosimulation_converges_to_the_reference(fmu_dir, tmp_path):
     ref = read_results(Path(reference.reference(sc, tmp_path / "ref", log=lambda *_: None)["results"]))
     errors = {}
     for label in ("gauss-seidel", "jacobi-x1", "strong"):
-        variant = sweep.preset(label, sc)
+        variant = ENDO_AM.variant(label, sc)
         for h in (0.002, 0.004):
             run_sc = sweep.load_variant(QUICK, variant, h, stop, (), tmp_path / f"{label}{h}", grid)
-            errors[label, h] = sweep.errors_against(_run(run_sc), ref, ["standoff", "arm.theta8", "extruder.P_2"])
+            errors[label, h] = errors_against(_run(run_sc), ref, ["standoff", "arm.theta8", "extruder.P_2"], ENDO_AM)
 
     def order(label, name):
         return np.log2(errors[label, 0.004][name][0] / errors[label, 0.002][name][0])

@@ -7,11 +7,18 @@ import math
 import pytest
 import yaml
 
-from master import sweep
+from master.endo_am.sweep_profile import ENDO_AM
+from master.engine import sweep
 from tests.helpers.fmus.two_mass import TwoMassParameters
 from tests.helpers.two_mass_harness import CONNECTIONS
 
 P = TwoMassParameters()
+
+
+def run_sweep(path, steps, algorithms, **options):
+    """`master sweep` as the CLI runs it: the Endo AM profile (no reference for these units)."""
+    return sweep.sweep(path, sweep.SweepOptions(steps=steps, algorithms=algorithms, **options), ENDO_AM,
+                       log=lambda *_: None)
 
 
 @pytest.fixture(scope="module")
@@ -31,8 +38,8 @@ def scenario_file(tmp_path_factory, study_fmus):
 def test_sweep_orders_failures_and_files(scenario_file, tmp_path):
     steps = [0.0005, 0.001, 0.002, 0.004, 0.032]  # 32 ms: 3x Jacobi's limit (10.8 ms)
     algorithms = ["jacobi", "jacobi-x1", "strong:method=fixed_point;relaxation=0.05;max_iter=2"]
-    summary = sweep.sweep(scenario_file, steps, algorithms, jobs=2, out=tmp_path,
-                          compare_interval=0.032, names=["m1.x"], log=lambda *_: None)
+    summary = run_sweep(scenario_file, steps, algorithms, jobs=2, out=tmp_path, compare_interval=0.032,
+                        compare=["m1.x"])
     rows = {(r["algorithm"], r["step"]): r for r in summary["rows"]}
     md = (tmp_path / "sweep.md").read_text()
     assert "Richardson" in md  # no monolithic reference here
@@ -56,24 +63,24 @@ def test_sweep_orders_failures_and_files(scenario_file, tmp_path):
 
 def test_sweep_rejects_steps_that_miss_the_comparison_grid(scenario_file, tmp_path):
     with pytest.raises(ValueError, match="does not divide the comparison interval"):
-        sweep.sweep(scenario_file, [0.003, 0.004], ["jacobi"], out=tmp_path, log=lambda *_: None)
+        run_sweep(scenario_file, [0.003, 0.004], ["jacobi"], out=tmp_path)
 
 
 def test_algorithm_specifications(scenario_file):
-    from master import scenario
+    from master.engine import scenario
     sc = scenario.load(scenario_file)
-    v = sweep.preset("jacobi-extrapolated:extrapolation=2;hold=end", sc)
+    v = ENDO_AM.variant("jacobi-extrapolated:extrapolation=2;hold=end", sc)
     assert (v.name, v.options) == ("jacobi-extrapolated", {"extrapolation": 2, "hold": "end"})
-    assert sweep.preset("strong", sc).options["connections"] == {}  # not the Endo AM roles
+    assert ENDO_AM.variant("strong", sc).options["connections"] == {}  # not the Endo AM roles
     with pytest.raises(ValueError, match="unknown algorithm or preset"):
-        sweep.preset("jacobbi", sc)
+        ENDO_AM.variant("jacobbi", sc)
 
 
 def test_resume_keeps_finished_runs_and_min_step_skips(scenario_file, tmp_path):
-    kwargs = dict(out=tmp_path, compare_interval=0.004, names=["m1.x"], log=lambda *_: None)
-    first = sweep.sweep(scenario_file, [0.002, 0.004], ["jacobi"], jobs=2, **kwargs)
-    again = sweep.sweep(scenario_file, [0.001, 0.002, 0.004], ["jacobi"], jobs=2, resume=True,
-                        min_step={"jacobi": 0.002}, **kwargs)
+    kwargs = dict(out=tmp_path, compare_interval=0.004, compare=["m1.x"])
+    first = run_sweep(scenario_file, [0.002, 0.004], ["jacobi"], jobs=2, **kwargs)
+    again = run_sweep(scenario_file, [0.001, 0.002, 0.004], ["jacobi"], jobs=2, resume=True,
+                      min_step={"jacobi": 0.002}, **kwargs)
     walls = lambda s: {r["step"]: r["wall_time"] for r in s["rows"]}  # noqa: E731
     assert walls(again) == walls(first)  # nothing re-run, 1 ms skipped
 
@@ -83,7 +90,7 @@ def test_relative_output_folder_from_another_working_directory(scenario_file, tm
     the runs must find the FMU snapshot (relative paths in a scenario are taken from the
     scenario's folder, so the sweep must hand them absolute paths)."""
     monkeypatch.chdir(tmp_path)
-    summary = sweep.sweep(scenario_file, [0.002, 0.004], ["jacobi"], jobs=1, out="relative/out",
-                          compare_interval=0.004, names=["m1.x"], log=lambda *_: None)
+    summary = run_sweep(scenario_file, [0.002, 0.004], ["jacobi"], jobs=1, out="relative/out",
+                        compare_interval=0.004, compare=["m1.x"])
     assert [r["status"] for r in summary["rows"]] == ["ok", "ok"], [r["reason"] for r in summary["rows"]]
     assert (tmp_path / "relative" / "out" / "sweep.csv").exists()

@@ -15,8 +15,8 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from master import execution, scenario
-from master.observers import Observer
+from master.engine import execution, scenario
+from master.engine.observers import Observer
 from units.coupling import COUPLING, disturbance_torque
 
 THETA_CMD = 1.3      # rad, the path centre's wrist angle

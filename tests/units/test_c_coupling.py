@@ -17,9 +17,9 @@ import yaml
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 
-from master import execution
-from master.observers import CsvRecorder
-from master.scenario import load
+from master.engine import execution
+from master.engine.observers import CsvRecorder
+from master.engine.scenario import LoadOptions, load
 from units import build
 from units.coupling import COUPLING, SERIES_THRESHOLD
 from units.coupling_fmu import Coupling
@@ -209,7 +209,7 @@ def paper_case(tmp_path, fmu_dir, coupling_fmu: str, stop, step=None):
     data.pop("plots", None)
     path = tmp_path / f"case4_{coupling_fmu}.yaml"
     path.write_text(yaml.safe_dump(data, sort_keys=False))
-    sc = load(path, stop=stop, step=step, output=str(tmp_path / coupling_fmu))
+    sc = load(path, LoadOptions(stop=stop, step=step, output=str(tmp_path / coupling_fmu)))
     out = tmp_path / f"out_{coupling_fmu}"
     result = execution.run(sc, observers=[CsvRecorder(out)], logging_on=False)
     assert result.status == "ok", result.error

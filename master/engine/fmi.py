@@ -1,6 +1,6 @@
 """Thin layer over fmpy's FMI 2.0 co-simulation interface (``fmpy.fmi2.FMU2Slave``).
 
-Contract (kept stable for the algorithms and the study/exchange work):
+Contract (what the system, the execution and the algorithms rely on):
 
 * :class:`FmuInfo` reads an FMU's modelDescription.xml once (``fmpy.read_model_description``)
   and resolves variables by *name* (never by value-reference order).
@@ -244,6 +244,11 @@ class Instance:
         self._callbacks, self._env = _make_callbacks(self.log)
         self.logging_on = logging_on
 
+    def c_function(self, name: str):
+        """The raw ctypes function ``name`` (e.g. ``"fmi2GetReal"``) for prepared calls in
+        the step loop; its status must go through :meth:`check`."""
+        return self._f[name]
+
     # -- status ---------------------------------------------------------------------------
     def check(self, function: str, status: int, time: Optional[float] = None) -> None:
         """Raise FmiCallError for Discard/Error/Fatal; count a Warning."""
@@ -286,11 +291,6 @@ class Instance:
     def exit_initialization_mode(self):
         self._call("fmi2ExitInitializationMode", self.component)
 
-    def do_step(self, t: float, h: float) -> None:
-        """Checked fmi2DoStep (slow path; the algorithms call :attr:`do_step_c`)."""
-        self.time = t
-        self._call("fmi2DoStep", self.component, t, h, fmi2.fmi2True, time=t)
-
     def terminate(self):
         self._call("fmi2Terminate", self.component)
 
@@ -301,19 +301,7 @@ class Instance:
             self.component = None
         _LOGS.pop(self._env, None)
 
-    # -- values by value reference (slow path: setup, recording of extras, info) ----------
-    def get(self, vtype: str, vrs: Sequence[int]) -> list:
-        ctype, getter, _ = CTYPES[vtype]
-        n = len(vrs)
-        vr = (fmi2.fmi2ValueReference * n)(*vrs)
-        out = (ctype * n)()
-        self._call(getter, self.component, vr, n, out)
-        if vtype == "String":
-            return [s.decode() if s is not None else "" for s in out]
-        if vtype == "Boolean":
-            return [bool(x) for x in out]
-        return list(out)
-
+    # -- values by value reference (slow path: setting parameters and start values) -------
     def set(self, vtype: str, vrs: Sequence[int], values: Sequence) -> None:
         ctype, _, setter = CTYPES[vtype]
         n = len(vrs)

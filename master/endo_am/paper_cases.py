@@ -1,6 +1,6 @@
 """The paper's four cases (Table IV): run them, measure them, compare with Sec. IV.
 
-    python -m master.paper_cases [--step H] [--jobs N] [--out results/paper] [--docs docs]
+    master paper-cases [--step H] [--jobs N] [--out results/paper] [--docs docs]
 
 Runs ``scenarios/case1.yaml`` .. ``case4.yaml`` (in parallel worker processes), computes
 the figures the paper reports from each results.csv (:func:`case_metrics`) and writes
@@ -9,7 +9,6 @@ the figures the paper reports from each results.csv (:func:`case_metrics`) and w
 """
 from __future__ import annotations
 
-import argparse
 import shutil
 import subprocess
 import sys
@@ -19,9 +18,10 @@ from typing import Dict
 
 import numpy as np
 
-from master.plots import orientation_error, read_results, standoff_error
+from master.endo_am.metrics import STANDOFF, orientation_error, standoff_error
+from master.engine.results import RESULTS, read_results
 
-PROJECT = Path(__file__).resolve().parent.parent
+PROJECT = Path(__file__).resolve().parents[2]
 CASES = {1: ("constant", 0.249), 2: ("constant", 0.003), 3: ("pulsed", 0.249), 4: ("pulsed", 0.003)}
 #: what Sec. IV of the paper reports, per case
 PAPER = {
@@ -30,14 +30,13 @@ PAPER = {
     3: "closest to desired; about 10 % of the stand-off (-0.04 mm) into the surface",
     4: "hits the surface",
 }
-STANDOFF = 0.4e-3      # m, the nominal stand-off: an error below -STANDOFF is in the surface
 CENTRE_HALF = 10e-3    # m, half side of the centre square (path default, not printed in III, IV)
 FAR = 20e-3            # m, "far from the centre": more than this from the raster centre
 
 
 DISCUSSION = """## What agrees and what does not
 
-* **Stiff below compliant** holds in every measure (tested in `tests/test_paper_cases.py`):
+* **Stiff below compliant** holds in every measure (tested in `tests/study/test_paper_cases.py`):
   the same torque deflects K = 0.003 N m/rad 83 times more than K = 0.249 N m/rad.
 * **Compliant cases hit the surface** (II and IV), as the paper reports.
 * **Case I does not hit the surface here**: its worst stand-off error is a few per cent of
@@ -111,7 +110,7 @@ def write_results_md(metrics: Dict[int, Dict[str, float]], path: Path, step: flo
     lines = [
         "# The paper's four cases: what we get",
         "",
-        "Made by `python -m master.paper_cases`, which runs `scenarios/case1.yaml` .. `case4.yaml`"
+        "Made by `master paper-cases`, which runs `scenarios/case1.yaml` .. `case4.yaml`"
         + (f" at a {step * 1e3:g} ms communication step." if step else
            " with the scenarios' own settings (Gauss-Seidel with the arm first, 1 ms communication step)."),
         "Stand-off error is along X0, actual minus desired (the paper's definition; negative is",
@@ -139,28 +138,20 @@ def write_results_md(metrics: Dict[int, Dict[str, float]], path: Path, step: flo
     path.write_text("\n".join(lines))
 
 
-def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m master.paper_cases", description=__doc__.splitlines()[0])
-    parser.add_argument("--step", type=float, default=None, help="communication step [s] (default: the scenarios')")
-    parser.add_argument("--jobs", type=int, default=2, help="cases run at once (default 2)")
-    parser.add_argument("--out", type=Path, default=PROJECT / "results" / "paper", help="run folders")
-    parser.add_argument("--docs", type=Path, default=PROJECT / "docs", help="where results.md and img/ go")
-    args = parser.parse_args(argv)
-    with ThreadPoolExecutor(args.jobs) as pool:
-        folders = dict(zip(CASES, pool.map(lambda c: run_case(c, args.out, args.step), CASES)))
-    metrics = {c: case_metrics(read_results(f / "results.csv")) for c, f in folders.items()}
-    img = args.docs / "img"
+def run_all(out: Path, docs: Path, step: float | None = None, jobs: int = 2, log=print) -> Dict[int, Dict[str, float]]:
+    """Run the four cases (``jobs`` at once), write docs/results.md and the figures; returns
+    the metrics per case."""
+    with ThreadPoolExecutor(jobs) as pool:
+        folders = dict(zip(CASES, pool.map(lambda c: run_case(c, out, step), CASES)))
+    metrics = {c: case_metrics(read_results(f / RESULTS)) for c, f in folders.items()}
+    img = docs / "img"
     img.mkdir(parents=True, exist_ok=True)
     for case, folder in folders.items():
         for fig in ("fig4", "fig5"):
             if (folder / f"{fig}.png").exists():
                 shutil.copy(folder / f"{fig}.png", img / f"case{case}_{fig}.png")
-    write_results_md(metrics, args.docs / "results.md", args.step)
+    write_results_md(metrics, docs / "results.md", step)
     for case, m in sorted(metrics.items()):
-        print(f"case {case}: " + ", ".join(f"{k} = {v:.6g}" for k, v in m.items()))
-    print(f"wrote {args.docs / 'results.md'}")
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())
+        log(f"case {case}: " + ", ".join(f"{k} = {v:.6g}" for k, v in m.items()))
+    log(f"wrote {docs / 'results.md'}")
+    return metrics

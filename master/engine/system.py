@@ -19,7 +19,7 @@ Layout (built once, before the run; nothing here allocates during stepping):
 
 For algorithms that need more (extrapolation, rollback), :attr:`System.connections`
 lists :class:`ConnectionSlot` (kind, src index, dst index, scale, offset) and each unit
-exposes its :class:`master.fmi.Instance` as ``unit.inst`` (get_state/set_state/...).
+exposes its :class:`master.engine.fmi.Instance` as ``unit.inst`` (get_state/set_state/...).
 """
 from __future__ import annotations
 
@@ -29,8 +29,8 @@ from typing import Dict, List, Tuple
 
 import numpy as np
 
-from master.fmi import CTYPES, FmuInfo, Instance, vr_array
-from master.scenario import Connection, Scenario
+from master.engine.fmi import CTYPES, FmuInfo, Instance, vr_array
+from master.engine.scenario import Connection, Scenario
 
 #: value kind of each FMI type in the banks
 KIND = {"Real": "real", "Integer": "int", "Enumeration": "int", "Boolean": "bool"}
@@ -153,14 +153,14 @@ class System:
                     a, b = outs[0][1], outs[-1][1] + 1
                     u.out_range[kind] = (a, b)
                     vrs = vr_array([u.info.variables[v].vr for v, _ in outs])
-                    get_calls.append((u.inst._f[getter], None, vrs, b - a,
+                    get_calls.append((u.inst.c_function(getter), None, vrs, b - a,
                                       _view(self.out_bank[kind], a, b, kind), getter))
                 ins = [(v, i) for v, (k, i) in u.inputs.items() if k == kind]
                 if ins:
                     a, b = ins[0][1], ins[-1][1] + 1
                     u.in_range[kind] = (a, b)
                     vrs = vr_array([u.info.variables[v].vr for v, _ in ins])
-                    set_calls.append((u.inst._f[setter], None, vrs, b - a,
+                    set_calls.append((u.inst.c_function(setter), None, vrs, b - a,
                                       _view(self.in_bank[kind], a, b, kind), setter))
                     mine = sorted((s for s in slots if s.kind == kind and a <= s.dst < b), key=lambda s: s.dst)
                     conv = [(s.dst - a, s.scale, s.offset) for s in mine if s.scale != 1.0 or s.offset != 0.0]
@@ -234,7 +234,3 @@ class System:
             self.step_unit(u, t, h)
         for u in self.units:
             self.get_outputs(u, t + h)
-
-    def output_value(self, unit: str, var: str) -> float:
-        kind, i = self.unit(unit).outputs[var]
-        return self.out_bank[kind][i].item()

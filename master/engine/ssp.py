@@ -33,9 +33,9 @@ from pathlib import Path
 from typing import Dict, List, Optional
 from xml.etree import ElementTree as ET
 
-from master import scenario as scenario_mod
-from master.fmi import FmuInfo
-from master.units_of_measure import BASE, resolve
+from master.engine import scenario as scenario_mod
+from master.engine.fmi import FmuInfo
+from master.engine.units_of_measure import BASE, resolve
 
 NS = {
     "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
@@ -223,11 +223,9 @@ def _ssv_values(element: ET.Element) -> Dict[str, object]:
     return values
 
 
-def load_ssp(path: Path, **overrides) -> scenario_mod.Scenario:
-    """Read an SSP archive (or unpacked folder) into a checked Scenario.
-
-    overrides: as for :func:`master.scenario.parse` (step, stop, sets, output, ...).
-    """
+def load_ssp(path: Path, options: scenario_mod.LoadOptions = scenario_mod.LoadOptions()) -> scenario_mod.Scenario:
+    """Read an SSP archive (or unpacked folder) into a checked Scenario (options: the
+    overrides, as for :func:`master.engine.scenario.load`)."""
     path = Path(path)
     folder = extract_ssp(path)
     root = ET.parse(folder / SSD_NAME).getroot()
@@ -289,7 +287,7 @@ def load_ssp(path: Path, **overrides) -> scenario_mod.Scenario:
     for key in ("algorithm", "recording", "output", "plots"):
         if key in settings:
             data[key] = settings[key]
-    sc = scenario_mod.parse(data, path, base_dir=folder, **overrides)
+    sc = scenario_mod.parse(data, path, folder, options)
     _check_transformations(system, sc, path)
     return sc
 
@@ -307,24 +305,3 @@ def _check_transformations(system: ET.Element, sc: scenario_mod.Scenario, path: 
             raise SspError(f"{path}: connection {c}: LinearTransformation factor={factor} offset={offset} "
                            f"differs from the unit conversion scale={c.scale} offset={c.offset}; "
                            "declare the units in the FMUs instead")
-
-
-# --------------------------------------------------------------------------- command line
-def add_export_arguments(parser) -> None:
-    """Arguments of ``master export-ssp SCENARIO -o system.ssp`` (the run overrides too)."""
-    from master.cli import add_run_arguments
-    add_run_arguments(parser)
-    parser.add_argument("-o", "--output", type=Path, required=True, help="SSP archive to write (.ssp)")
-
-
-def cmd_export_ssp(args) -> int:
-    """Handler of ``master export-ssp``: 0 on success, 2 for a bad scenario or archive."""
-    from master.cli import _err, load_scenario
-    try:
-        sc = load_scenario(args)
-        path = export_ssp(sc, args.output)
-    except (scenario_mod.ScenarioError, SspError, OSError) as exc:
-        _err(str(exc))
-        return 2
-    print(f"wrote {path} ({len(sc.units)} units, {len(sc.connections)} connections)")
-    return 0

@@ -34,10 +34,9 @@ from typing import Any, Dict, List, Optional, Sequence
 
 import numpy as np
 
-from master import algorithms
-from master.fmi import FmiCallError, FmiError
-from master.scenario import Scenario, dependency_order
-from master.system import System
+from master.engine.fmi import FmiCallError, FmiError
+from master.engine.scenario import Scenario, dependency_order
+from master.engine.system import System
 
 INIT_RTOL = 1e-12
 INIT_MAX_SWEEPS = 100
@@ -70,6 +69,13 @@ class RunResult:
     algorithm_stats: Dict[str, Any] = field(default_factory=dict)
     fmu_warnings: Dict[str, int] = field(default_factory=dict)
     init_sweeps: Dict[str, int] = field(default_factory=dict)
+
+    @property
+    def realtime_factor(self) -> Optional[float]:
+        """Simulated time over the wall time of the stepping loop (None before any step)."""
+        if self.stepping_time <= 0:
+            return None
+        return (self.time_reached - self.scenario.start) / self.stepping_time
 
 
 def _fatal_fmus(units) -> set:
@@ -194,8 +200,7 @@ def run(scenario: Scenario, observers: Sequence = (), logging_on: bool = True) -
     try:
         system = System(scenario, logging_on=logging_on)
         result.init_sweeps = initialize(system, scenario)
-        cls = algorithms.REGISTRY[scenario.algorithm.name]
-        algorithm = cls(system, scenario.algorithm.options)
+        algorithm = scenario.algorithm.cls(system, scenario.algorithm.options)
         t0, h, n = scenario.start, scenario.step, scenario.n_steps
         algorithm.initialize(t0, h)
         for obs in observers:

@@ -11,27 +11,27 @@ t = t0 + k h), ``finish(result)`` always, also after an error or Ctrl-C (possibl
   beside it gives column, unit, causality, description. Rows are kept in a preallocated
   block and written when the block is full or ``flush_seconds`` have passed, through a
   line-buffered file, so a crash or Ctrl-C keeps everything but the last moments.
-* :class:`JsonReport`: ``report.json`` (schema in docs/master.md).
+* :class:`Plotter`: the scenario's figures as PNG files, drawn from results.csv when the
+  run ends (the figures are the caller's, see :mod:`master.engine.plotting`).
+* :class:`JsonReport`: ``report.json`` (schema in docs/master.md); it comes last, so it
+  lists what the recorder and the plotter wrote.
 * :class:`Progress`: tqdm bar on a terminal, plain ``progress`` lines otherwise (CI logs).
 """
 from __future__ import annotations
 
-import csv
 import json
 import platform
 import sys
 import time
 from datetime import datetime, timezone
 from pathlib import Path
-from typing import Optional
+from typing import List, Mapping, Optional
 
 import numpy as np
 
-from master.fmi import CTYPES, vr_array
-
-RESULTS = "results.csv"
-UNITS = "results_units.csv"
-REPORT = "report.json"
+from master.engine import plotting
+from master.engine.fmi import CTYPES, vr_array
+from master.engine.results import REPORT, RESULTS, UNITS, ResultsFile, variable_unit, write_units
 
 
 class Observer:
@@ -84,22 +84,15 @@ class CsvRecorder(Observer):
             u = system.unit(uname)
             ctype, getter, _ = CTYPES[vtype]
             n = len(items)
-            self._extra.append((u, u.inst._f[getter], vr_array([vr for _, vr in items]), n, (ctype * n)(),
+            self._extra.append((u, u.inst.c_function(getter), vr_array([vr for _, vr in items]), n, (ctype * n)(),
                                 np.array([c + 1 for c, _ in items], dtype=np.intp), getter))
         self._block = np.zeros((self.block_rows, len(columns) + 1))
         self._rows = 0
         self._last_flush = time.monotonic()
-        self._file = open(self.path, "w", buffering=1 << 16)
-        self._file.write(",".join(["time"] + self.columns) + "\n")
-        self._file.flush()
-        with open(self.folder / UNITS, "w", newline="") as f:
-            w = csv.writer(f)
-            w.writerow(["column", "unit", "causality", "description"])
-            w.writerow(["time", "s", "independent", "communication point t0 + k h"])
-            for uname, var in columns:
-                v = system.unit(uname).info.variables[var]
-                w.writerow([f"{uname}.{var}", v.unit or ("1" if v.type == "Real" else ""), v.causality,
-                            v.description or ""])
+        self._file = ResultsFile(self.folder, self.columns)
+        infos = [system.unit(uname).info.variables[var] for uname, var in columns]
+        write_units(self.folder, [(col, variable_unit(v), v.causality, v.description or "")
+                                  for col, v in zip(self.columns, infos)])
         self._record(scenario.start)
 
     def _record(self, t: float):
@@ -123,12 +116,9 @@ class CsvRecorder(Observer):
     def flush(self):
         if self._file is None:
             return
-        if self._rows:
-            lines = "\n".join(",".join(map(repr, r)) for r in self._block[:self._rows].tolist())
-            self._file.write(lines + "\n")
-            self.rows_written += self._rows
-            self._rows = 0
-        self._file.flush()
+        self._file.append(self._block[:self._rows])
+        self.rows_written += self._rows
+        self._rows = 0
         self._last_flush = time.monotonic()
 
     def finish(self, result):
@@ -136,6 +126,32 @@ class CsvRecorder(Observer):
             self.flush()
             self._file.close()
             self._file = None
+
+
+class Plotter(Observer):
+    """Draws the scenario's ``plots`` from the recorder's results.csv at the end of the run
+    (also after an error or Ctrl-C, from the rows recorded). A plotting problem never hides
+    the run's results: it is kept in ``error`` and reported as a warning."""
+
+    def __init__(self, recorder: CsvRecorder, figures: Mapping[str, plotting.Figure], names=None,
+                 title: Optional[str] = None):
+        self.recorder = recorder
+        self.figures = figures
+        self.names = names
+        self.title = title
+        self.made: List[Path] = []
+        self.error: Optional[str] = None
+
+    def finish(self, result):
+        sc = result.scenario
+        names = self.names if self.names is not None else sc.plots
+        if not names or self.recorder.rows_written < 2:
+            return
+        try:
+            self.made = plotting.draw(self.recorder.path, names, self.figures, sc.output,
+                                      self.title if self.title is not None else sc.name)
+        except Exception as exc:  # noqa: BLE001 - reported, never raised over the results
+            self.error = f"plotting failed: {exc}"
 
 
 def versions() -> dict:
@@ -154,9 +170,11 @@ def versions() -> dict:
 class JsonReport(Observer):
     """Writes report.json at the end of every run (ok, error or interrupted)."""
 
-    def __init__(self, folder: Path, recorder: Optional[CsvRecorder] = None, extra: Optional[dict] = None):
+    def __init__(self, folder: Path, recorder: Optional[CsvRecorder] = None, extra: Optional[dict] = None,
+                 plotter: Optional[Plotter] = None):
         self.folder = Path(folder)
         self.recorder = recorder
+        self.plotter = plotter
         self.extra = extra or {}
         self.path = self.folder / REPORT
         self.data: dict = {}
@@ -179,14 +197,14 @@ class JsonReport(Observer):
             "time_reached": result.time_reached,
             "wall_time": result.wall_time, "init_time": result.init_time,
             "stepping_time": stepping,
-            "realtime_factor": (result.time_reached - sc.start) / stepping if stepping > 0 else None,
+            "realtime_factor": result.realtime_factor,
             "dostep_time": dostep,
             "exchange_time": exchange,
             "master_time": max(stepping - sum(dostep.values()), 0.0),
             "master_own_time": max(stepping - sum(dostep.values()) - sum(exchange.values()), 0.0),
             "init_sweeps": result.init_sweeps,
             "fmu_warnings": result.fmu_warnings,
-            "warnings": result.warnings,
+            "warnings": result.warnings + ([self.plotter.error] if self.plotter and self.plotter.error else []),
             "units": {u.name: {"fmu": str(u.fmu), "parameters": dict(u.parameters), "start": dict(u.start)}
                       for u in sc.units},
             "connections": [str(c) + (f" (x {c.scale:g} + {c.offset:g})" if c.converts else "")
@@ -194,6 +212,7 @@ class JsonReport(Observer):
             "results": {"file": RESULTS, "units_file": UNITS,
                         "rows": self.recorder.rows_written if self.recorder else 0,
                         "interval_steps": sc.recording.interval},
+            **({"plots": [p.name for p in self.plotter.made]} if self.plotter and self.plotter.made else {}),
             **self.extra,
         }
         self.folder.mkdir(parents=True, exist_ok=True)

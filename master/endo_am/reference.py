@@ -35,11 +35,7 @@ feedforward, allow_retraction; coupling R8, L8, R9, L9; path parameters by name.
 """
 from __future__ import annotations
 
-import argparse
-import csv
-import dataclasses
 import json
-import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -49,12 +45,20 @@ import numpy as np
 from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 
-from master.observers import RESULTS, UNITS
+from master.engine import results
+from units import arm_dynamics as dyn
+from units import coupling, extruder, flow_controller
+from units import path as path_unit
+from units.arm_kinematics import R_9_TIP, dh_table
+from units.arm_parameters import ARM_GEOMETRY, JOINT_NAMES, dynamics_from_ports, wrist_stiffness
+from units.coupling import disturbance_torque
+from units.extruder import Extruder
+from units.flow_controller import control_flow
+from units.path import flow_schedule, planned_path
 
 #: largest |bend bracket (cos t - 1)/t + sin(t)/2| for any angle, bounds the wrist root bracket
 BRACKET_BOUND = 1.5
-JOINTS = ("theta1", "theta2", "theta3", "theta4", "theta5", "d6", "theta7", "theta8", "theta9")
-N_RIGID = 6
+N_RIGID = dyn.N_RIGID
 
 
 class MonolithicReferenceError(Exception):
@@ -120,37 +124,11 @@ def _params(sc, unit: str) -> dict:
     return values
 
 
-def _replace_fields(obj, values: dict, rename: Optional[dict] = None):
-    """Dataclass obj with the fields named in values (after rename) replaced."""
-    rename = rename or {}
-    names = {f.name for f in dataclasses.fields(obj)}
-    changes = {}
-    for key, value in values.items():
-        field = rename.get(key, key)
-        if field in names:
-            current = getattr(obj, field)
-            if isinstance(current, bool):
-                changes[field] = bool(value)
-            elif isinstance(current, (int, float, str)):
-                changes[field] = type(current)(value)  # FMU Reals may carry integer-valued fields
-            else:
-                changes[field] = value
-    return dataclasses.replace(obj, **changes) if changes else obj
-
-
 # ----------------------------------------------------------------------------- the model
 class EndoAmReference:
     """The Endo AM equations of one scenario, assembled from the units' physics modules."""
 
     def __init__(self, sc):
-        from units import arm_dynamics as dyn
-        from units.arm_kinematics import R_9_TIP, dh_table
-        from units.arm_parameters import ARM_DYNAMICS, ARM_GEOMETRY
-        from units.coupling import COUPLING, disturbance_torque
-        from units.extruder import EXTRUDER, Extruder
-        from units.flow_controller import FLOW_CONTROLLER, control_flow
-        from units.path import PATH_PARAMETERS, flow_schedule, planned_path
-
         self.sc = sc
         self.roles = find_roles(sc)
         self.dyn = dyn
@@ -159,18 +137,13 @@ class EndoAmReference:
         r = self.roles
         # path
         pp = _params(sc, r["path"])
-        self.path_params = _path_parameters(PATH_PARAMETERS, pp)
+        self.path_params = path_unit.parameters_from_ports(pp)
         self.path, self.traj = planned_path(self.path_params)  # the path unit's own plan
         self.flow_jumps = flow_schedule(self.path_params)     # where Q_ref jumps
         # arm
         ap = _params(sc, r["arm"])
-        self.arm_params = _replace_fields(ARM_DYNAMICS, {
-            "spring_K": ap.get("K", ARM_DYNAMICS.spring_K), "ctrl_omega": ap.get("ctrl_omega", ARM_DYNAMICS.ctrl_omega),
-            "ctrl_zeta": ap.get("ctrl_zeta", ARM_DYNAMICS.ctrl_zeta),
-            "wrist_inertia": ap.get("wrist_inertia", ARM_DYNAMICS.wrist_inertia),
-            "wrist_damping": ap.get("wrist_damping", ARM_DYNAMICS.wrist_damping)})
-        K = self.arm_params.spring_K
-        self.K = np.array([ap.get(k) or K for k in ("K7", "K8", "K9")], dtype=float)
+        self.arm_params = dynamics_from_ports(ap)
+        self.K = np.array(wrist_stiffness(ap, self.arm_params.spring_K), dtype=float)
         self.wrist_inertia = float(self.arm_params.wrist_inertia)
         self.wrist_damping = float(self.arm_params.wrist_damping)
         tool = (R_9_TIP, (ARM_GEOMETRY.nozzle_length, 0.0, 0.0))
@@ -178,19 +151,17 @@ class EndoAmReference:
         self.gains = dyn.TrackingGains(self.arm_params.ctrl_omega, self.arm_params.ctrl_zeta)
         # extruder
         ep = _params(sc, r["extruder"])
-        self.ext_params = _replace_fields(EXTRUDER, ep, {
-            "length_1": "length1", "length_2": "length2", "radius_1": "radius1", "radius_2": "radius2",
-            "V_0r": "V0r", "tau_0": "tau0"})
+        self.ext_params = extruder.parameters_from_ports(ep)
         self.extruder = Extruder(self.ext_params)
         self.ext_start = ep
         # flow controller
         cp = _params(sc, r["controller"])
-        self.ctrl = _replace_fields(FLOW_CONTROLLER, {k: cp[k] for k in ("gain", "feedforward") if k in cp})
-        self.allow_retraction = bool(cp.get("allow_retraction", FLOW_CONTROLLER.allow_retraction))
+        self.ctrl = flow_controller.parameters_from_ports(cp)
+        self.allow_retraction = self.ctrl.allow_retraction
         # coupling: R, L per joint; which extruder pressure feeds p8, p9
         kp = _params(sc, r["coupling"])
-        self.R8, self.L8 = kp.get("R8", COUPLING.radius8), kp.get("L8", COUPLING.length8)
-        self.R9, self.L9 = kp.get("R9", COUPLING.radius9), kp.get("L9", COUPLING.length9)
+        channel = coupling.parameters_from_ports(kp)
+        self.R8, self.L8, self.R9, self.L9 = channel.radius8, channel.length8, channel.radius9, channel.length9
         self.pressure_of = {}
         for c in sc.connections:
             if c.dst_unit == r["coupling"] and c.dst_var in ("p8", "p9"):
@@ -343,7 +314,7 @@ class EndoAmReference:
             q_cmd, qd_cmd, qdd_cmd = self.traj(t)
             position, rotation, normal, _ = self.path.pose(t)
             qr = self.q_ref(t)
-            for i, name in enumerate(JOINTS):
+            for i, name in enumerate(JOINT_NAMES):
                 for role in ("path", "arm"):
                     put(role, f"{name}_cmd", k, q_cmd[i])
                     put(role, f"{name}_dot_cmd", k, qd_cmd[i])
@@ -363,7 +334,7 @@ class EndoAmReference:
                 wrist = [self.wrist_angle(q_cmd[6 + j], self._p(j, pres), self.K[j], *self._RL(j))
                          for j in range(3)]
             q = np.concatenate([y[:N_RIGID], wrist])
-            for i, name in enumerate(JOINTS):
+            for i, name in enumerate(JOINT_NAMES):
                 put("arm", name, k, q[i])
             p_tip, r_tip = forward_kinematics(q)
             for c, v in zip("xyz", p_tip):
@@ -392,20 +363,8 @@ class EndoAmReference:
         return cols
 
 
-def _path_parameters(base, values: dict):
-    """PathParameters with the path unit's parameters (same names; apex_from_rcm_x/y/z)."""
-    apex = list(base.apex_from_rcm)
-    for i, c in enumerate("xyz"):
-        for key in (f"apex_from_rcm_{c}", f"apex_{c}"):
-            if key in values:
-                apex[i] = float(values[key])
-    plain = {k: v for k, v in values.items() if not k.startswith("apex")}
-    params = _replace_fields(base, plain, {"Q_nominal": "q_nominal"})
-    return dataclasses.replace(params, apex_from_rcm=tuple(apex))
-
-
 # ----------------------------------------------------------------------------- files
-def write_results(folder: Path, sc, times: np.ndarray, cols: Dict[Tuple[str, str], np.ndarray],
+def write_reference_results(folder: Path, sc, times: np.ndarray, cols: Dict[Tuple[str, str], np.ndarray],
                   roles: Dict[str, str]) -> Tuple[Path, List[str]]:
     """results.csv + results_units.csv with the scenario's recorded columns; returns the
     path and the columns the reference cannot compute (written empty, NaN)."""
@@ -419,20 +378,10 @@ def write_results(folder: Path, sc, times: np.ndarray, cols: Dict[Tuple[str, str
             missing.append(f"{unit}.{var}")
             values = np.full(len(times), np.nan)
         data.append(values)
-    table = np.column_stack(data)
-    path = folder / RESULTS
-    with open(path, "w") as f:
-        f.write(",".join(header) + "\n")
-        for row in table.tolist():
-            f.write(",".join(map(repr, row)) + "\n")
-    with open(folder / UNITS, "w", newline="") as f:
-        w = csv.writer(f)
-        w.writerow(["column", "unit", "causality", "description"])
-        w.writerow(["time", "s", "independent", "output time"])
-        for unit, var in sc.recording.variables:
-            v = sc.infos[unit].variables[var]
-            w.writerow([f"{unit}.{var}", v.unit or "1", v.causality,
-                        f"monolithic reference: {v.description or ''}"])
+    path = results.write_results(folder, header[1:], np.column_stack(data))
+    infos = [(f"{unit}.{var}", sc.infos[unit].variables[var]) for unit, var in sc.recording.variables]
+    results.write_units(folder, [(col, results.variable_unit(v), v.causality, f"monolithic reference: {v.description or ''}")
+                         for col, v in infos], time_description="output time")
     return path, missing
 
 
@@ -453,7 +402,7 @@ def reference(sc, out: Optional[Path] = None, opts: ReferenceOptions = Reference
     states = model.solve(times, opts)
     cols = model.outputs(times, states)
     folder = Path(out) if out is not None else sc.output.parent / (sc.output.name + "_reference")
-    path, missing = write_results(folder, sc, times, cols, model.roles)
+    path, missing = write_reference_results(folder, sc, times, cols, model.roles)
     info = {"scenario": str(sc.source), "results": str(path), "rtol": opts.rtol, "method": opts.method,
             "start": sc.start, "stop": sc.stop, "grid": sc.step * sc.recording.interval * opts.every,
             "rows": len(times), "wall_time": time.perf_counter() - wall0, "roles": model.roles,
@@ -463,40 +412,3 @@ def reference(sc, out: Optional[Path] = None, opts: ReferenceOptions = Reference
     if missing:
         log(f"warning: the reference does not compute {', '.join(missing)} (written empty)")
     return info
-
-
-# ----------------------------------------------------------------------------- CLI
-def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("scenario", type=Path, help="scenario YAML file")
-    p.add_argument("--stop", type=float, help="stop time [s]")
-    p.add_argument("--step", type=float, help="communication step of the scenario [s] (sets the output grid)")
-    p.add_argument("--set", action="append", metavar="UNIT.VAR=VALUE", help="parameter override (repeatable)")
-    p.add_argument("--out", type=Path, help="output folder (default: the scenario's output + '_reference')")
-    p.add_argument("--every", type=int, default=1, help="record every N-th recorded communication point")
-    p.add_argument("--rtol", type=float, default=ReferenceOptions.rtol, help="solve_ivp rtol")
-    p.add_argument("--method", default=ReferenceOptions.method, help="solve_ivp method (LSODA, Radau, ...)")
-
-
-def cmd_reference(args) -> int:
-    from master import scenario
-    from master.cli import EXIT_FMU, EXIT_OK, EXIT_USAGE
-    try:
-        sc = scenario.load(args.scenario, step=args.step, stop=args.stop, sets=args.set or ())
-        opts = ReferenceOptions(rtol=args.rtol, method=args.method, every=args.every)
-    except (scenario.ScenarioError, ValueError) as exc:
-        print(str(exc), file=sys.stderr)
-        return EXIT_USAGE
-    try:
-        info = reference(sc, args.out, opts)
-    except MonolithicReferenceError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return EXIT_FMU
-    print(f"reference of {sc.name}: {info['rows']} rows, wall {info['wall_time']:.1f} s, "
-          f"max wrist loop gain |dtau/dtheta|/K = {info['max_wrist_loop_gain']:.3g}; results: {info['results']}")
-    return EXIT_OK
-
-
-def register_cli() -> None:
-    from master.cli import SUBCOMMANDS
-    SUBCOMMANDS.setdefault("reference", ("monolithic scipy reference of a scenario (no FMI)",
-                                         add_arguments, cmd_reference))

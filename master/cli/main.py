@@ -1,0 +1,52 @@
+"""``master``: the commands, listed once.
+
+    master run SCENARIO [--step H] [--stop T] [--start T0] [--algorithm NAME]
+                        [--set unit.var=value ...] [--out DIR] [--no-plots] [--quiet]
+    master info SCENARIO|FMU
+    master build [--force] [UNIT ...]
+    master reference SCENARIO ...      master sweep SCENARIO --steps ...
+    master export-ssp SCENARIO -o FILE master paper-cases ...
+
+Exit codes: see :mod:`master.cli.common`.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+from typing import List, Optional
+
+from master.cli import build, export_ssp, info, paper_cases, reference, run, sweep
+from master.cli.common import EXIT_HELP, EXIT_INTERRUPTED, EXIT_OK, err
+
+COMMANDS = (run, info, build, reference, sweep, export_ssp, paper_cases)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="master", description="FMI 2.0 co-simulation master (fmpy based)",
+                                     epilog=EXIT_HELP)
+    sub = parser.add_subparsers(dest="command", required=True)
+    for command in COMMANDS:
+        p = sub.add_parser(command.NAME, help=command.HELP)
+        command.add_arguments(p)
+        p.set_defaults(handler=command.handle)
+    return parser
+
+
+def main(argv: Optional[List[str]] = None) -> int:
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # argparse: 2 on bad usage, 0 for --help
+        return int(exc.code or 0)
+    try:
+        return args.handler(args)
+    except KeyboardInterrupt:
+        err("interrupted")
+        return EXIT_INTERRUPTED
+    except BrokenPipeError:  # output piped into head & co.
+        sys.stderr.close()
+        return EXIT_OK
+
+
+if __name__ == "__main__":
+    sys.exit(main())

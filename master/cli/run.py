@@ -1,0 +1,59 @@
+"""``master run SCENARIO``: run a scenario with the standard observers (CSV, plots, report,
+progress)."""
+from __future__ import annotations
+
+from master.cli.common import (EXIT_FMU, EXIT_INTERRUPTED, EXIT_OK, EXIT_USAGE, FIGURES, add_run_arguments,
+                               err, load_scenario)
+from master.engine import execution, observers
+from master.engine.results import REPORT, RESULTS
+from master.engine.scenario import ScenarioError
+
+NAME = "run"
+HELP = "run a scenario"
+
+
+def add_arguments(p) -> None:
+    add_run_arguments(p)
+    p.add_argument("--no-plots", action="store_true", help="do not draw the scenario's plots")
+    p.add_argument("--quiet", "-q", action="store_true", help="no progress output")
+
+
+def run_scenario(sc, quiet: bool = False, plots: bool = True, progress: bool = True):
+    """Run a checked scenario with the standard observers; returns (RunResult, Plotter)."""
+    recorder = observers.CsvRecorder(sc.output)
+    plotter = observers.Plotter(recorder, FIGURES, names=None if plots else ())
+    obs = [recorder]
+    if progress and not quiet:
+        obs.append(observers.Progress())
+    obs += [plotter, observers.JsonReport(sc.output, recorder, plotter=plotter)]
+    return execution.run(sc, obs), plotter
+
+
+def handle(args) -> int:
+    try:
+        sc = load_scenario(args)
+    except ScenarioError as exc:
+        err(str(exc))
+        return EXIT_USAGE
+    for w in sc.warnings:
+        err(f"warning: {w}")
+    if not args.quiet:
+        print(f"running {sc.name}: {sc.n_steps} steps of {sc.step:g} s, {sc.start:g} -> {sc.stop:g} s, "
+              f"algorithm {sc.algorithm.name}, {len(sc.units)} units, output {sc.output}")
+    result, plotter = run_scenario(sc, quiet=args.quiet, plots=not args.no_plots)
+    if plotter.error:
+        err(f"warning: {plotter.error}")
+    if plotter.made and not args.quiet:
+        print("plots: " + ", ".join(str(p) for p in plotter.made))
+    rf = result.realtime_factor
+    summary = (f"{result.status}: {result.steps_taken}/{sc.n_steps} steps, t = {result.time_reached:.6g} s, "
+               f"wall {result.wall_time:.2f} s" + (f", real-time factor {rf:.3g}" if rf else ""))
+    if result.status == "ok":
+        if not args.quiet:
+            print(summary)
+            print(f"results: {sc.output / RESULTS}  report: {sc.output / REPORT}")
+        return EXIT_OK
+    err(summary)
+    err(f"error: {result.error.get('message') if result.error else result.status}")
+    err(f"results so far: {sc.output / RESULTS}  report: {sc.output / REPORT}")
+    return EXIT_INTERRUPTED if result.status == "interrupted" else EXIT_FMU

@@ -1,0 +1,3 @@
+"""The Endo AM study on the engine: the monolithic reference (:mod:`.reference`), the
+stand-off and orientation metrics (:mod:`.metrics`), the paper's figures (:mod:`.figures`),
+the four paper cases (:mod:`.paper_cases`) and the sweep profile (:mod:`.sweep_profile`)."""

@@ -1,0 +1,88 @@
+"""The paper's figures of a run as PNG (matplotlib, Agg), axes in display units.
+
+Selected by ``plots:`` in the scenario (``auto`` = every figure whose columns were
+recorded); columns are found by the unit names of our scenarios (path, arm, extruder,
+flow_controller) and the variable names of docs/interfaces.md.
+
+* ``fig4`` (paper Fig. 4): Q_out against Q_ref [mm^3/s]; P_r, P_1, P_2 [kPa] over time.
+* ``fig5`` (paper Fig. 5): nozzle path in the Y0-Z0 plane, desired vs actual [mm]; the
+  stand-off error (:func:`master.endo_am.metrics.standoff_error`) over time, with the
+  distance along the local surface normal beside it; the orientation error
+  ||R - R_des||_F [1] over time.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Dict, Optional
+
+import numpy as np
+
+from master.endo_am.metrics import ROTATION, STANDOFF, normal_standoff_error, orientation_error, standoff_error
+from master.engine.plotting import headless_pyplot, save_figure
+
+MM = 1e3          # m -> mm
+MM3_S = 1e9       # m^3/s -> mm^3/s
+KPA = 1e-3        # Pa -> kPa
+
+FIG4_COLUMNS = ("extruder.Q_out", "extruder.P_r", "extruder.P_1", "extruder.P_2")
+FIG4_QREF = ("path.Q_ref", "flow_controller.Q_ref")
+FIG5_COLUMNS = (("path.x_des", "path.y_des", "path.z_des", "arm.x_tip", "arm.y_tip", "arm.z_tip",
+                 "path.n_x", "path.n_y", "path.n_z")
+                + tuple(f"arm.{r}" for r in ROTATION) + tuple(f"path.{r}_des" for r in ROTATION))
+
+
+def fig4(c: Dict[str, np.ndarray], out: Path, title: str = "") -> Optional[Path]:
+    qref = next((q for q in FIG4_QREF if q in c), None)
+    if any(k not in c for k in FIG4_COLUMNS) or qref is None:
+        return None
+    plt = headless_pyplot()
+    t = c["time"]
+    fig, (a, b) = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
+    a.plot(t, c[qref] * MM3_S, "k--", label="Q_ref")
+    a.plot(t, c["extruder.Q_out"] * MM3_S, label="Q_out")
+    if "extruder.Q_in" in c or "flow_controller.Q_in" in c:
+        a.plot(t, c.get("flow_controller.Q_in", c.get("extruder.Q_in")) * MM3_S, alpha=0.6, label="Q_in")
+    a.set_ylabel("flow rate [mm$^3$/s]")
+    a.legend(loc="best")
+    a.grid(alpha=0.3)
+    for name, style in (("P_r", "-"), ("P_1", "-"), ("P_2", "-")):
+        b.plot(t, c[f"extruder.{name}"] * KPA, style, label=name)
+    b.set_ylabel("pressure [kPa]")
+    b.set_xlabel("time [s]")
+    b.legend(loc="best")
+    b.grid(alpha=0.3)
+    fig.suptitle(title or "Flow rates and pressures (paper Fig. 4)")
+    return save_figure(fig, Path(out) / "fig4.png")
+
+
+def fig5(c: Dict[str, np.ndarray], out: Path, title: str = "") -> Optional[Path]:
+    if any(k not in c for k in FIG5_COLUMNS):
+        return None
+    plt = headless_pyplot()
+    t = c["time"]
+    fig = plt.figure(figsize=(11, 5))
+    a = fig.add_subplot(1, 2, 1)
+    a.plot(c["path.y_des"] * MM, c["path.z_des"] * MM, "k--", lw=0.8, label="desired")
+    a.plot(c["arm.y_tip"] * MM, c["arm.z_tip"] * MM, lw=0.8, label="actual")
+    a.set_xlabel("Y$_0$ [mm]")
+    a.set_ylabel("Z$_0$ [mm]")
+    a.set_aspect("equal", adjustable="datalim")
+    a.legend(loc="best")
+    a.grid(alpha=0.3)
+    b = fig.add_subplot(2, 2, 2)
+    b.plot(t, standoff_error(c) * MM, label="along X$_0$ (paper)")
+    b.plot(t, normal_standoff_error(c) * MM, lw=0.7, ls="--", label="along the surface normal")
+    b.axhline(-STANDOFF * MM, color="r", ls=":", lw=0.8, label=f"surface ({-STANDOFF * MM:g} mm)")
+    b.set_ylabel("stand-off error [mm]")
+    b.legend(loc="best")
+    b.grid(alpha=0.3)
+    d = fig.add_subplot(2, 2, 4, sharex=b)
+    d.plot(t, orientation_error(c))
+    d.set_ylabel("||R - R$_{des}$||$_F$ [1]")
+    d.set_xlabel("time [s]")
+    d.grid(alpha=0.3)
+    fig.suptitle(title or "Nozzle position and orientation (paper Fig. 5)")
+    return save_figure(fig, Path(out) / "fig5.png")
+
+
+FIGURES = {"fig4": fig4, "fig5": fig5}

@@ -1,0 +1,14 @@
+"""The generic FMI co-simulation engine: it knows FMUs and scenarios, not the Endo AM system.
+
+Layers, each importing only those below it:
+
+* :mod:`.fmi` (FMI 2.0 layer over fmpy: model descriptions, instances, typed errors) and
+  :mod:`.units_of_measure` (unit conversion between connected variables);
+* :mod:`.scenario` (files, composition, checks, the frozen objects);
+* :mod:`.system` (instances and the exchange banks), :mod:`.algorithms` (how units advance
+  over a step), :mod:`.execution` (the FMI call order and the step loop);
+* :mod:`.results` (the results files: the one reader and writer), :mod:`.observers`
+  (everything a run writes or shows), :mod:`.plotting` (figure helpers);
+* :mod:`.loading` (scenario files by format), :mod:`.ssp` (SSP 1.0 import and export),
+  :mod:`.sweep` (step-size and algorithm studies).
+"""

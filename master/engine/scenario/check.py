@@ -1,0 +1,92 @@
+"""The scenario check: one pass over a mapping (as read from YAML), every problem gathered.
+
+:func:`parse` runs the checks of :mod:`.check_units`, :mod:`.check_connections` and
+:mod:`.check_run` on a :class:`Checker` that collects problems and warnings, each naming
+the file in which the key stands (``origins``: key path -> file, for scenarios composed
+with ``extends``), and builds the frozen :class:`Scenario` when there is none.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+from types import MappingProxyType
+from typing import Any, Dict, List, Mapping, Optional
+
+from master.engine.fmi import FmuInfo
+from master.engine.scenario.check_connections import check_connections, check_unconnected
+from master.engine.scenario.check_run import check_algorithm, check_output, check_plots, check_recording, check_time
+from master.engine.scenario.check_units import apply_sets, check_units
+from master.engine.scenario.graph import dependency_order
+from master.engine.scenario.model import CheckContext, LoadOptions, Problem, Scenario, ScenarioError, UnitSpec
+from master.engine.scenario.names import hint
+
+TOP_KEYS = ("name", "description", "extends", "units", "connections", "algorithm", "start", "stop", "step",
+            "recording", "output", "plots")
+
+
+class Checker:
+    """Problems, warnings and the FMU infos found while checking one scenario."""
+
+    def __init__(self, data, source: Path, base_dir: Optional[Path], origins: Mapping[str, str] = {}):
+        self.data = data
+        self.source = source
+        self.src = str(source)
+        self.base = Path(base_dir) if base_dir is not None else source.parent
+        self.origins = dict(origins)
+        self.problems: List[Problem] = []
+        self.warnings: List[Problem] = []
+        self.infos: Dict[str, FmuInfo] = {}
+        self.failed_units: set = set()  # declared, but their FMU could not be read
+
+    def origin(self, key: str) -> str:
+        """The file in which ``key`` (a key path such as ``units.arm.parameters.K`` or
+        ``connections[3]``) stands: the longest prefix with a recorded origin."""
+        path = key.split(" ", 1)[0].split("[", 1)[0]
+        while path:
+            if path in self.origins:
+                return self.origins[path]
+            path = path.rpartition(".")[0]
+        return self.src
+
+    def error(self, key: str, message: str):
+        self.problems.append(Problem(self.origin(key), key, message))
+
+    def warn(self, key: str, message: str):
+        self.warnings.append(Problem(self.origin(key), key, message))
+
+
+def parse(data: Any, source: Path, base_dir: Optional[Path] = None, options: LoadOptions = LoadOptions(),
+          origins: Mapping[str, str] = {}) -> Scenario:
+    """Check a scenario mapping and build the frozen :class:`Scenario`; raises
+    :class:`ScenarioError` with every problem. Relative paths resolve against base_dir
+    (default: the folder of ``source``)."""
+    ck = Checker(data, Path(source), base_dir, origins)
+    if not isinstance(data, dict):
+        raise ScenarioError([Problem(ck.src, "", "the scenario must be a YAML mapping "
+                                                 f"(got {type(data).__name__})")])
+    for key in data:
+        if key not in TOP_KEYS:
+            ck.error(str(key), f"unknown key{hint(str(key), TOP_KEYS)} (known: {', '.join(TOP_KEYS)})")
+    units = check_units(ck, data.get("units"))
+    apply_sets(ck, units, options.sets)
+    connections = check_connections(ck, data.get("connections") or [], units)
+    check_unconnected(ck, units, connections)
+    t0, t1, h, n = check_time(ck, data, options.step, options.stop, options.start)
+    names = tuple(u["name"] for u in units)
+    comps = dependency_order(names, [(c.src_unit, c.dst_unit) for c in connections])
+    context = CheckContext(names, tuple(n_ for comp in comps for n_ in comp), tuple(connections),
+                           MappingProxyType(dict(ck.infos)))
+    algo = check_algorithm(ck, data.get("algorithm"), options.algorithm, options.algorithm_options,
+                               context, options.algorithms)
+    recording = check_recording(ck, data.get("recording"), units, n)
+    out = check_output(ck, data.get("output"), options.output)
+    plots = check_plots(ck, data.get("plots"), options.figures)
+    name = data.get("name", ck.source.stem)
+    if not isinstance(name, str):
+        ck.error("name", f"must be a string, got {name!r}")
+    if ck.problems:
+        raise ScenarioError(ck.problems, ck.warnings)
+    specs = tuple(UnitSpec(u["name"], u["fmu"], MappingProxyType(u["parameters"]),
+                           MappingProxyType(u["start"])) for u in units)
+    return Scenario(ck.source, str(name), str(data.get("description", "") or ""), specs,
+                    tuple(connections), algo, t0, t1, h, n, recording, out, plots,
+                    tuple(str(w) for w in ck.warnings), MappingProxyType(dict(ck.infos)))

@@ -1,0 +1,116 @@
+"""Checking the ``connections`` section: names, causality, types, units, glob expansion."""
+from __future__ import annotations
+
+from typing import Dict, List, Tuple
+
+from master.engine.scenario.model import Connection
+from master.engine.scenario.names import glob_regex as _glob_regex, hint as _hint, split_ref
+from master.engine.scenario.names import substitute as _substitute, wildcards as _wildcards
+from master.engine.units_of_measure import conversion
+
+
+def check_connections(ck, raw, units: List[dict]) -> List[Connection]:
+    if not isinstance(raw, list):
+        ck.error("connections", "must be a list of 'unit.output -> unit.input' strings")
+        return []
+    known = {u["name"] for u in units}
+    result: List[Connection] = []
+    fed: Dict[Tuple[str, str], str] = {}
+    for i, item in enumerate(raw):
+        key = f"connections[{i}]"
+        if isinstance(item, dict) and set(item) == {"from", "to"}:
+            left, right = str(item["from"]), str(item["to"])
+        elif isinstance(item, str) and "->" in item:
+            left, _, right = item.partition("->")
+        else:
+            ck.error(key, f"expected 'unit.output -> unit.input' or {{from: ..., to: ...}}, got {item!r}")
+            continue
+        try:
+            su, sv = split_ref(left)
+            du, dv = split_ref(right)
+        except ValueError as exc:
+            ck.error(key, str(exc))
+            continue
+        bad = False
+        for u in (su, du):
+            if u not in known:
+                bad = True
+                if u not in ck.failed_units:  # those are reported already
+                    ck.error(key, f"unknown unit '{u}'{_hint(u, known)}")
+        if bad:
+            continue
+        pairs = expand(ck, key, su, sv, du, dv)
+        for sname, dname in pairs:
+            check_pair(ck, key, su, sname, du, dname, result, fed, globbed=len(pairs) > 1 or sv != sname)
+    return result
+
+
+
+def expand(ck, key, su, sv, du, dv) -> List[Tuple[str, str]]:
+    """Glob form: `*` / `?` in the source variable match its outputs; the captured
+    parts are substituted into the destination pattern in order."""
+    ns, nd = _wildcards(sv), _wildcards(dv)
+    if ns == 0 and nd == 0:
+        return [(sv, dv)]
+    if ns != nd:
+        ck.error(key, f"glob connection needs the same number of wildcards on both sides "
+                        f"('{sv}' has {ns}, '{dv}' has {nd})")
+        return []
+    rx = _glob_regex(sv)
+    outputs = [v.name for v in ck.infos[su].by_causality("output")]
+    pairs = []
+    for name in outputs:
+        m = rx.match(name)
+        if m:
+            pairs.append((name, _substitute(dv, m.groups())))
+    if not pairs:
+        ck.error(key, f"pattern '{su}.{sv}' matches no output of unit '{su}'")
+    return pairs
+
+
+
+def check_pair(ck, key, su, sv, du, dv, result, fed, globbed: bool):
+    where = f"{key} ({su}.{sv} -> {du}.{dv})" if globbed else key
+    si, di = ck.infos[su], ck.infos[du]
+    s, d = si.variables.get(sv), di.variables.get(dv)
+    ok = True
+    for unit, var, info, found, causality, end in ((su, sv, si, s, "output", "start at an output"),
+                                                   (du, dv, di, d, "input", "end at an input")):
+        if found is None:
+            ck.error(where, f"unit '{unit}' has no variable '{var}'{_hint(var, info.variables)}")
+            ok = False
+        elif found.causality != causality:
+            ck.error(where, f"'{unit}.{var}' has causality {found.causality}; a connection must {end}")
+            ok = False
+    if not ok:
+        return
+    norm = {"Enumeration": "Integer"}
+    if norm.get(s.type, s.type) != norm.get(d.type, d.type):
+        ck.error(where, f"type mismatch: '{su}.{sv}' is {s.type}, '{du}.{dv}' is {d.type}")
+        return
+    if s.type == "String":
+        ck.error(where, "String connections are not supported")
+        return
+    scale, offset = 1.0, 0.0
+    if s.type == "Real":
+        conv, reason = conversion(s.unit, d.unit, si.unit_definitions, di.unit_definitions)
+        if reason:
+            ck.error(where, f"unit mismatch: {reason}")
+            return
+        scale, offset = conv
+    if (du, dv) in fed:
+        ck.error(where, f"input '{du}.{dv}' is fed twice (also by {fed[(du, dv)]})")
+        return
+    fed[(du, dv)] = where
+    result.append(Connection(su, sv, du, dv, s.type, scale, offset, where))
+
+
+
+def check_unconnected(ck, units, connections):
+    fed = {(c.dst_unit, c.dst_var) for c in connections}
+    for u in units:
+        info = ck.infos[u["name"]]
+        loose = [v.name for v in info.by_causality("input") if (u["name"], v.name) not in fed]
+        if loose:
+            shown = ", ".join(loose[:8]) + (f", ... ({len(loose)} in all)" if len(loose) > 8 else "")
+            ck.warn(f"units.{u['name']}", f"unconnected input(s) keep their start values: {shown}")

@@ -1,0 +1,167 @@
+"""Checking time, algorithm, recording, output folder and plots of a scenario."""
+from __future__ import annotations
+
+import re
+from pathlib import Path
+from types import MappingProxyType
+from typing import List, Tuple
+
+from master.engine.algorithms import canonical_names
+from master.engine.scenario.model import STEP_RTOL, AlgorithmSpec, Recording
+from master.engine.scenario.names import as_number as _as_number, glob_regex as _glob_regex
+from master.engine.scenario.names import hint as _hint, is_number as _is_number, split_ref
+from master.engine.scenario.names import wildcards as _wildcards
+
+ALGORITHM_KEYS = ("name", "options")
+RECORDING_KEYS = ("variables", "interval")
+
+
+def check_time(ck, data, step, stop, start):
+    def number(key, override, default=None):
+        value = _as_number(override if override is not None else data.get(key, default))
+        if value is None:
+            ck.error(key, "missing: a number of seconds")
+            return None
+        if not _is_number(value):
+            ck.error(key, f"must be a number of seconds, got {value!r}")
+            return None
+        return float(value)
+
+    t0 = number("start", start, 0.0)
+    t1 = number("stop", stop)
+    h = number("step", step)
+    if None in (t0, t1, h):
+        return t0 or 0.0, t1 or 0.0, h or 1.0, 0
+    if h <= 0:
+        ck.error("step", f"must be > 0 s, got {h}")
+        return t0, t1, 1.0, 0
+    if t1 <= t0:
+        ck.error("stop", f"must be after start ({t0} s), got {t1} s")
+        return t0, t1, h, 0
+    n = round((t1 - t0) / h)
+    if abs(n * h - (t1 - t0)) > STEP_RTOL * max(abs(t1 - t0), h):
+        ck.error("step", f"(stop - start) / step = {(t1 - t0) / h:.12g} is not a whole number of steps "
+                           f"(start {t0} s, stop {t1} s, step {h} s)")
+    for name, info in ck.infos.items():
+        d = info.default_step
+        if not info.variable_step and d is not None and abs(d - h) > 1e-12 * max(d, h):
+            ck.error("step", f"unit '{name}' cannot handle a variable communication step "
+                               f"(canHandleVariableCommunicationStepSize=false) and its "
+                               f"DefaultExperiment stepSize is {d} s, not {h} s")
+    return t0, t1, h, n
+
+
+def check_algorithm(ck, raw, name_override, options_override, context, registry) -> AlgorithmSpec:
+    raw = {"name": raw} if isinstance(raw, str) else (raw if raw is not None else {"name": "jacobi"})
+    if not isinstance(raw, dict):
+        ck.error("algorithm", "must be a name or a mapping {name: ..., options: {...}}")
+        return AlgorithmSpec("jacobi", MappingProxyType({}))
+    # options may sit beside the name (algorithm: {name: gauss-seidel, order: [...]})
+    options = dict(raw.get("options") or {})
+    for k, v in raw.items():
+        if k not in ALGORITHM_KEYS:
+            options[k] = v
+    file_cls = registry.get(str(raw.get("name", "jacobi")))
+    name = name_override or raw.get("name", "jacobi")
+    cls = registry.get(str(name))
+    if name_override and cls is not file_cls:
+        options = {}  # the file's options belong to the file's algorithm
+    if options_override:
+        options.update(options_override)
+    if cls is None:
+        ck.error("algorithm.name", f"unknown algorithm '{name}'{_hint(str(name), registry)} "
+                                     f"(known: {', '.join(canonical_names(registry))})")
+        return AlgorithmSpec(str(name), MappingProxyType(options))
+    normalized, problems = cls.check_options(options, context)
+    for k, msg in problems:
+        if ck.failed_units and any(f"'{u}'" in msg for u in ck.failed_units):
+            continue  # a unit whose FMU could not be read is reported already
+        ck.error(f"algorithm.{k}", msg)
+    return AlgorithmSpec(cls.NAME, MappingProxyType(normalized), cls)
+
+
+def check_recording(ck, raw, units, n_steps) -> Recording:
+    raw = raw if raw is not None else {}
+    if isinstance(raw, list):
+        raw = {"variables": raw}
+    if not isinstance(raw, dict):
+        ck.error("recording", "must be a mapping {variables: [...], interval: N}")
+        return Recording((), 1)
+    for k in raw:
+        if k not in RECORDING_KEYS:
+            ck.error(f"recording.{k}", f"unknown key{_hint(str(k), RECORDING_KEYS)}")
+    interval = raw.get("interval", 1)
+    if not isinstance(interval, int) or isinstance(interval, bool) or interval < 1:
+        ck.error("recording.interval", f"must be a whole number of communication steps >= 1, got {interval!r}")
+        interval = 1
+    patterns = raw.get("variables")
+    if patterns is None:
+        patterns = [f"{u['name']}.*" for u in units]
+        outputs_only = True
+    else:
+        outputs_only = False
+    if not isinstance(patterns, list):
+        ck.error("recording.variables", "must be a list of 'unit.variable' (globs allowed)")
+        return Recording((), interval)
+    chosen: List[Tuple[str, str]] = []
+    names = [u["name"] for u in units]
+    for i, pat in enumerate(patterns):
+        key = f"recording.variables[{i}]"
+        try:
+            upat, vpat = split_ref(str(pat))
+        except ValueError as exc:
+            ck.error(key, str(exc))
+            continue
+        hit = False
+        for uname in names:
+            if not re.match(_glob_regex(upat), uname):
+                continue
+            info = ck.infos[uname]
+            rx = _glob_regex(vpat)
+            for v in info.variables.values():
+                if outputs_only and v.causality != "output":
+                    continue
+                if v.type == "String" or not rx.match(v.name):
+                    continue
+                hit = True
+                if (uname, v.name) not in chosen:
+                    chosen.append((uname, v.name))
+        if not hit and not outputs_only:
+            if upat in ck.failed_units:
+                continue
+            if _wildcards(upat) == 0 and upat not in names:
+                ck.error(key, f"unknown unit '{upat}'{_hint(upat, names)}")
+            elif _wildcards(vpat) == 0 and _wildcards(upat) == 0:
+                ck.error(key, f"unit '{upat}' has no variable '{vpat}'"
+                                f"{_hint(vpat, ck.infos[upat].variables)}")
+            else:
+                ck.error(key, f"pattern '{pat}' matches no variable")
+    return Recording(tuple(chosen), interval)
+
+
+def check_output(ck, raw, override) -> Path:
+    if override is not None:
+        return Path(override).resolve()
+    if raw is None:
+        return (Path.cwd() / "results" / ck.source.stem).resolve()
+    if not isinstance(raw, str):
+        ck.error("output", f"must be a folder path, got {raw!r}")
+        return Path("results")
+    return (ck.base / raw).resolve()
+
+
+def check_plots(ck, raw, figures) -> Tuple[str, ...]:
+    """``plots:``: figure names or 'auto'; the names are checked when the caller says which
+    figures it can draw (``figures``), else left to whoever draws them."""
+    if raw is None:
+        return ()
+    if raw == "auto":
+        return ("auto",)
+    known = ", ".join(figures) if figures is not None else "figure names"
+    if not isinstance(raw, list):
+        ck.error("plots", f"must be a list of figure names ({known}) or 'auto'")
+        return ()
+    for i, name in enumerate(raw):
+        if figures is not None and name not in figures:
+            ck.error(f"plots[{i}]", f"unknown figure '{name}'{_hint(str(name), figures)} (known: {known})")
+    return tuple(str(x) for x in raw)

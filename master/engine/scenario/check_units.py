@@ -1,0 +1,110 @@
+"""Checking the ``units`` section and ``--set`` overrides against the FMUs' model descriptions."""
+from __future__ import annotations
+
+import re
+from pathlib import Path
+from typing import List, Sequence
+
+import yaml
+
+from master.engine.fmi import FmiLoadError, FmuInfo
+from master.engine.scenario.names import coerce_value, hint as _hint, split_ref
+
+UNIT_KEYS = ("fmu", "parameters", "start", "description")
+
+
+def check_units(ck, raw) -> List[dict]:
+    units: List[dict] = []
+    if raw is None:
+        ck.error("units", "missing: the scenario needs at least one unit")
+        return units
+    if not isinstance(raw, dict) or not raw:
+        ck.error("units", "must be a non-empty mapping unit name -> {fmu: ..., parameters: ..., start: ...}")
+        return units
+    for name, spec in raw.items():
+        key = f"units.{name}"
+        if not isinstance(name, str) or not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", name):
+            ck.error(key, "unit names must be identifiers (letters, digits, _; no dots)")
+            continue
+        if isinstance(spec, str):
+            spec = {"fmu": spec}
+        if not isinstance(spec, dict):
+            ck.error(key, "must be a mapping with at least 'fmu'")
+            continue
+        for k in spec:
+            if k not in UNIT_KEYS:
+                ck.error(f"{key}.{k}", f"unknown key{_hint(str(k), UNIT_KEYS)} (known: {', '.join(UNIT_KEYS)})")
+        if "fmu" not in spec or not isinstance(spec["fmu"], str):
+            ck.error(f"{key}.fmu", "missing: path of the FMU file (relative to the scenario file)")
+            continue
+        fmu = (ck.base / spec["fmu"]).resolve() if not Path(spec["fmu"]).is_absolute() else Path(spec["fmu"])
+        try:
+            info = FmuInfo(fmu)
+        except FmiLoadError as exc:
+            ck.error(f"{key}.fmu", str(exc))
+            ck.failed_units.add(name)
+            continue
+        ck.infos[name] = info
+        unit = {"name": name, "fmu": fmu, "parameters": {}, "start": {}}
+        for section in ("parameters", "start"):
+            values = spec.get(section) or {}
+            if not isinstance(values, dict):
+                ck.error(f"{key}.{section}", "must be a mapping variable -> value")
+                continue
+            for var, value in values.items():
+                set_value(ck, unit, info, section, str(var), value, f"{key}.{section}.{var}")
+        units.append(unit)
+    return units
+
+
+
+def set_value(ck, unit: dict, info: FmuInfo, section: str, var: str, value, key: str):
+    v = info.variables.get(var)
+    if v is None:
+        ck.error(key, f"unit '{unit['name']}' has no variable '{var}'{_hint(var, info.variables)}")
+        return
+    if section == "parameters" and v.causality != "parameter":
+        ck.error(key, f"'{var}' is not a parameter (causality {v.causality})"
+                        + ("; put it under 'start'" if v.settable_start else ""))
+        return
+    if section == "start":
+        if v.causality == "parameter":
+            ck.error(key, f"'{var}' is a parameter; put it under 'parameters'")
+            return
+        if not v.settable_start:
+            ck.error(key, f"'{var}' (causality {v.causality}, variability {v.variability}, "
+                            f"initial {v.initial}) cannot be given a start value")
+            return
+    coerced, reason = coerce_value(v, value)
+    if reason:
+        ck.error(key, reason)
+        return
+    unit[section][var] = coerced
+
+
+
+def apply_sets(ck, units: List[dict], sets: Sequence[str]):
+    by_name = {u["name"]: u for u in units}
+    for i, item in enumerate(sets):
+        key = f"--set[{i}] {item!r}"
+        ref, eq, text = str(item).partition("=")
+        try:
+            uname, var = split_ref(ref)
+        except ValueError as exc:
+            ck.error(key, f"{exc}; expected unit.variable=value")
+            continue
+        if not eq:
+            ck.error(key, "expected unit.variable=value")
+            continue
+        if uname not in by_name:
+            if uname not in ck.failed_units:  # those are reported already
+                ck.error(key, f"unknown unit '{uname}'{_hint(uname, by_name)}")
+            continue
+        try:
+            value = yaml.safe_load(text)
+        except yaml.YAMLError:
+            value = text
+        info = ck.infos[uname]
+        v = info.variables.get(var)
+        section = "parameters" if v is not None and v.causality == "parameter" else "start"
+        set_value(ck, by_name[uname], info, section, var, value, key)
