@@ -88,13 +88,22 @@ def random_reachable_q(rng, n):
     return q
 
 
-def test_tool_rotation_of_reference_is_rot_y_90():
-    # independent check of the test's own tool transform: Rot_y(+90 deg) maps z -> x
-    _, tip = reference_chain(np.zeros((1, 9)))
-    frames, _ = reference_chain(np.zeros((1, 9)))
-    R9, Rt = frames[-1][0, :3, :3], tip[0, :3, :3]
-    np.testing.assert_allclose(Rt[:, 2], R9[:, 0], atol=1e-15)
-    np.testing.assert_allclose(Rt[:, 0], -R9[:, 2], atol=1e-15)
+def test_tool_axes_follow_frame_9():
+    # tip frame of the project's FK against frame 9 of the independent D-H product:
+    # z_tip = x9 (out of the nozzle), y_tip = y9, x_tip = -z9, tip = o9 + L x9
+    rng = np.random.default_rng(11)
+    fixed = np.array([[0.0] * 9, [0.3, -0.5, 2.0, -1.0, -2.4, 0.1, 0.7, 0.9, -0.6],
+                      [-1.0, 0.4, -0.3, 1.2, 0.2, 0.05, -2.5, -1.3, 1.4]])
+    q = np.vstack([fixed, random_reachable_q(rng, 5)])
+    frames, _ = reference_chain(q)
+    for k in range(len(q)):
+        T9 = frames[-1][k]
+        x9, y9, z9, o9 = T9[:3, 0], T9[:3, 1], T9[:3, 2], T9[:3, 3]
+        p, R = forward_kinematics(q[k])
+        np.testing.assert_allclose(R[:, 2], x9, atol=1e-14, rtol=0)
+        np.testing.assert_allclose(R[:, 1], y9, atol=1e-14, rtol=0)
+        np.testing.assert_allclose(R[:, 0], -z9, atol=1e-14, rtol=0)
+        np.testing.assert_allclose(p, o9 + G.nozzle_length * x9, atol=1e-14, rtol=0)
 
 
 def test_dh_table_matches_paper_tables():
