@@ -2,18 +2,24 @@
 
     python -m units.build [--force] [UNIT ...]      (also: ``master build``)
 
-pythonfmu packs the adapter script and the ``units`` package into the FMU. We then
-rewrite its modelDescription.xml, because pythonfmu 0.7.0 writes no units and an
-empty ModelStructure/InitialUnknowns (which ``fmpy validate`` rejects):
+pythonfmu packs the adapter script and a filtered copy of the ``units`` package into the
+FMU: only the modules the adapter imports, directly or through other ``units`` modules
+(found by reading their ``import`` statements), plus ``units/__init__.py`` and
+``units/fmu_base.py``; never the build tooling (this module, ``cfmu``, ``native``, the C
+sources). We then rewrite its modelDescription.xml, because pythonfmu 0.7.0 writes no
+units and an empty ModelStructure/InitialUnknowns (which ``fmpy validate`` rejects):
 
 * ``UnitDefinitions`` with SI base units and a ``unit`` attribute on every Real;
 * ``ModelStructure`` with every output in ``Outputs`` and in ``InitialUnknowns``;
-* the sha256 of the ``units`` sources in ``resources/units_source.sha256``, so a stale
-  FMU (built from other sources) is detected by :func:`stale_units` and rebuilt.
+* the sha256 of exactly the files the FMU packs (and of the pythonfmu version and the
+  native shim source) in ``resources/units_source.sha256``, so an FMU built from other
+  sources is detected by :func:`stale_units` and rebuilt. Editing the build tooling
+  changes no FMU's hash: after such an edit, rebuild with ``--force``.
 """
 from __future__ import annotations
 
 import argparse
+import ast
 import hashlib
 import importlib
 import io
@@ -22,19 +28,21 @@ import sys
 import tempfile
 import zipfile
 from pathlib import Path
-from typing import Dict, Iterable, List
+from typing import Dict, Iterable, List, Sequence
 from xml.etree import ElementTree as ET
 
 import pythonfmu
 from pythonfmu.builder import FmuBuilder
 
 from units import cfmu, native
-from units.fmu_base import UNIT_BASE, UnitSlave
+from units.fmu_base import UnitSlave
 
 UNITS_DIR = Path(__file__).resolve().parent
 PROJECT_DIR = UNITS_DIR.parent
 FMU_DIR = PROJECT_DIR / "fmus"
 HASH_MEMBER = "resources/units_source.sha256"
+#: files of units/ that build FMUs and are never packed into one
+BUILD_TOOLING = ("build.py", "cfmu.py", "native.py")
 
 #: unit name -> adapter module in units/ (one FMU each)
 ADAPTERS: Dict[str, str] = {
@@ -46,13 +54,72 @@ ADAPTERS: Dict[str, str] = {
 }
 
 
-def source_hash() -> str:
-    """sha256 over the units package sources and the pythonfmu version."""
+def _imported_units_modules(source: Path, units_dir: Path) -> List[str]:
+    """Names of the ``units`` modules a Python file imports (absolute or relative)."""
+    tree = ast.parse(source.read_text(), filename=str(source))
+    inside = source.parent == units_dir
+    names = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            names += [a.name for a in node.names if a.name.split(".")[0] == "units"]
+        elif isinstance(node, ast.ImportFrom):
+            if node.level == 0 and (node.module or "").split(".")[0] == "units":
+                base = node.module
+            elif node.level == 1 and inside:
+                base = f"units.{node.module}" if node.module else "units"
+            else:
+                continue
+            names.append(base)
+            names += [f"{base}.{a.name}" for a in node.names]  # ``from units import coupling``
+    return names
+
+
+def packed_units_files(script: Path, extra: Iterable[Path] = (), units_dir: Path = UNITS_DIR) -> List[Path]:
+    """The ``units`` files an FMU of ``script`` packs: the import closure of the script (and
+    of the extra .py files packed beside it) within the package, plus ``__init__.py`` and
+    ``fmu_base.py``; sorted, the script itself excluded (pythonfmu packs it at the top)."""
+    units_dir = Path(units_dir)
+    script = Path(script).resolve()
+    packed = {units_dir / "__init__.py", units_dir / "fmu_base.py"}
+    todo = [script, *(Path(f).resolve() for f in extra if Path(f).suffix == ".py"), *packed]
+    seen = set()
+    while todo:
+        source = todo.pop()
+        if source in seen:
+            continue
+        seen.add(source)
+        for name in _imported_units_modules(source, units_dir):
+            parts = name.split(".")[1:]
+            module = units_dir.joinpath(*parts).with_suffix(".py") if parts else units_dir / "__init__.py"
+            if module.is_file():  # else a name imported from a module, not a module
+                packed.add(module)
+                todo.append(module)
+    for tooling in BUILD_TOOLING:
+        if units_dir / tooling in packed:
+            raise RuntimeError(f"{script} imports the build tooling units/{tooling}: an FMU must not pack it")
+    return sorted(packed - {script})
+
+
+def packed_hash(script: Path, packed: Iterable[Path], units_dir: Path = UNITS_DIR) -> str:
+    """sha256 over the script, the packed ``units`` files (names and bytes), the pythonfmu
+    version and the native shim source (compiled into the FMU's binary)."""
     digest = hashlib.sha256(pythonfmu.__version__.encode())
-    for path in sorted([*UNITS_DIR.rglob("*.py"), native.SHIM_SOURCE]):
-        digest.update(path.relative_to(UNITS_DIR).as_posix().encode())
+    entries = [(Path(script).name, Path(script)), *((f"units/{p.relative_to(units_dir).as_posix()}", p)
+                                                    for p in packed), ("shim", native.SHIM_SOURCE)]
+    for name, path in entries:
+        digest.update(name.encode() + b"\0")
         digest.update(path.read_bytes())
     return digest.hexdigest()
+
+
+def adapter_script(unit: str, units_dir: Path = UNITS_DIR) -> Path:
+    return Path(units_dir) / f"{ADAPTERS[unit]}.py"
+
+
+def unit_hash(unit: str, units_dir: Path = UNITS_DIR) -> str:
+    """The source hash of the Python unit ``unit``'s FMU (see :func:`packed_hash`)."""
+    script = adapter_script(unit, units_dir)
+    return packed_hash(script, packed_units_files(script, units_dir=units_dir), units_dir)
 
 
 def fmu_path(unit: str, dest: Path = FMU_DIR) -> Path:
@@ -68,11 +135,13 @@ def built_hash(fmu: Path) -> str | None:
         return None
 
 
-def stale_units(dest: Path = FMU_DIR) -> List[str]:
-    """Units whose FMU is missing or was built from other sources."""
-    current = source_hash()
-    return ([u for u in ADAPTERS if built_hash(fmu_path(u, dest)) != current]
-            + [u for u in cfmu.C_UNITS if built_hash(fmu_path(u, dest)) != cfmu.c_unit_hash(u)])
+def stale_units(dest: Path = FMU_DIR, units: Iterable[str] | None = None,
+                units_dir: Path = UNITS_DIR) -> List[str]:
+    """Units (default all) whose FMU in dest is missing or was built from other sources;
+    units_dir: where the Python units' sources are (the C units' are always units/)."""
+    names = list(units) if units is not None else [*ADAPTERS, *cfmu.C_UNITS]
+    current = {u: unit_hash(u, units_dir) if u in ADAPTERS else cfmu.c_unit_hash(u) for u in names}
+    return [u for u in names if built_hash(fmu_path(u, dest)) != current[u]]
 
 
 def adapter_class(unit: str) -> type:
@@ -88,23 +157,25 @@ def adapter_class(unit: str) -> type:
 def _fix_model_description(xml: bytes, ports_by_name: dict) -> bytes:
     root = ET.fromstring(xml)
     variables = root.find("ModelVariables")
-    used_units = []
+    used_units: Dict[str, Dict[str, int]] = {}  # unit -> base exponents, in order of use
     outputs = []
     for index, sv in enumerate(variables.findall("ScalarVariable"), start=1):
         port = ports_by_name[sv.get("name")]
         real = sv.find("Real")
         if real is not None:
             real.set("unit", port.unit)
-            if port.unit not in used_units:
-                used_units.append(port.unit)
+            base = used_units.setdefault(port.unit, port.base_exponents)
+            if base != port.base_exponents:
+                raise ValueError(f"port {port.name!r}: unit {port.unit!r} has base exponents "
+                                 f"{port.base_exponents}, another port declares {base}")
         if sv.get("causality") == "output":
             outputs.append(index)
 
     # FMI 2.0 order: UnitDefinitions comes before LogCategories/DefaultExperiment/ModelVariables
     unit_defs = ET.Element("UnitDefinitions")
-    for unit in used_units:
+    for unit, base in used_units.items():
         node = ET.SubElement(unit_defs, "Unit", name=unit)
-        ET.SubElement(node, "BaseUnit", {k: str(v) for k, v in UNIT_BASE[unit].items()})
+        ET.SubElement(node, "BaseUnit", {k: str(v) for k, v in base.items()})
     position = list(root).index(root.find("CoSimulation")) + 1
     root.insert(position, unit_defs)
 
@@ -121,20 +192,45 @@ def _fix_model_description(xml: bytes, ports_by_name: dict) -> bytes:
     return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
 
 
-def package_fmu(script: Path, ports, target: Path, project_files=(UNITS_DIR,),
-                extra_members: Dict[str, str] | None = None, **options) -> Path:
+def _stage_units(files: Sequence[Path], units_dir: Path, stage: Path) -> Path:
+    """Copy ``files`` (inside units_dir) into ``stage/units`` and return that folder."""
+    folder = stage / "units"
+    for source in files:
+        copy = folder / Path(source).relative_to(units_dir)
+        copy.parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy2(source, copy)
+    return folder
+
+
+def package_fmu(script: Path, ports, target: Path, project_files: Sequence[Path] = (),
+                extra_members: Dict[str, str] | None = None, units_files: Sequence[Path] | None = None,
+                units_dir: Path = UNITS_DIR, **options) -> Path:
     """pythonfmu-build ``script`` into ``target`` with our modelDescription fix-up.
 
-    ports: the adapter's PORTS (units and causalities for the fix-up); extra_members:
-    archive name -> text added to the FMU; options: pythonfmu model options (for example
-    canGetAndSetFMUstate=True). Written atomically (a reader never sees half an FMU).
+    ports: the adapter's PORTS (units and causalities for the fix-up); project_files:
+    further files packed beside the script (the ``units`` package is always packed, as
+    units_files, default :func:`packed_units_files` of the script and project_files);
+    extra_members: archive name -> text added to the FMU; options: pythonfmu model options
+    (for example canGetAndSetFMUstate=True). Written atomically (a reader never sees half
+    an FMU). sys.path is left as it was (pythonfmu adds the script's folder to it).
     """
-    target = Path(target)
+    target, units_dir = Path(target), Path(units_dir)
+    project_files = [Path(f) for f in project_files]
+    if any(f.resolve() == units_dir.resolve() for f in project_files):
+        raise ValueError("package_fmu packs the units package itself (only the modules the FMU imports); "
+                         "do not pass it in project_files")
+    if units_files is None:
+        units_files = packed_units_files(script, project_files, units_dir)
     target.parent.mkdir(parents=True, exist_ok=True)
     by_name = {p.name: p for p in ports}
+    saved_path = list(sys.path)
     with tempfile.TemporaryDirectory(prefix=f"build_{target.stem}_") as tmp:
-        raw = FmuBuilder.build_FMU(script, dest=Path(tmp) / target.name,
-                                   project_files=list(project_files), **options)
+        staged = _stage_units(units_files, units_dir, Path(tmp) / "stage")
+        try:
+            raw = FmuBuilder.build_FMU(script, dest=Path(tmp) / target.name,
+                                       project_files=[staged, *project_files], **options)
+        finally:
+            sys.path[:] = saved_path
         out = io.BytesIO()
         with zipfile.ZipFile(raw) as src, zipfile.ZipFile(out, "w", zipfile.ZIP_DEFLATED) as dst:
             for item in src.infolist():
@@ -151,10 +247,13 @@ def package_fmu(script: Path, ports, target: Path, project_files=(UNITS_DIR,),
     return target
 
 
-def build_unit(unit: str, dest: Path = FMU_DIR) -> Path:
-    """Build one unit's FMU into dest and return its path."""
-    return package_fmu(UNITS_DIR / f"{ADAPTERS[unit]}.py", adapter_class(unit).PORTS, fmu_path(unit, dest),
-                       extra_members={HASH_MEMBER: source_hash() + "\n"},
+def build_unit(unit: str, dest: Path = FMU_DIR, units_dir: Path = UNITS_DIR) -> Path:
+    """Build one unit's FMU into dest from the sources in units_dir and return its path."""
+    script = adapter_script(unit, units_dir)
+    packed = packed_units_files(script, units_dir=units_dir)
+    return package_fmu(script, adapter_class(unit).PORTS, fmu_path(unit, dest),
+                       extra_members={HASH_MEMBER: packed_hash(script, packed, units_dir) + "\n"},
+                       units_files=packed, units_dir=units_dir,
                        canGetAndSetFMUstate=True, canSerializeFMUstate=True)
 
 

@@ -14,14 +14,15 @@ Everything else (variable registration, FMU state save/restore of the *whole* in
 pickle serialisation) lives here, so adapters only copy values in and out.
 
 The unit strings of the ports are written into modelDescription.xml by ``units.build``
-(pythonfmu itself writes no units); keep them in :data:`UNIT_BASE`.
+(pythonfmu itself writes no units) with the SI base exponents of :data:`UNIT_BASE`; a
+port whose unit is not in that table declares its exponents itself (``Port.unit_base``).
 """
 from __future__ import annotations
 
 import copy
 import pickle
-from dataclasses import dataclass
-from typing import Any, ClassVar, Dict, Tuple
+from dataclasses import dataclass, field
+from typing import Any, ClassVar, Dict, Mapping, Optional, Tuple
 
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real, Integer, Boolean, String
 from pythonfmu.enums import Fmi2Initial
@@ -53,6 +54,8 @@ UNIT_BASE: Dict[str, Dict[str, int]] = {
     "kg.m2": {"kg": 1, "m": 2},
     "1/s": {"s": -1},
 }
+#: the FMI 2.0 BaseUnit exponent attributes
+BASE_UNITS = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
 
 _CAUSALITY = {
     "parameter": Fmi2Causality.parameter,
@@ -68,9 +71,11 @@ class Port:
     """One FMI variable of an adapter.
 
     name: FMI name (also the adapter attribute). causality: parameter | input | output |
-    local. unit: key of :data:`UNIT_BASE` ("1" dimensionless; ignored for non-Real).
-    start: start value; its Python type picks the FMI type (float Real, int Integer,
-    bool Boolean, str String).
+    local. unit: key of :data:`UNIT_BASE` ("1" dimensionless; ignored for non-Real), or
+    any unit string whose SI base exponents are given as unit_base (for example
+    ``{"kg": 1, "s": -2}`` for "N/m"); the build writes them into the FMU's
+    UnitDefinitions. start: start value; its Python type picks the FMI type (float Real,
+    int Integer, bool Boolean, str String).
     """
 
     name: str
@@ -78,12 +83,26 @@ class Port:
     unit: str
     description: str
     start: Any = 0.0
+    unit_base: Optional[Mapping[str, int]] = field(default=None, hash=False)
 
     def __post_init__(self):
         if self.causality not in _CAUSALITY:
             raise ValueError(f"port {self.name!r}: causality {self.causality!r} not in {sorted(_CAUSALITY)}")
-        if type(self.start) is float and self.unit not in UNIT_BASE:
-            raise ValueError(f"port {self.name!r}: unit {self.unit!r} is not in UNIT_BASE")
+        if self.unit_base is not None:
+            unknown = set(self.unit_base) - set(BASE_UNITS)
+            if unknown:
+                raise ValueError(f"port {self.name!r}: unit_base has {sorted(unknown)}, not FMI base units {BASE_UNITS}")
+            if self.unit in UNIT_BASE and dict(self.unit_base) != UNIT_BASE[self.unit]:
+                raise ValueError(f"port {self.name!r}: unit_base {dict(self.unit_base)} contradicts "
+                                 f"UNIT_BASE[{self.unit!r}] = {UNIT_BASE[self.unit]}")
+        elif type(self.start) is float and self.unit not in UNIT_BASE:
+            raise ValueError(f"port {self.name!r}: unit {self.unit!r} is not in UNIT_BASE "
+                             "(declare its SI base exponents with unit_base=...)")
+
+    @property
+    def base_exponents(self) -> Dict[str, int]:
+        """SI base exponents of :attr:`unit` (FMI BaseUnit attributes; empty if dimensionless)."""
+        return dict(self.unit_base) if self.unit_base is not None else dict(UNIT_BASE[self.unit])
 
     @property
     def fmi_type(self) -> type:

@@ -21,7 +21,6 @@ from typing import Dict, Sequence
 HERE = Path(__file__).resolve().parent
 C_DIR = HERE / "c"
 PY_DIR = HERE / "fmus"
-UNITS_DIR = HERE.parents[1] / "units"
 HOST_SOURCE = C_DIR / "host.c"
 
 
@@ -54,7 +53,7 @@ def build_python_fmu(module: str, dest_dir: Path, name: str = "", extra_files: S
     options = {"canGetAndSetFMUstate": True, "canSerializeFMUstate": True, **options}
     target = Path(dest_dir) / f"{name or module.removesuffix('_fmu')}.fmu"
     return package_fmu(PY_DIR / f"{module}.py", _adapter_class(module).PORTS, target,
-                       project_files=[UNITS_DIR, *extra_files], **options)
+                       project_files=list(extra_files), **options)
 
 
 def build_c_test_fmu(name: str, dest_dir: Path) -> Path:

@@ -1,9 +1,14 @@
-"""Every FMU in units.build.ADAPTERS: valid, documented, up to date, and self-contained."""
+"""Every FMU in units.build.ADAPTERS: valid, documented, self-contained, packing only the
+modules it needs, and detected as stale exactly when a file it packs changes."""
 from __future__ import annotations
 
 import json
+import re
+import shutil
 import subprocess
 import sys
+import zipfile
+from pathlib import Path
 
 import pytest
 from fmpy import read_model_description
@@ -58,8 +63,78 @@ def test_every_variable_documented_with_unit(fmu_dir, unit):
     assert {v.unit for v in md.modelVariables if v.type == "Real"} <= declared
 
 
-def test_fmus_not_stale(fmu_dir):
-    assert build.stale_units(fmu_dir) == []
+_IMPORT = re.compile(r"^\s*(?:from\s+units\.(\w+)\s+import|from\s+units\s+import\s+(\w+)|import\s+units\.(\w+))",
+                     re.MULTILINE)
+
+
+def _direct_imports(source: Path):
+    """units modules a file imports, read with a regular expression (no ast)."""
+    return {next(g for g in m.groups() if g) + ".py" for m in _IMPORT.finditer(source.read_text())}
+
+
+def _closure(adapter: Path):
+    units_dir, found, todo = adapter.parent, set(), [adapter]
+    while todo:
+        for name in _direct_imports(todo.pop()) - found:
+            found.add(name)
+            todo.append(units_dir / name)
+    return found
+
+
+@pytest.mark.parametrize("unit", UNITS)
+def test_packs_exactly_the_modules_its_adapter_needs(fmu_dir, unit):
+    with zipfile.ZipFile(build.fmu_path(unit, fmu_dir)) as fmu:
+        names = fmu.namelist()
+    packed = {n.removeprefix("resources/units/") for n in names if n.startswith("resources/units/")}
+    adapter = build.UNITS_DIR / f"{build.ADAPTERS[unit]}.py"
+    assert f"resources/{adapter.name}" in names
+    for tooling in ("build.py", "cfmu.py", "native.py"):
+        assert tooling not in packed, f"{unit}.fmu packs the build tooling {tooling}"
+    assert not any(n.startswith(("cfmu_src/", "c_coupling/")) or not n.endswith(".py") for n in packed), packed
+    assert _direct_imports(adapter) <= packed  # e.g. coupling.py and fmu_base.py for coupling
+    assert packed == _closure(adapter) | {"__init__.py", "fmu_base.py"}
+
+
+#: file of units/ -> the Python units whose FMU packs it (read off the adapters' imports)
+PACKED_BY = {
+    "coupling.py": {"coupling"},
+    "extruder.py": {"extruder", "flow_controller"},
+    "arm_parameters.py": {"path", "arm"},
+    "fmu_base.py": set(UNITS),
+    "build.py": set(),  # the build tooling is in no FMU
+}
+
+
+@pytest.fixture(scope="module")
+def copied_build(tmp_path_factory):
+    """Every Python unit built into a temporary folder from a temporary copy of units/."""
+    root = tmp_path_factory.mktemp("stale")
+    source = root / "src" / "units"
+    shutil.copytree(build.UNITS_DIR, source, ignore=shutil.ignore_patterns("__pycache__"))
+    dest = root / "fmus"
+    for unit in UNITS:
+        build.build_unit(unit, dest, units_dir=source)
+    return source, dest
+
+
+def _change_one_byte(path: Path) -> bytes:
+    """Swap the case of one letter of the module docstring; return the original bytes."""
+    original = path.read_bytes()
+    position = re.search(rb"[a-z]", original[3:]).start() + 3
+    path.write_bytes(original[:position] + original[position:position + 1].upper() + original[position + 1:])
+    return original
+
+
+@pytest.mark.parametrize("changed", sorted(PACKED_BY))
+def test_stale_exactly_when_a_packed_file_changes(copied_build, changed):
+    source, dest = copied_build
+    assert build.stale_units(dest, UNITS, units_dir=source) == []
+    original = _change_one_byte(source / changed)
+    try:
+        assert set(build.stale_units(dest, UNITS, units_dir=source)) == PACKED_BY[changed]
+    finally:
+        (source / changed).write_bytes(original)
+    assert build.stale_units(dest, UNITS, units_dir=source) == []
 
 
 @pytest.mark.parametrize("unit", UNITS)

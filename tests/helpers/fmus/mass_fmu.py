@@ -7,11 +7,11 @@ so UnitSlave's whole-instance state save covers them.
 import numpy as np
 
 from two_mass import held_step, mass_matrices
-from units.fmu_base import UNIT_BASE, Port, UnitSlave
+from units.fmu_base import Port, UnitSlave
 
-# spring and damper rates are not among the Endo AM units; register them for this test FMU
-UNIT_BASE.setdefault("N/m", {"kg": 1, "s": -2})
-UNIT_BASE.setdefault("N.s/m", {"kg": 1, "s": -1})
+# spring and damper rates are not among the Endo AM units: the ports declare them
+N_PER_M = {"kg": 1, "s": -2}
+N_S_PER_M = {"kg": 1, "s": -1}
 
 
 class Mass(UnitSlave):
@@ -20,10 +20,10 @@ class Mass(UnitSlave):
         Port("x_other", "input", "m", "position of the other mass", 0.0),
         Port("v_other", "input", "m/s", "velocity of the other mass", 0.0),
         Port("m", "parameter", "kg", "mass", 1.0),
-        Port("k", "parameter", "N/m", "spring to ground", 1.0),
-        Port("c", "parameter", "N.s/m", "damper to ground", 0.0),
-        Port("kc", "parameter", "N/m", "coupling spring", 1.0),
-        Port("dc", "parameter", "N.s/m", "coupling damper", 0.0),
+        Port("k", "parameter", "N/m", "spring to ground", 1.0, N_PER_M),
+        Port("c", "parameter", "N.s/m", "damper to ground", 0.0, N_S_PER_M),
+        Port("kc", "parameter", "N/m", "coupling spring", 1.0, N_PER_M),
+        Port("dc", "parameter", "N.s/m", "coupling damper", 0.0, N_S_PER_M),
         Port("x0", "parameter", "m", "initial position", 0.0),
         Port("v0", "parameter", "m/s", "initial velocity", 0.0),
         Port("x", "output", "m", "position", 0.0),
