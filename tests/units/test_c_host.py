@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 import os
+from fractions import Fraction
 import shutil
 import subprocess
 
@@ -75,16 +76,36 @@ def fmpy_run(ex: Extracted, values: dict, outputs):
         fmu.freeInstance()
 
 
+def series_torque(theta, pressure, radius, length):
+    """Sec. II-C: 4 R^2 L P ((cos t - 1)/t + sin(t)/2), the bracket summed as its exact
+    rational series sum_{j>=1} (-1)^j j / (2j+2)! t^(2j+1) (30 terms: converged for |t| < 2)."""
+    t = Fraction(theta)
+    bracket = sum(Fraction((-1) ** j * j, math.factorial(2 * j + 2)) * t ** (2 * j + 1) for j in range(1, 31))
+    return 4.0 * radius * radius * length * pressure * float(bracket)
+
+
+#: values the host sets per unit (default: none); the coupling is 0 at theta = 0
+HOST_INPUTS = {unit: {"theta8": 0.5, "theta9": -0.04, "p8": 3.1e5, "p9": 2.2e5,
+                      "R8": 1.2e-3, "L8": 7e-3, "R9": 1.0e-3, "L9": 9e-3}
+               for unit in ("coupling", "coupling_c")}
+
+
 @pytest.mark.parametrize("unit", [*build.ADAPTERS, *cfmu.C_UNITS])
 def test_every_fmu_runs_in_c_host(unit, host, fmu_dir, tmp_path):
     ex = Extracted(build.fmu_path(unit, fmu_dir), tmp_path / unit)
     assert ex.outputs, f"{unit} has no Real outputs to read"
-    got = ex.parse(ex.run(host, {}, ex.outputs), ex.outputs)
+    inputs = HOST_INPUTS.get(unit, {})
+    got = ex.parse(ex.run(host, inputs, ex.outputs), ex.outputs)
     assert all(math.isfinite(v) for v in got.values()), got
     # the C host gets what a Python host gets from the same call sequence
-    expected = fmpy_run(ex, {}, ex.outputs)
+    expected = fmpy_run(ex, inputs, ex.outputs)
     for name in ex.outputs:
         assert got[name] == pytest.approx(expected[name], rel=1e-12, abs=1e-300), name
+    if inputs:  # and what the physics says
+        for j in ("8", "9"):
+            exact = series_torque(*(inputs[name + j] for name in ("theta", "p", "R", "L")))
+            assert exact != 0.0
+            assert got["tau_dis" + j] == pytest.approx(exact, rel=1e-13, abs=0), j
 
 
 @pytest.mark.parametrize("unit", ["coupling", "coupling_c"])
@@ -94,9 +115,9 @@ def test_coupling_physics_in_c_host(unit, theta8, theta9, host, fmu_dir, tmp_pat
     inputs = {"theta8": theta8, "theta9": theta9, "p8": 3.1e5, "p9": 2.2e5}
     got = ex.parse(ex.run(host, inputs, ["tau_dis8", "tau_dis9"]), ["tau_dis8", "tau_dis9"])
     assert got["tau_dis8"] == pytest.approx(
-        disturbance_torque(theta8, 3.1e5, COUPLING.radius8, COUPLING.length8), rel=1e-15)
+        disturbance_torque(theta8, 3.1e5, COUPLING.radius8, COUPLING.length8), rel=1e-15, abs=0)
     assert got["tau_dis9"] == pytest.approx(
-        disturbance_torque(theta9, 2.2e5, COUPLING.radius9, COUPLING.length9), rel=1e-15)
+        disturbance_torque(theta9, 2.2e5, COUPLING.radius9, COUPLING.length9), rel=1e-15, abs=0)
     assert got["tau_dis8"] * theta8 < 0 and got["tau_dis9"] * theta9 < 0  # opposes the bend
 
 
