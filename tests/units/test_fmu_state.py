@@ -2,7 +2,9 @@
 
 For every unit in units.build.ADAPTERS: step, save, step A (twice), restore, step A
 again (twice): the outputs after the repeated steps must be identical bit for bit. A
-unit keeping physics state outside what UnitSlave saves would fail here.
+unit keeping physics state outside what UnitSlave saves would fail here. Units without
+physics state (coupling, flow controller, path) pass that even if a restore does
+nothing, so a second test sets inputs after the save and checks the restore reverts them.
 """
 from __future__ import annotations
 
@@ -57,3 +59,40 @@ def test_save_restore_reproduces_steps_bit_for_bit(fmu_dir, open_fmu, unit):
         assert a.tobytes() == b.tobytes(), (
             f"{unit}: outputs after restore differ: "
             f"{[(v.name, x, y) for v, x, y in zip(observed, a, b) if x != y]}")
+
+
+@pytest.mark.parametrize("unit", sorted(build.ADAPTERS))
+def test_restore_reverts_values_set_after_the_save(fmu_dir, open_fmu, unit):
+    """The units without physics state too: a restore brings back the saved inputs and
+    outputs (read without a step), and a step after it sees the saved inputs, not the
+    ones set after the save."""
+    opened = open_fmu(build.fmu_path(unit, fmu_dir), f"{unit}_revert")
+    md, slave = opened.md, opened.slave
+    if "dwell" in opened.vr:  # the path: move from the start, so its outputs change per step
+        slave.setReal(opened.refs("dwell"), [0.0])
+    slave.exitInitializationMode()
+    inputs = _reals(md, "input")
+    in_vr = [v.valueReference for v in inputs]
+    out_vr = [v.valueReference for v in _reals(md, "output")]
+    values = [INPUT_VALUE.get(v.unit, 0.1) for v in inputs]
+    slave.setReal(in_vr, values)
+    slave.doStep(0.0, H)
+    saved = slave.getReal(in_vr + out_vr)
+    state = slave.getFMUstate()
+
+    slave.setReal(in_vr, [1.9 * x for x in values])  # set after the save
+    slave.doStep(H, H)
+    assert slave.getReal(in_vr + out_vr) != saved, f"{unit}: nothing changed after the save"
+    slave.setFMUstate(state)
+    assert slave.getReal(in_vr + out_vr) == saved, f"{unit}: the restore did not revert inputs and outputs"
+    slave.doStep(H, H)
+    after_restore = np.array(slave.getReal(out_vr))
+
+    slave.setFMUstate(state)
+    slave.setReal(in_vr, values)  # the same step with the saved inputs set explicitly
+    slave.doStep(H, H)
+    reference = np.array(slave.getReal(out_vr))
+    slave.freeFMUstate(state)
+    slave.terminate()
+    assert after_restore.tobytes() == reference.tobytes(), (
+        f"{unit}: the step after the restore did not use the saved inputs")
