@@ -16,7 +16,9 @@ shim and into ``resources/native_host.txt``):
 * ``ENDO_AM_LIBPYTHON``: path of ``libpython3.X.so.1.0`` (same X as the build);
 * ``ENDO_AM_PYTHON``: Python executable whose environment has numpy, scipy (a venv's
   ``bin/python`` works: its ``pyvenv.cfg`` is honoured); ``PYTHONHOME``/``PYTHONPATH``
-  are honoured too.
+  are honoured too. If the path is not an executable file the FMU refuses to
+  instantiate and says so on stderr (Python would otherwise quietly run from its
+  compiled-in prefix, without the venv's packages).
 """
 from __future__ import annotations
 
@@ -90,7 +92,7 @@ def host_info(libpython: str, python: str) -> str:
             f"Built with Python {version}; a host needs Python {sys.version_info[0]}.{sys.version_info[1]}.x "
             "with numpy and scipy importable.\n"
             f"ENDO_AM_LIBPYTHON  shared Python library (default {libpython})\n"
-            f"ENDO_AM_PYTHON     Python executable/venv to run as (default {python})\n"
+            f"ENDO_AM_PYTHON     Python executable/venv to run as (default {python}; must exist)\n"
             "PYTHONHOME / PYTHONPATH are honoured as by python itself.\n")
 
 

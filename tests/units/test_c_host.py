@@ -156,3 +156,37 @@ def test_shim_is_idempotent_and_refuses_foreign_binaries(fmu_dir, tmp_path):
     assert copy.read_bytes() == before
     with pytest.raises(ValueError, match="not pythonfmu"):
         native.make_host_independent(build.fmu_path("coupling_c", fmu_dir))
+
+
+def test_endo_am_python_chooses_the_interpreter(host, fmu_dir, tmp_path):
+    """The embedded interpreter starts as $ENDO_AM_PYTHON: here a venv made by hand whose
+    site-packages holds a .pth file that announces itself when that venv is the one used."""
+    import sys
+    import sysconfig
+
+    venv = tmp_path / "venv"
+    (venv / "bin").mkdir(parents=True)
+    (venv / "bin" / "python").symlink_to(sys.executable)
+    (venv / "pyvenv.cfg").write_text(f"home = {os.path.dirname(sys.executable)}\n"
+                                     "include-system-site-packages = true\n")
+    site = venv / "lib" / f"python{sys.version_info[0]}.{sys.version_info[1]}" / "site-packages"
+    site.mkdir(parents=True)
+    (site / "announce.pth").write_text("import sys; sys.stderr.write('venv site-packages of ENDO_AM_PYTHON\\n')\n")
+    assert sysconfig.get_paths()["purelib"] != str(site)
+    ex = Extracted(build.fmu_path("coupling", fmu_dir), tmp_path / "coupling")
+    inputs = {"theta8": 0.5, "p8": 3.1e5}
+
+    plain = ex.run(host, inputs, ["tau_dis8"])
+    assert "venv site-packages of ENDO_AM_PYTHON" not in plain.stderr
+    chosen = ex.run(host, inputs, ["tau_dis8"], env={**CLEAN_ENV, "ENDO_AM_PYTHON": str(venv / "bin" / "python")})
+    assert "venv site-packages of ENDO_AM_PYTHON" in chosen.stderr
+    assert ex.parse(chosen, ["tau_dis8"]) == ex.parse(plain, ["tau_dis8"])
+
+
+@pytest.mark.parametrize("python", ["/nonexistent/bin/python3", "/tmp"])
+def test_unusable_endo_am_python_is_refused(python, host, fmu_dir, tmp_path):
+    """No silent fallback to another interpreter: the FMU refuses to start and says which."""
+    ex = Extracted(build.fmu_path("coupling", fmu_dir), tmp_path / "coupling")
+    proc = ex.run(host, {}, ["tau_dis8"], env={**CLEAN_ENV, "ENDO_AM_PYTHON": python})
+    assert proc.returncode != 0 and "status ok" not in proc.stdout
+    assert f"the Python executable {python} (from ENDO_AM_PYTHON)" in proc.stderr

@@ -10,6 +10,8 @@
  *   2. if no interpreter is running, starts one as if $ENDO_AM_PYTHON (default
  *      ENDO_AM_DEFAULT_PYTHON, the build's sys.executable) had been started, so a venv's
  *      site-packages (numpy, scipy) are on sys.path; PYTHONHOME/PYTHONPATH still apply.
+ *      If that path is not an executable file the shim refuses to start (Python would
+ *      silently run from its compiled-in prefix instead);
  *      The GIL is then released so pythonfmu can take it from any thread;
  *   3. dlopens the real pythonfmu library <id>.pythonfmu.so beside this file and
  *      forwards every fmi2 function to it.
@@ -22,6 +24,8 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
+#include <unistd.h>
 
 #include "fmi2Functions.h"
 
@@ -69,7 +73,15 @@ static int start_python(void *libpython) {
     wchar_t wide[1024];
     PyConfig config;
     PyStatus status;
+    struct stat info;
 
+    /* Python itself would quietly fall back to its compiled-in prefix: refuse instead */
+    if (stat(python, &info) != 0 || !S_ISREG(info.st_mode) || access(python, X_OK) != 0) {
+        snprintf(load_error, sizeof load_error, "the Python executable %s (%s) is not an executable file: "
+                 "refusing to run another interpreter in its place (set ENDO_AM_PYTHON)", python,
+                 getenv("ENDO_AM_PYTHON") && *getenv("ENDO_AM_PYTHON") ? "from ENDO_AM_PYTHON" : "the build's default");
+        return 0;
+    }
     if (!init_config || !set_string || !init_from_config || !clear_config || !is_exception || !save_thread) {
         snprintf(load_error, sizeof load_error, "libpython lacks the PyConfig API (Python >= 3.8 needed)");
         return 0;
