@@ -110,16 +110,11 @@ class ArmGeometry:
         """RCM position in the base frame [m] (on the theta1 axis z0)."""
         return np.array([0.0, 0.0, self.rcm_height])
 
-    @property
-    def wrist_to_tip(self) -> float:
-        """a8 + nozzle_length [m]: pitch axis to nozzle tip with a straight wrist."""
-        return self.a8 + self.nozzle_length
-
 
 ARM_GEOMETRY = ArmGeometry()
 
 
-# -- dynamics (appended by the dynamics half of issue 3; documented in docs/arm-dynamics.md) --
+# -- dynamics (documented in docs/arm-dynamics.md) ---------------------------------------
 @dataclass(frozen=True)
 class ArmDynamicsParameters:
     """Dynamics numbers the paper does not give (Sec. II-A gives only the ranges quoted).
