@@ -90,7 +90,8 @@ class PathParameters:
     flow_pattern [1] 0 constant (cases I, II) / 1 pulsed (cases III, IV).
     centre_square [m] 0.020: side of the unprinted centre square of the pulsed pattern; the
         paper's Fig. 3b shows a centre square of roughly 40 % of the side.
-    q_nominal [m^3/s] 2e-9 (2 mm^3/s): nominal flow (MODEL-NOTES operating point).
+    q_nominal [m^3/s] 2e-9 (2 mm^3/s): nominal flow, the extruder's operating point
+        (docs/parameters-extruder.md, Q_nominal).
     apex_from_rcm [m] (-0.036, -0.036, 0): dome apex relative to the RCM, base axes. The RCM
         is 36 mm above the apex (along the normal +x0) and 36 mm to the +y0 side, 11 mm
         beyond the raster edge: it gives theta8 = 1.3 rad at the path centre and 0.2 rad at
