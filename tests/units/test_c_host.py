@@ -1,4 +1,4 @@
-"""Our FMUs run in a host that is not Python: tests/c_host/host.c, compiled here with gcc.
+"""Our FMUs run in a host that is not Python: tests/helpers/c/host.c, compiled here with gcc.
 
 The host dlopens the extracted FMU binary, instantiates it with the resources URI, sets
 Real values, initialises, steps and prints outputs read by value reference (the VRs are
