@@ -42,10 +42,8 @@ UNIT_BASE: Dict[str, Dict[str, int]] = {
     "rad/s": {"rad": 1, "s": -1},
     "rad/s2": {"rad": 1, "s": -2},
     "Pa": {"kg": 1, "m": -1, "s": -2},
-    "Pa.s": {"kg": 1, "m": -1, "s": -1},
     "Pa.s^n": {"kg": 1, "m": -1, "s": -2},  # Herschel-Bulkley m; exponent n is a parameter
     "Pa.s/m3": {"kg": 1, "m": -4, "s": -1},
-    "m3/(s.Pa)": {"kg": -1, "m": 4, "s": 1},
     "N": {"kg": 1, "m": 1, "s": -2},
     "N.m": {"kg": 1, "m": 2, "s": -2},
     "N.m/rad": {"kg": 1, "m": 2, "s": -2, "rad": -1},
