@@ -248,7 +248,8 @@ def package_fmu(script: Path, ports, target: Path, project_files: Sequence[Path]
 
 
 def build_unit(unit: str, dest: Path = FMU_DIR, units_dir: Path = UNITS_DIR) -> Path:
-    """Build one unit's FMU into dest from the sources in units_dir and return its path."""
+    """Build one unit's FMU into dest from the sources in units_dir and return its path
+    (the adapter's PORTS, for the model description, come from the imported package)."""
     script = adapter_script(unit, units_dir)
     packed = packed_units_files(script, units_dir=units_dir)
     return package_fmu(script, adapter_class(unit).PORTS, fmu_path(unit, dest),
