@@ -7,38 +7,17 @@ from drifting apart.
 """
 from __future__ import annotations
 
-import importlib
-
 import pytest
 
+from master.engine import units_of_measure as UOM
 from units.fmu_base import BASE_UNITS, UNIT_BASE
-
-
-def _master_units_of_measure():
-    """The master's unit table module (master/units_of_measure.py, or
-    master/engine/units_of_measure.py where the master is split into packages)."""
-    for name in ("master.engine.units_of_measure", "master.units_of_measure"):
-        try:
-            return importlib.import_module(name)
-        except ModuleNotFoundError:
-            continue
-    raise AssertionError("the master's units_of_measure module was not found")
-
-
-UOM = _master_units_of_measure()
-#: units our FMUs define themselves that the master's KNOWN table lacks: the master reads
-#: them from the FMU's UnitDefinitions; strict, so adding them to KNOWN shows here
-MISSING_IN_KNOWN = {"Pa.s^n", "Pa.s/m3"}
 
 
 def test_same_base_units_in_the_same_order():
     assert tuple(BASE_UNITS) == tuple(UOM.BASE)
 
 
-@pytest.mark.parametrize("unit", [
-    pytest.param(u, marks=pytest.mark.xfail(strict=True, reason=f"{u} is not in the master's KNOWN table"))
-    if u in MISSING_IN_KNOWN else u
-    for u in sorted(UNIT_BASE)])
+@pytest.mark.parametrize("unit", sorted(UNIT_BASE))
 def test_unit_resolves_to_the_same_si_base_exponents(unit):
     assert unit in UOM.KNOWN, f"{unit!r} (units.fmu_base.UNIT_BASE) is not in the master's KNOWN table"
     exponents, factor, offset = UOM.KNOWN[unit]
