@@ -99,7 +99,7 @@ class PathParameters:
         the near edge (see the docs for the reasoning).
     sample_spacing [m] 50e-6: IK grid of the precomputed joint trajectory, as path length
         per time step (5 ms at 10 mm/s): the spline's deviation from the exact IK then does
-        not depend on the speed (< 1e-10 m at the tip, see tests/test_path.py).
+        not depend on the speed (< 1e-10 m at the tip, see tests/units/test_path.py).
     """
 
     side: float = 0.050

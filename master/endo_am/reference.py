@@ -49,11 +49,11 @@ from master.engine import results
 from units import arm_dynamics as dyn
 from units import coupling, extruder, flow_controller
 from units import path as path_unit
-from units.arm_kinematics import R_9_TIP, dh_table
+from units.arm_kinematics import R_9_TIP, dh_table, forward_kinematics
 from units.arm_parameters import ARM_GEOMETRY, JOINT_NAMES, dynamics_from_ports, wrist_stiffness
 from units.coupling import disturbance_torque
 from units.extruder import Extruder
-from units.flow_controller import control_flow
+from units.flow_controller import closed_loop_flow, control_flow
 from units.path import flow_schedule, planned_path
 
 #: largest |bend bracket (cos t - 1)/t + sin(t)/2| for any angle, bounds the wrist root bracket
@@ -215,7 +215,6 @@ class EndoAmReference:
         e = self.ext_start
         if e.get("start_steady"):
             # steady state of the closed flow loop at the start reference (Q_out = Q_in)
-            from units.flow_controller import closed_loop_flow
             ss = self.extruder.steady_state(closed_loop_flow(self.q_ref(t0), self.ctrl.gain, self.ctrl.feedforward))
             pr, p1 = ss["P_r"], ss["P_1"]
         else:
@@ -302,7 +301,6 @@ class EndoAmReference:
     # -- every output the units would report ------------------------------------------------
     def outputs(self, times: np.ndarray, states: np.ndarray) -> Dict[Tuple[str, str], np.ndarray]:
         """(role, variable) -> values at the times, for every port of the five units."""
-        from units.arm_kinematics import forward_kinematics
         disturbance_torque = self.tau
         n = len(times)
         cols: Dict[Tuple[str, str], np.ndarray] = {}

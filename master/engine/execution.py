@@ -181,37 +181,53 @@ def shutdown(system: System, terminate: bool) -> List[Exception]:
     return errors
 
 
-def run(scenario: Scenario, observers: Sequence = (), logging_on: bool = True) -> RunResult:
-    """Run a checked scenario. Never raises for FMU failures or Ctrl-C: the returned
-    :class:`RunResult` has status error/interrupted and the error details; observers have
-    been finished (results flushed)."""
-    result = RunResult(scenario, warnings=list(scenario.warnings))
-    # Ctrl-C sets a flag checked between steps: a KeyboardInterrupt raised inside a
-    # pythonfmu unit's Python code would otherwise come back as an fmi2Fatal status.
-    stop_flag: List[bool] = []
-    previous_handler = None
-    if threading.current_thread() is threading.main_thread():
-        previous_handler = signal.signal(signal.SIGINT, lambda *_: stop_flag.append(True))
-    wall0 = time.perf_counter()
-    system = None
-    algorithm = None
-    started: List = []
-    loop0 = None
-    try:
-        system = System(scenario, logging_on=logging_on)
-        result.init_sweeps = initialize(system, scenario)
-        algorithm = scenario.algorithm.cls(system, scenario.algorithm.options)
-        t0, h, n = scenario.start, scenario.step, scenario.n_steps
-        algorithm.initialize(t0, h)
-        for obs in observers:
-            obs.start(system, scenario)
-            started.append(obs)
-        result.init_time = time.perf_counter() - wall0
-        observe = tuple(obs.observe for obs in observers)
-        step = algorithm.step
-        for u in system.units:  # the timers cover the stepping loop only
+def _error_record(exc: Exception) -> dict:
+    """The report's ``error`` entry for a failure (phase, unit, function, time, FMU log)."""
+    if isinstance(exc, RunError):
+        error = {"message": str(exc), "phase": exc.phase,
+                 "errors": [e.to_dict() if isinstance(e, FmiCallError) else {"message": str(e)} for e in exc.errors]}
+        if len(exc.errors) == 1 and isinstance(exc.errors[0], FmiCallError):
+            error.update({k: v for k, v in exc.errors[0].to_dict().items() if k != "message"})
+        return error
+    if isinstance(exc, FmiCallError):
+        return {**exc.to_dict(), "phase": "stepping"}
+    return {"message": str(exc), "phase": "loading"}
+
+
+class _Run:
+    """One run's moving parts, so that every exit path can close what was opened."""
+
+    def __init__(self, scenario: Scenario, observers: Sequence, logging_on: bool):
+        self.scenario, self.observers, self.logging_on = scenario, list(observers), logging_on
+        self.result = RunResult(scenario, warnings=list(scenario.warnings))
+        self.system: Optional[System] = None
+        self.algorithm = None
+        self.started: List = []
+        self.loop0: Optional[float] = None
+        self.stop_flag: List[bool] = []
+        self.wall0 = time.perf_counter()
+
+    def prepare(self) -> None:
+        """Steps 1-8 of the call order."""
+        sc, result = self.scenario, self.result
+        self.system = System(sc, logging_on=self.logging_on)
+        result.init_sweeps = initialize(self.system, sc)
+        self.algorithm = sc.algorithm.cls(self.system, sc.algorithm.options)
+        self.algorithm.initialize(sc.start, sc.step)
+        for obs in self.observers:
+            obs.start(self.system, sc)
+            self.started.append(obs)
+        result.init_time = time.perf_counter() - self.wall0
+
+    def loop(self) -> None:
+        """Step 9: the stepping loop (no allocation, no I/O but the observers')."""
+        sc, result, stop_flag = self.scenario, self.result, self.stop_flag
+        t0, h, n = sc.start, sc.step, sc.n_steps
+        observe = tuple(obs.observe for obs in self.observers)
+        step = self.algorithm.step
+        for u in self.system.units:  # the timers cover the stepping loop only
             u.step_ns = u.io_ns = 0
-        loop0 = time.perf_counter()
+        self.loop0 = time.perf_counter()
         for k in range(n):
             if stop_flag:
                 raise KeyboardInterrupt
@@ -220,37 +236,21 @@ def run(scenario: Scenario, observers: Sequence = (), logging_on: bool = True) -
             t = t0 + (k + 1) * h
             for fn in observe:
                 fn(k + 1, t)
-        result.stepping_time = time.perf_counter() - loop0
-    except KeyboardInterrupt:
-        result.status = "interrupted"
-        result.error = {"message": "interrupted (Ctrl-C)", "time": scenario.time(result.steps_taken)}
-    except RunError as exc:
-        result.status = "error"
-        result.error = {"message": str(exc), "phase": exc.phase,
-                        "errors": [e.to_dict() if isinstance(e, FmiCallError) else {"message": str(e)}
-                                   for e in exc.errors]}
-        if len(exc.errors) == 1 and isinstance(exc.errors[0], FmiCallError):
-            result.error.update({k_: v for k_, v in exc.errors[0].to_dict().items() if k_ != "message"})
-    except FmiCallError as exc:
-        result.status = "error"
-        result.error = exc.to_dict()
-        result.error["phase"] = "stepping"
-    except FmiError as exc:
-        result.status = "error"
-        result.error = {"message": str(exc), "phase": "loading"}
-    finally:
-        if loop0 is not None and not result.stepping_time:
-            result.stepping_time = time.perf_counter() - loop0
-        if previous_handler is not None:
-            signal.signal(signal.SIGINT, previous_handler)
-        if stop_flag and result.status == "error":  # the FMU saw the signal first
+        result.stepping_time = time.perf_counter() - self.loop0
+
+    def close(self) -> None:
+        """Step 10 and the observers' finish, on every exit path."""
+        result, system = self.result, self.system
+        if self.loop0 is not None and not result.stepping_time:
+            result.stepping_time = time.perf_counter() - self.loop0
+        if self.stop_flag and result.status == "error":  # the FMU saw the signal first
             result.status = "interrupted"
-        result.time_reached = scenario.time(result.steps_taken)
-        if algorithm is not None:
+        result.time_reached = self.scenario.time(result.steps_taken)
+        if self.algorithm is not None:
             try:
-                result.algorithm_stats = algorithm.stats()
+                result.algorithm_stats = self.algorithm.stats()
             finally:
-                algorithm.finish()
+                self.algorithm.finish()
         if system is not None:
             result.dostep_ns = {u.name: u.step_ns for u in system.units}
             result.io_ns = {u.name: u.io_ns for u in system.units}
@@ -259,10 +259,35 @@ def run(scenario: Scenario, observers: Sequence = (), logging_on: bool = True) -
             if errors and result.status == "ok":
                 result.status = "error"
                 result.error = {"message": "; ".join(str(e) for e in errors), "phase": "fmi2Terminate"}
-        result.wall_time = time.perf_counter() - wall0
-        for obs in started:
+        result.wall_time = time.perf_counter() - self.wall0
+        for obs in self.started:
             obs.finish(result)
-        for obs in observers:
-            if obs not in started:
+        for obs in self.observers:
+            if obs not in self.started:
                 obs.finish(result)
-    return result
+
+
+def run(scenario: Scenario, observers: Sequence = (), logging_on: bool = True) -> RunResult:
+    """Run a checked scenario. Never raises for FMU failures or Ctrl-C: the returned
+    :class:`RunResult` has status error/interrupted and the error details; observers have
+    been finished (results flushed)."""
+    state = _Run(scenario, observers, logging_on)
+    # Ctrl-C sets a flag checked between steps: a KeyboardInterrupt raised inside a
+    # pythonfmu unit's Python code would otherwise come back as an fmi2Fatal status.
+    previous_handler = None
+    if threading.current_thread() is threading.main_thread():
+        previous_handler = signal.signal(signal.SIGINT, lambda *_: state.stop_flag.append(True))
+    try:
+        state.prepare()
+        state.loop()
+    except KeyboardInterrupt:
+        state.result.status = "interrupted"
+        state.result.error = {"message": "interrupted (Ctrl-C)", "time": scenario.time(state.result.steps_taken)}
+    except (RunError, FmiError) as exc:  # gathered failures, one FMI call, loading
+        state.result.status = "error"
+        state.result.error = _error_record(exc)
+    finally:
+        if previous_handler is not None:
+            signal.signal(signal.SIGINT, previous_handler)
+        state.close()
+    return state.result

@@ -19,6 +19,7 @@ Python callback; ours dispatches on the componentEnvironment pointer to the inst
 """
 from __future__ import annotations
 
+import atexit
 import collections
 import ctypes
 import os
@@ -200,7 +201,6 @@ def extracted(path: Path) -> str:
     if key not in _EXTRACTED:
         if not _TMP_ROOT:
             _TMP_ROOT.append(tempfile.mkdtemp(prefix="master_fmus_"))
-            import atexit
             atexit.register(shutil.rmtree, _TMP_ROOT[0], True)
         target = tempfile.mkdtemp(prefix=key.stem + "_", dir=_TMP_ROOT[0])
         try:

@@ -25,9 +25,11 @@ import sys
 import time
 from datetime import datetime, timezone
 from pathlib import Path
+from importlib import metadata
 from typing import List, Mapping, Optional
 
 import numpy as np
+from tqdm import tqdm
 
 from master.engine import plotting
 from master.engine.fmi import CTYPES, vr_array
@@ -154,16 +156,17 @@ class Plotter(Observer):
             self.error = f"plotting failed: {exc}"
 
 
+#: installed packages whose versions every report names (when installed)
+REPORTED_PACKAGES = ("fmpy", "pythonfmu", "endo-am-cosim")
+
+
 def versions() -> dict:
-    import fmpy
-    import pythonfmu
-    out = {"python": platform.python_version(), "fmpy": fmpy.__version__,
-           "pythonfmu": pythonfmu.__version__, "numpy": np.__version__, "platform": platform.platform()}
-    try:
-        from importlib.metadata import version
-        out["endo-am-cosim"] = version("endo-am-cosim")
-    except Exception:
-        pass
+    out = {"python": platform.python_version(), "numpy": np.__version__, "platform": platform.platform()}
+    for name in REPORTED_PACKAGES:
+        try:
+            out[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            pass
     return out
 
 
@@ -238,7 +241,6 @@ class Progress(Observer):
         self._done = 0
         self.stop = scenario.stop
         if self.tty:
-            from tqdm import tqdm
             self._bar = tqdm(total=self.n, file=self.stream, unit="step", desc=scenario.name,
                              dynamic_ncols=True, leave=True)
 

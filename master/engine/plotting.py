@@ -20,6 +20,7 @@ Figure = Callable[[Dict[str, np.ndarray], Path, str], Optional[Path]]
 
 def headless_pyplot():
     """matplotlib.pyplot on the Agg backend (no display needed)."""
+    # imported here, not at the top: matplotlib costs about a second and most runs draw nothing
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt

@@ -116,6 +116,31 @@ def _master_settings(sc: scenario_mod.Scenario) -> dict:
     }
 
 
+def _component(elements: ET.Element, unit, info: FmuInfo, used_units: Dict[str, object],
+               files: Dict[str, bytes]) -> None:
+    """The ssd:Component of one unit (connectors with type and unit, its parameter binding);
+    its FMU and .ssv go into files, the units it uses into used_units."""
+    comp = ET.SubElement(elements, _q("ssd", "Component"), name=unit.name, type=FMU_MIME,
+                         source=f"resources/{unit.name}.fmu")
+    connectors = ET.SubElement(comp, _q("ssd", "Connectors"))
+    for var in info.variables.values():
+        if var.causality not in _KINDS:
+            continue
+        conn = ET.SubElement(connectors, _q("ssd", "Connector"), name=var.name, kind=_KINDS[var.causality])
+        if var.description:
+            conn.set("description", var.description)
+        attrs = {}
+        if var.type == "Real" and var.unit:
+            attrs["unit"] = var.unit
+            used_units.setdefault(var.unit, info.unit_definitions)
+        ET.SubElement(conn, _q("ssc", _SSV_TYPE[var.type]), attrs)
+    if unit.parameters or unit.start:
+        bindings = ET.SubElement(comp, _q("ssd", "ParameterBindings"))
+        ET.SubElement(bindings, _q("ssd", "ParameterBinding"), source=f"resources/{unit.name}.ssv")
+        files[f"resources/{unit.name}.ssv"] = _parameter_set(unit, info)
+    files[f"resources/{unit.name}.fmu"] = Path(unit.fmu).read_bytes()
+
+
 def export_ssp(sc: scenario_mod.Scenario, path: Path) -> Path:
     """Write the checked scenario ``sc`` as an SSP 1.0 archive at ``path``; return path."""
     path = Path(path)
@@ -127,26 +152,7 @@ def export_ssp(sc: scenario_mod.Scenario, path: Path) -> Path:
     used_units: Dict[str, object] = {}
     files: Dict[str, bytes] = {}
     for unit in sc.units:
-        info = sc.infos.get(unit.name) or FmuInfo(unit.fmu)
-        comp = ET.SubElement(elements, _q("ssd", "Component"), name=unit.name, type=FMU_MIME,
-                             source=f"resources/{unit.name}.fmu")
-        connectors = ET.SubElement(comp, _q("ssd", "Connectors"))
-        for var in info.variables.values():
-            if var.causality not in _KINDS:
-                continue
-            conn = ET.SubElement(connectors, _q("ssd", "Connector"), name=var.name, kind=_KINDS[var.causality])
-            if var.description:
-                conn.set("description", var.description)
-            attrs = {}
-            if var.type == "Real" and var.unit:
-                attrs["unit"] = var.unit
-                used_units.setdefault(var.unit, info.unit_definitions)
-            ET.SubElement(conn, _q("ssc", _SSV_TYPE[var.type]), attrs)
-        if unit.parameters or unit.start:
-            bindings = ET.SubElement(comp, _q("ssd", "ParameterBindings"))
-            ET.SubElement(bindings, _q("ssd", "ParameterBinding"), source=f"resources/{unit.name}.ssv")
-            files[f"resources/{unit.name}.ssv"] = _parameter_set(unit, info)
-        files[f"resources/{unit.name}.fmu"] = Path(unit.fmu).read_bytes()
+        _component(elements, unit, sc.infos.get(unit.name) or FmuInfo(unit.fmu), used_units, files)
     connections = ET.SubElement(system, _q("ssd", "Connections"))
     for c in sc.connections:
         node = ET.SubElement(connections, _q("ssd", "Connection"), startElement=c.src_unit,
@@ -223,6 +229,28 @@ def _ssv_values(element: ET.Element) -> Dict[str, object]:
     return values
 
 
+def _unit_spec(comp: ET.Element, folder: Path, path: Path) -> dict:
+    """The scenario entry of one ssd:Component: its FMU, parameters and start values."""
+    name, source = comp.get("name"), comp.get("source")
+    if comp.get("type", FMU_MIME) != FMU_MIME or not source:
+        raise SspError(f"{path}: component {name!r} is not an FMU (type {comp.get('type')!r})")
+    spec: dict = {"fmu": str(folder / source)}
+    values: Dict[str, object] = {}
+    for binding in comp.findall("ssd:ParameterBindings/ssd:ParameterBinding", NS):
+        if binding.get("prefix"):
+            raise SspError(f"{path}: component {name!r}: ParameterBinding prefixes are not supported")
+        if binding.get("source"):
+            values.update(_ssv_values(ET.parse(folder / binding.get("source")).getroot()))
+        for inline in binding.findall("ssd:ParameterValues/ssv:ParameterSet", NS):
+            values.update(_ssv_values(inline))
+    if values:
+        info = FmuInfo(spec["fmu"])
+        params = {k: v for k, v in values.items() if k in info.variables and info.variables[k].causality == "parameter"}
+        spec["parameters"] = params
+        spec["start"] = {k: v for k, v in values.items() if k not in params}
+    return spec
+
+
 def load_ssp(path: Path, options: scenario_mod.LoadOptions = scenario_mod.LoadOptions()) -> scenario_mod.Scenario:
     """Read an SSP archive (or unpacked folder) into a checked Scenario (options: the
     overrides, as for :func:`master.engine.scenario.load`)."""
@@ -236,27 +264,8 @@ def load_ssp(path: Path, options: scenario_mod.LoadOptions = scenario_mod.LoadOp
         raise SspError(f"{path}: no ssd:System")
     data: dict = {"name": root.get("name") or system.get("name") or path.stem,
                   "description": system.get("description") or f"imported from {path.name}"}
-    units: dict = {}
-    for comp in system.findall("ssd:Elements/ssd:Component", NS):
-        name, source = comp.get("name"), comp.get("source")
-        if comp.get("type", FMU_MIME) != FMU_MIME or not source:
-            raise SspError(f"{path}: component {name!r} is not an FMU (type {comp.get('type')!r})")
-        spec: dict = {"fmu": str(folder / source)}
-        values: Dict[str, object] = {}
-        for binding in comp.findall("ssd:ParameterBindings/ssd:ParameterBinding", NS):
-            if binding.get("prefix"):
-                raise SspError(f"{path}: component {name!r}: ParameterBinding prefixes are not supported")
-            if binding.get("source"):
-                values.update(_ssv_values(ET.parse(folder / binding.get("source")).getroot()))
-            for inline in binding.findall("ssd:ParameterValues/ssv:ParameterSet", NS):
-                values.update(_ssv_values(inline))
-        if values:
-            info = FmuInfo(spec["fmu"])
-            params = {k: v for k, v in values.items()
-                      if k in info.variables and info.variables[k].causality == "parameter"}
-            spec["parameters"] = params
-            spec["start"] = {k: v for k, v in values.items() if k not in params}
-        units[name] = spec
+    units = {comp.get("name"): _unit_spec(comp, folder, path)
+             for comp in system.findall("ssd:Elements/ssd:Component", NS)}
     if system.find("ssd:Elements/ssd:System", NS) is not None:
         raise SspError(f"{path}: nested systems are not supported (flatten the system)")
     data["units"] = units

@@ -142,7 +142,11 @@ class System:
             conv = [(s.dst, s.scale, s.offset) for s in ks if s.scale != 1.0 or s.offset != 0.0]
             self._gather.append((self.out_bank[kind].take, src_idx, dst, self._conversion(conv)))
         self._gather = tuple(self._gather)
+        self._unit_calls(slots)
 
+    def _unit_calls(self, slots) -> None:
+        """Per unit: the prepared fmi2Get*/fmi2Set* calls on its slices of the banks, and
+        the gather plan of its inputs (Gauss-Seidel)."""
         for u in self.units:
             get_calls, set_calls, plan = [], [], []
             for kind in _DTYPE:

@@ -75,7 +75,7 @@ def conversion(src: Optional[str], dst: Optional[str], src_defs: Mapping = {}, d
     if a is None or b is None:
         unknown = src if a is None else dst
         return None, (f"unit '{src}' -> '{dst}': no known conversion (unit '{unknown}' has no "
-                      f"definition in the FMU and is not in master.units_of_measure.KNOWN)")
+                      f"definition in the FMU and is not in master.engine.units_of_measure.KNOWN)")
     if a[0] != b[0]:
         return None, f"unit '{src}' -> '{dst}': incompatible dimensions"
     scale = a[1] / b[1]

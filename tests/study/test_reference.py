@@ -67,7 +67,7 @@ def test_cosimulation_converges_to_the_reference(fmu_dir, tmp_path):
     for label in ("gauss-seidel", "jacobi-x1", "strong"):
         variant = ENDO_AM.variant(label, sc)
         for h in (0.002, 0.004):
-            run_sc = sweep.load_variant(QUICK, variant, h, stop, (), tmp_path / f"{label}{h}", grid)
+            run_sc = sweep.load_variant(QUICK, variant, h, tmp_path / f"{label}{h}", grid, scenario.LoadOptions(stop=stop))
             errors[label, h] = errors_against(_run(run_sc), ref, ["standoff", "arm.theta8", "extruder.P_2"], ENDO_AM)
 
     def order(label, name):

@@ -41,7 +41,8 @@ def check_connections(ck, raw, units: List[dict]) -> List[Connection]:
             continue
         pairs = expand(ck, key, su, sv, du, dv)
         for sname, dname in pairs:
-            check_pair(ck, key, su, sname, du, dname, result, fed, globbed=len(pairs) > 1 or sv != sname)
+            where = f"{key} ({su}.{sname} -> {du}.{dname})" if len(pairs) > 1 or sv != sname else key
+            check_pair(ck, where, (su, sname), (du, dname), result, fed)
     return result
 
 
@@ -69,8 +70,10 @@ def expand(ck, key, su, sv, du, dv) -> List[Tuple[str, str]]:
 
 
 
-def check_pair(ck, key, su, sv, du, dv, result, fed, globbed: bool):
-    where = f"{key} ({su}.{sv} -> {du}.{dv})" if globbed else key
+def check_pair(ck, where, src, dst, result, fed):
+    """One connection src = (unit, output) -> dst = (unit, input): appended to result when
+    names, causalities, types and units fit; fed maps the inputs already fed to their key."""
+    (su, sv), (du, dv) = src, dst
     si, di = ck.infos[su], ck.infos[du]
     s, d = si.variables.get(sv), di.variables.get(dv)
     ok = True

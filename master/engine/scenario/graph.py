@@ -17,6 +17,11 @@ def dependency_order(names: Sequence[str], edges: Iterable[Tuple[str, str]]) -> 
     for a, b in edges:
         if b not in succ[a]:
             succ[a].append(b)
+    return _topological(names, succ, _components(names, succ))
+
+
+def _components(names: Sequence[str], succ: Dict[str, List[str]]) -> List[List[str]]:
+    """Tarjan's strongly connected components (iterative), members in ``names`` order."""
     index: Dict[str, int] = {}
     low: Dict[str, int] = {}
     on_stack: Dict[str, bool] = {}
@@ -58,8 +63,12 @@ def dependency_order(names: Sequence[str], edges: Iterable[Tuple[str, str]]) -> 
             if work:
                 parent = work[-1][0]
                 low[parent] = min(low[parent], low[node])
-    # topological order of the components (Kahn), ties broken by scenario order, so
-    # unrelated units keep the order in which the scenario lists them
+    return components
+
+
+def _topological(names: Sequence[str], succ: Dict[str, List[str]], components: List[List[str]]) -> List[List[str]]:
+    """Kahn's topological order of the components, ties broken by scenario order, so
+    unrelated units keep the order in which the scenario lists them."""
     rank = {n: i for i, n in enumerate(names)}
     comp_of = {n: ci for ci, comp in enumerate(components) for n in comp}
     indegree = [0] * len(components)

@@ -67,10 +67,10 @@ def one_line(exc: Exception, limit: int = 300) -> str:
     return text if len(text) <= limit else text[:limit - 3] + "..."
 
 
-def load_variant(path: Path, variant: Variant, step: float, stop: Optional[float], sets: Sequence[str],
-                 output: Path, compare_interval: float, fmus: Optional[Dict[str, str]] = None):
+def load_variant(path: Path, variant: Variant, step: float, output: Path, compare_interval: float,
+                 overrides: LoadOptions = LoadOptions(), fmus: Optional[Dict[str, str]] = None):
     """The scenario with the variant's algorithm (replacing the file's), the step, and a
-    recording interval that lands on the comparison grid."""
+    recording interval that lands on the comparison grid; overrides: stop and sets."""
     data, origins = scenario.compose.read(Path(path))
     data = with_fmus(data, fmus)
     data["algorithm"] = {"name": variant.name, **copy.deepcopy(variant.options)}
@@ -80,8 +80,8 @@ def load_variant(path: Path, variant: Variant, step: float, stop: Optional[float
     rec = dict(data.get("recording") or {})
     rec["interval"] = int(round(interval))
     data["recording"] = rec
-    return scenario.parse(data, Path(path), None, LoadOptions(step=step, stop=stop, sets=sets, output=str(output)),
-                          origins)
+    options = LoadOptions(step=step, stop=overrides.stop, sets=overrides.sets, output=str(output))
+    return scenario.parse(data, Path(path), None, options, origins)
 
 
 def run_one(job: dict) -> dict:
@@ -90,8 +90,8 @@ def run_one(job: dict) -> dict:
     row = new_row(variant.label, step, job["output"])
     t0 = time.perf_counter()
     try:
-        sc = load_variant(Path(job["scenario"]), variant, step, job["stop"], job["sets"], Path(job["output"]),
-                          job["compare_interval"], job.get("fmus"))
+        sc = load_variant(Path(job["scenario"]), variant, step, Path(job["output"]), job["compare_interval"],
+                          LoadOptions(stop=job["stop"], sets=job["sets"]), job.get("fmus"))
         recorder = observers.CsvRecorder(sc.output)
         report = observers.JsonReport(sc.output, recorder, extra={"sweep": {"algorithm": variant.label,
                                                                               "options": variant.options}})
