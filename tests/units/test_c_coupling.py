@@ -203,10 +203,10 @@ PAPER_CASE = build.PROJECT_DIR / "scenarios" / "case4.yaml"  # pulsed, compliant
 def paper_case(tmp_path, fmu_dir, coupling_fmu: str, stop, step=None):
     """scenarios/case4.yaml with the given coupling FMU, run to stop [s] (None: whole case)
     at the communication step [s] (None: the scenario's)."""
-    data = yaml.safe_load(PAPER_CASE.read_text())
-    for name, unit in data["units"].items():
-        unit["fmu"] = str(fmu_dir / (coupling_fmu if name == "coupling" else f"{name}.fmu"))
-    data.pop("plots", None)
+    names = [u.name for u in load(PAPER_CASE).units]
+    data = {"extends": str(PAPER_CASE), "plots": None,
+            "units": {name: {"fmu": str(fmu_dir / (coupling_fmu if name == "coupling" else f"{name}.fmu"))}
+                      for name in names}}
     path = tmp_path / f"case4_{coupling_fmu}.yaml"
     path.write_text(yaml.safe_dump(data, sort_keys=False))
     sc = load(path, LoadOptions(stop=stop, step=step, output=str(tmp_path / coupling_fmu)))
