@@ -2,10 +2,10 @@
 progress)."""
 from __future__ import annotations
 
-from master.cli.common import (EXIT_FMU, EXIT_INTERRUPTED, EXIT_OK, EXIT_USAGE, FIGURES, add_run_arguments,
-                               err, load_scenario)
+from master.cli.common import (EXIT_FMU, EXIT_INTERRUPTED, EXIT_OK, EXIT_TERMINATED, EXIT_USAGE, FIGURES,
+                               add_run_arguments, err, load_scenario)
 from master.engine import execution, observers
-from master.engine.results import REPORT, RESULTS
+from master.engine.results import REPORT, RESULTS, OutputLocked, output_lock
 from master.engine.scenario import ScenarioError
 
 NAME = "run"
@@ -40,7 +40,12 @@ def handle(args) -> int:
     if not args.quiet:
         print(f"running {sc.name}: {sc.n_steps} steps of {sc.step:g} s, {sc.start:g} -> {sc.stop:g} s, "
               f"algorithm {sc.algorithm.name}, {len(sc.units)} units, output {sc.output}")
-    result, plotter = run_scenario(sc, quiet=args.quiet, plots=not args.no_plots)
+    try:
+        with output_lock(sc.output):
+            result, plotter = run_scenario(sc, quiet=args.quiet, plots=not args.no_plots)
+    except OutputLocked as exc:
+        err(str(exc))
+        return EXIT_USAGE
     if plotter.error:
         err(f"warning: {plotter.error}")
     if plotter.made and not args.quiet:
@@ -55,5 +60,22 @@ def handle(args) -> int:
         return EXIT_OK
     err(summary)
     err(f"error: {result.error.get('message') if result.error else result.status}")
-    err(f"results so far: {sc.output / RESULTS}  report: {sc.output / REPORT}")
-    return EXIT_INTERRUPTED if result.status == "interrupted" else EXIT_FMU
+    err(what_exists(sc, plotter.recorder, result))
+    if result.status == "interrupted":
+        return EXIT_TERMINATED if (result.error or {}).get("signal") == "SIGTERM" else EXIT_INTERRUPTED
+    return EXIT_FMU
+
+
+def what_exists(sc, recorder, result) -> str:
+    """What a failed or interrupted run left in its output folder, as it is on disk."""
+    results, report = sc.output / RESULTS, sc.output / REPORT
+    parts = []
+    if results.exists() and recorder.rows_written:
+        parts.append(f"results so far: {results} ({recorder.rows_written} rows, t = {sc.start:g} .. "
+                     f"{recorder.last_time:.6g} s)")
+    elif results.exists():
+        parts.append(f"no results rows: the run failed before its first recorded point ({results} has the header only)")
+    else:
+        parts.append(f"no results were written (the run failed before recording started, at {result.error.get('phase', 'start') if result.error else 'start'})")
+    parts.append(f"report: {report}" if report.exists() else "no report was written")
+    return "; ".join(parts)

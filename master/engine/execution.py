@@ -26,6 +26,7 @@ are gathered and raised once as :class:`RunError`. Observers always get ``finish
 """
 from __future__ import annotations
 
+import math
 import signal
 import threading
 import time
@@ -40,6 +41,14 @@ from master.engine.system import System
 
 INIT_RTOL = 1e-12
 INIT_MAX_SWEEPS = 100
+
+
+class NonFiniteOutput(Exception):
+    """An exchanged output became NaN or inf; ``record`` is the report's error entry."""
+
+    def __init__(self, record: dict):
+        self.record = record
+        super().__init__(record["message"])
 
 
 class RunError(Exception):
@@ -69,6 +78,7 @@ class RunResult:
     algorithm_stats: Dict[str, Any] = field(default_factory=dict)
     fmu_warnings: Dict[str, int] = field(default_factory=dict)
     init_sweeps: Dict[str, int] = field(default_factory=dict)
+    terminated: List[str] = field(default_factory=list)   # units that got fmi2Terminate
 
     @property
     def realtime_factor(self) -> Optional[float]:
@@ -160,13 +170,16 @@ def initialize(system: System, scenario: Scenario) -> Dict[str, int]:
     return sweeps
 
 
-def shutdown(system: System, terminate: bool) -> List[Exception]:
-    """fmi2Terminate (unless the run failed in that unit), then fmi2FreeInstance; errors
-    returned. Instances of an FMU that returned fmi2Fatal get no call at all."""
+def shutdown(system: System, terminate: bool = True) -> List[Exception]:
+    """fmi2Terminate every initialised unit that has not failed (also after another unit's
+    error or an interrupt: FMI 2.0 allows it in every state after initialisation but
+    Error and Fatal), then fmi2FreeInstance; errors returned. Instances of an FMU that
+    returned fmi2Fatal get no call at all."""
     errors: List[Exception] = []
     dead = _fatal_fmus(system.units)
     for u in system.units:
-        if terminate and u.inst.component is not None and not u.inst.failed and u.info.path not in dead:
+        if (terminate and u.inst.component is not None and u.inst.initialized and not u.inst.failed
+                and u.info.path not in dead):
             try:
                 u.inst.terminate()
             except FmiError as exc:
@@ -204,7 +217,8 @@ class _Run:
         self.algorithm = None
         self.started: List = []
         self.loop0: Optional[float] = None
-        self.stop_flag: List[bool] = []
+        self.stop_flag: List[int] = []   # the signals received
+        self.between_steps = False  # stopped by the flag between two steps: the units hold t_k
         self.wall0 = time.perf_counter()
 
     def prepare(self) -> None:
@@ -220,23 +234,46 @@ class _Run:
         result.init_time = time.perf_counter() - self.wall0
 
     def loop(self) -> None:
-        """Step 9: the stepping loop (no allocation, no I/O but the observers')."""
+        """Step 9: the stepping loop (no allocation, no I/O but the observers'). After every
+        step the exchanged Real outputs are screened: their dot product with zeros is NaN
+        exactly when one of them is NaN or inf (one BLAS call, no temporary array)."""
         sc, result, stop_flag = self.scenario, self.result, self.stop_flag
         t0, h, n = sc.start, sc.step, sc.n_steps
         observe = tuple(obs.observe for obs in self.observers)
         step = self.algorithm.step
+        bank = self.system.out_real
+        zeros, dot, isfinite = np.zeros_like(bank), np.dot, math.isfinite
+        screen = not sc.allow_non_finite
         for u in self.system.units:  # the timers cover the stepping loop only
             u.step_ns = u.io_ns = 0
         self.loop0 = time.perf_counter()
-        for k in range(n):
-            if stop_flag:
-                raise KeyboardInterrupt
-            step(k, t0 + k * h, h)
-            result.steps_taken = k + 1
-            t = t0 + (k + 1) * h
-            for fn in observe:
-                fn(k + 1, t)
+        with np.errstate(invalid="ignore"):  # inf * 0 in the screen is the point, not a warning
+            for k in range(n):
+                if stop_flag:
+                    self.between_steps = True
+                    raise KeyboardInterrupt
+                step(k, t0 + k * h, h)
+                t = t0 + (k + 1) * h
+                if screen and not isfinite(dot(bank, zeros)):
+                    raise NonFiniteOutput(self._non_finite(t))
+                result.steps_taken = k + 1
+                for fn in observe:
+                    fn(k + 1, t)
         result.stepping_time = time.perf_counter() - self.loop0
+
+    def _non_finite(self, t: float) -> dict:
+        """The report's error entry for the first non-finite exchanged output at t."""
+        bad = []
+        for u in self.system.units:
+            for var, (kind, i) in u.outputs.items():
+                if kind == "real" and not math.isfinite(self.system.out_real[i]):
+                    bad.append((u.name, var, float(self.system.out_real[i])))
+        unit, var, value = bad[0]
+        more = f" ({len(bad)} exchanged outputs in all)" if len(bad) > 1 else ""
+        return {"message": f"unit '{unit}': output '{var}' is {value} at t = {t:.9g} s{more}; results are kept "
+                           "to the last finite step (set allow_non_finite: true in the scenario to record it)",
+                "phase": "stepping", "unit": unit, "variable": var, "time": t,
+                "non_finite": [f"{a}.{b}" for a, b, _ in bad]}
 
     def close(self) -> None:
         """Step 10 and the observers' finish, on every exit path."""
@@ -245,7 +282,11 @@ class _Run:
             result.stepping_time = time.perf_counter() - self.loop0
         if self.stop_flag and result.status == "error":  # the FMU saw the signal first
             result.status = "interrupted"
+            result.error["signal"] = signal.Signals(self.stop_flag[0]).name
         result.time_reached = self.scenario.time(result.steps_taken)
+        if self.between_steps:
+            for obs in self.started:  # between two steps: every unit holds t_k and can be read
+                obs.stopped(result.steps_taken, result.time_reached)
         if self.algorithm is not None:
             try:
                 result.algorithm_stats = self.algorithm.stats()
@@ -255,10 +296,13 @@ class _Run:
             result.dostep_ns = {u.name: u.step_ns for u in system.units}
             result.io_ns = {u.name: u.io_ns for u in system.units}
             result.fmu_warnings = {u.name: u.inst.warnings for u in system.units if u.inst.warnings}
-            errors = shutdown(system, terminate=result.status == "ok")
+            errors = shutdown(system)
+            result.terminated = [u.name for u in system.units if u.inst.terminated]
             if errors and result.status == "ok":
                 result.status = "error"
                 result.error = {"message": "; ".join(str(e) for e in errors), "phase": "fmi2Terminate"}
+            elif errors:  # the run's own error comes first; these are reported beside it
+                result.warnings += [f"while shutting down: {e}" for e in errors]
         result.wall_time = time.perf_counter() - self.wall0
         for obs in self.started:
             obs.finish(result)
@@ -272,22 +316,46 @@ def run(scenario: Scenario, observers: Sequence = (), logging_on: bool = True) -
     :class:`RunResult` has status error/interrupted and the error details; observers have
     been finished (results flushed)."""
     state = _Run(scenario, observers, logging_on)
-    # Ctrl-C sets a flag checked between steps: a KeyboardInterrupt raised inside a
-    # pythonfmu unit's Python code would otherwise come back as an fmi2Fatal status.
-    previous_handler = None
-    if threading.current_thread() is threading.main_thread():
-        previous_handler = signal.signal(signal.SIGINT, lambda *_: state.stop_flag.append(True))
+    previous = _catch_signals(state.stop_flag)
     try:
         state.prepare()
         state.loop()
     except KeyboardInterrupt:
+        name = signal.Signals(state.stop_flag[0]).name if state.stop_flag else "SIGINT"
         state.result.status = "interrupted"
-        state.result.error = {"message": "interrupted (Ctrl-C)", "time": scenario.time(state.result.steps_taken)}
+        state.result.error = {"message": f"interrupted ({'Ctrl-C' if name == 'SIGINT' else name})", "signal": name,
+                              "time": scenario.time(state.result.steps_taken)}
     except (RunError, FmiError) as exc:  # gathered failures, one FMI call, loading
         state.result.status = "error"
         state.result.error = _error_record(exc)
+    except NonFiniteOutput as exc:
+        state.result.status = "error"
+        state.result.error = exc.record
     finally:
-        if previous_handler is not None:
-            signal.signal(signal.SIGINT, previous_handler)
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
         state.close()
     return state.result
+
+
+#: the signals that end a run with its results kept: Ctrl-C, and what a batch scheduler or
+#: `timeout` sends
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+
+def _catch_signals(flag: List[int]) -> Dict[int, Any]:
+    """Handlers for STOP_SIGNALS (main thread only); returns the previous handlers.
+
+    The first signal sets ``flag``, checked between steps, so the step in progress ends
+    and everything is flushed: a KeyboardInterrupt raised inside a pythonfmu unit's
+    Python code would come back as an fmi2Fatal status. A second signal raises
+    KeyboardInterrupt at once (what was recorded is still written out).
+    """
+    if threading.current_thread() is not threading.main_thread():
+        return {}
+
+    def handler(signum, _frame):
+        if flag:
+            raise KeyboardInterrupt
+        flag.append(signum)
+    return {signum: signal.signal(signum, handler) for signum in STOP_SIGNALS}

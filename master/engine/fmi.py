@@ -26,6 +26,7 @@ import os
 import shutil
 import tempfile
 import threading
+import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Deque, Dict, List, Optional, Sequence, Tuple
@@ -189,6 +190,31 @@ class FmuInfo:
     def by_causality(self, *causalities: str) -> List[Variable]:
         return [v for v in self.variables.values() if v.causality in causalities]
 
+    @property
+    def platforms(self) -> List[str]:
+        """The platform folders under binaries/ that hold this FMU's shared library."""
+        name = self.cs.modelIdentifier
+        try:
+            with zipfile.ZipFile(self.path) as archive:
+                members = archive.namelist()
+        except (zipfile.BadZipFile, OSError):  # an unpacked FMU folder
+            members = [p.relative_to(self.path).as_posix() for p in self.path.glob("binaries/*/*")]
+        found = []
+        for member in members:
+            parts = member.split("/")
+            if len(parts) == 3 and parts[0] == "binaries" and parts[2].rsplit(".", 1)[0] == name:
+                found.append(parts[1])
+        return sorted(set(found))
+
+    def binary_problem(self) -> str:
+        """Why this FMU cannot be loaded on this platform ('' when it can)."""
+        have = self.platforms
+        if fmpy.platform in have:
+            return ""
+        shown = ", ".join(have) if have else "none"
+        return (f"{self.path.name} has no binary for this platform ({fmpy.platform}: binaries/{fmpy.platform}/"
+                f"{self.cs.modelIdentifier}{fmpy.sharedLibraryExtension}); platforms it has: {shown}")
+
 
 # --------------------------------------------------------------------------- extraction cache
 _EXTRACTED: Dict[Path, str] = {}
@@ -229,6 +255,8 @@ class Instance:
         self.component = None
         self.failed = False   # returned Error or Fatal: no fmi2Terminate
         self.fatal = False    # returned Fatal: no further call to any instance of this FMU
+        self.initialized = False  # left initialization mode: fmi2Terminate is allowed
+        self.terminated = False   # fmi2Terminate returned
         unzip = extracted(info.path)
         try:
             self.fmu = fmi2.FMU2Slave(guid=info.md.guid, unzipDirectory=unzip,
@@ -290,9 +318,11 @@ class Instance:
 
     def exit_initialization_mode(self):
         self._call("fmi2ExitInitializationMode", self.component)
+        self.initialized = True
 
     def terminate(self):
         self._call("fmi2Terminate", self.component)
+        self.terminated = True
 
     def free(self) -> None:
         """fmi2FreeInstance (the shared library stays loaded until the process ends)."""

@@ -43,6 +43,10 @@ class Observer:
     def observe(self, k: int, t: float) -> None:
         pass
 
+    def stopped(self, k: int, t: float) -> None:
+        """The run stops early at communication point k (interrupted between steps): the
+        units still hold their values of t_k and can be read."""
+
     def finish(self, result) -> None:
         pass
 
@@ -55,6 +59,7 @@ class CsvRecorder(Observer):
         self.block_rows = block_rows
         self.flush_seconds = flush_seconds
         self.rows_written = 0
+        self.last_time = float("nan")   # time of the last row written [s]
         self.path = self.folder / RESULTS
         self._file = None
 
@@ -96,6 +101,7 @@ class CsvRecorder(Observer):
         write_units(self.folder, [(col, variable_unit(v), v.causality, v.description or "")
                                   for col, v in zip(self.columns, infos)])
         self._record(scenario.start)
+        self._recorded_k = 0
 
     def _record(self, t: float):
         row = self._block[self._rows]
@@ -114,10 +120,20 @@ class CsvRecorder(Observer):
     def observe(self, k, t):
         if k % self.interval == 0 or k == self._last:  # the stop time is always recorded
             self._record(t)
+            self._recorded_k = k
+        elif self._rows and not k & 255 and time.monotonic() - self._last_flush > self.flush_seconds:
+            self.flush()  # a long recording interval must not hold recorded rows for long
+
+    def stopped(self, k, t):
+        if self._file is not None and k != self._recorded_k:
+            self._record(t)  # the last point reached is always recorded
+            self._recorded_k = k
 
     def flush(self):
         if self._file is None:
             return
+        if self._rows:
+            self.last_time = float(self._block[self._rows - 1, 0])
         self._file.append(self._block[:self._rows])
         self.rows_written += self._rows
         self._rows = 0
@@ -207,6 +223,7 @@ class JsonReport(Observer):
             "master_own_time": max(stepping - sum(dostep.values()) - sum(exchange.values()), 0.0),
             "init_sweeps": result.init_sweeps,
             "fmu_warnings": result.fmu_warnings,
+            "terminated_units": result.terminated,
             "warnings": result.warnings + ([self.plotter.error] if self.plotter and self.plotter.error else []),
             "units": {u.name: {"fmu": str(u.fmu), "parameters": dict(u.parameters), "start": dict(u.start)}
                       for u in sc.units},

@@ -10,6 +10,8 @@
 from __future__ import annotations
 
 import csv
+import os
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Dict, Iterable, Sequence, Tuple
 
@@ -18,6 +20,7 @@ import numpy as np
 RESULTS = "results.csv"
 UNITS = "results_units.csv"
 REPORT = "report.json"
+LOCK = ".master.lock"
 UNITS_HEADER = ("column", "unit", "causality", "description")
 
 
@@ -39,12 +42,65 @@ def write_units(folder: Path, rows: Iterable[Tuple[str, str, str, str]],
     return path
 
 
+class OutputLocked(Exception):
+    """Another live run writes into the output folder."""
+
+
+@contextmanager
+def output_lock(folder: Path):
+    """Hold the output folder for one run: ``folder/.master.lock`` holds this process's pid.
+    A lock whose process no longer exists is taken over; a live one raises OutputLocked
+    naming the folder and the other run's pid."""
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    lock = folder / LOCK
+    for _ in range(2):
+        try:
+            fd = os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
+            break
+        except FileExistsError:
+            other = _lock_owner(lock)
+            if other is not None:
+                raise OutputLocked(f"output folder {folder} is in use by another run (pid {other}, lock {lock}); "
+                                   "wait for it or choose another --out") from None
+            lock.unlink(missing_ok=True)  # its process is gone
+    else:
+        raise OutputLocked(f"output folder {folder}: cannot take the lock {lock}")
+    os.write(fd, str(os.getpid()).encode())
+    os.close(fd)
+    try:
+        yield folder
+    finally:
+        lock.unlink(missing_ok=True)
+
+
+def _lock_owner(lock: Path):
+    """The pid in a lock file if that process is alive, else None."""
+    try:
+        pid = int(lock.read_text().strip() or 0)
+    except (OSError, ValueError):
+        return None
+    if pid <= 0 or pid == os.getpid():
+        return None
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return None
+    except PermissionError:  # alive, another user's
+        return pid
+    return pid
+
+
 class ResultsFile:
-    """results.csv written as it grows: the header at once, then blocks of rows."""
+    """results.csv written as it grows: the header at once, then blocks of rows, into
+    ``.results.csv.part`` renamed to results.csv when closed, so a reader never takes a
+    half-written file for the final one."""
 
     def __init__(self, folder: Path, columns: Sequence[str], buffering: int = 1 << 16):
         self.path = Path(folder) / RESULTS
-        self._file = open(self.path, "w", buffering=buffering)
+        self.partial = Path(folder) / f".{RESULTS}.part"
+        self.path.unlink(missing_ok=True)  # an earlier run's results are not this run's
+        self._file = open(self.partial, "w", buffering=buffering)
         self._file.write(",".join(["time", *columns]) + "\n")
         self._file.flush()
 
@@ -58,6 +114,7 @@ class ResultsFile:
         if self._file is not None:
             self._file.close()
             self._file = None
+            self.partial.replace(self.path)
 
 
 def write_results(folder: Path, columns: Sequence[str], table: np.ndarray) -> Path:

@@ -199,10 +199,10 @@ def test_ctrl_c_exits_130_and_keeps_results(tmp_path, test_fmus):
     env = dict(os.environ, PYTHONPATH=str(PROJECT))
     proc = subprocess.Popen([sys.executable, "-m", "master", "run", str(path), "--out", str(out)],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env)
-    results = out / "results.csv"
+    results, partial = out / "results.csv", out / ".results.csv.part"   # renamed when the run ends
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline:  # wait until rows are on disk (a flush happened)
-        if results.exists() and results.stat().st_size > 200:
+        if partial.exists() and partial.stat().st_size > 200:
             break
         time.sleep(0.1)
     proc.send_signal(signal.SIGINT)

@@ -9,6 +9,7 @@ import math
 import zipfile
 from pathlib import Path
 
+import fmpy
 import pytest
 import yaml
 
@@ -21,8 +22,9 @@ _UNIT_DEFS = {
 }
 
 
-def md_fmu(path: Path, variables, variable_step=True, default_step=None, defs=True) -> Path:
-    """A binary-less FMU: variables = [(name, causality, type, unit or None)]."""
+def md_fmu(path: Path, variables, variable_step=True, default_step=None, defs=True, binary=True) -> Path:
+    """An FMU for the checks only: variables = [(name, causality, type, unit or None)];
+    its binary for this platform is an empty file (never loaded), or none."""
     units = sorted({v[3] for v in variables if v[3] and v[3] in _UNIT_DEFS})
     udefs = ("<UnitDefinitions>" + "".join(f'<Unit name="{u}">{_UNIT_DEFS[u]}</Unit>' for u in units)
              + "</UnitDefinitions>") if defs and units else ""
@@ -47,6 +49,8 @@ def md_fmu(path: Path, variables, variable_step=True, default_step=None, defs=Tr
                                   f'</InitialUnknowns>' if outs else "") + '</ModelStructure></fmiModelDescription>')
     with zipfile.ZipFile(path, "w") as z:
         z.writestr("modelDescription.xml", xml)
+        if binary:
+            z.writestr(f"binaries/{fmpy.platform}/{path.stem}{fmpy.sharedLibraryExtension}", b"")
     return path
 
 
@@ -276,3 +280,34 @@ def test_missing_fmu_file_and_bad_yaml(tmp_path, fmus):
     with pytest.raises(ScenarioError) as info:
         load(bad)
     assert "invalid YAML" in str(info.value)
+
+
+def test_fmu_without_a_binary_for_this_platform(tmp_path):
+    d = tmp_path / "fmus"
+    d.mkdir()
+    md_fmu(d / "nobin.fmu", [("y", "output", "Real", None)], binary=False)
+    with zipfile.ZipFile(d / "win.fmu", "w") as z:  # a Windows-only FMU
+        z.writestr("modelDescription.xml", zipfile.ZipFile(d / "nobin.fmu").read("modelDescription.xml")
+                   .replace(b'modelIdentifier="nobin"', b'modelIdentifier="win"'))
+        z.writestr("binaries/win64/win.dll", b"")
+    path = tmp_path / "s.yaml"
+    path.write_text(yaml.safe_dump({"units": {"a": {"fmu": "fmus/nobin.fmu"}, "b": {"fmu": "fmus/win.fmu"}},
+                                    "stop": 1.0, "step": 0.1}))
+    with pytest.raises(ScenarioError) as info:
+        load(path)
+    msgs = {p.key: p.message for p in info.value.problems}
+    assert f"no binary for this platform ({fmpy.platform}" in msgs["units.a.fmu"] and msgs["units.a.fmu"].endswith("none")
+    assert msgs["units.b.fmu"].endswith("platforms it has: win64")
+
+
+def test_duplicate_keys_and_bad_output_folders(tmp_path, fmus):
+    path = tmp_path / "dup.yaml"
+    path.write_text("units:\n  arm: fmus/arm.fmu\nstop: 1.0\nstep: 0.1\nstop: 2.0\n")
+    with pytest.raises(ScenarioError, match=r"key 'stop' is given twice \(line 3 and line 5\)"):
+        load(path)
+    good = write(tmp_path, {"units": {"arm": {"fmu": "fmus/arm.fmu"}}, "stop": 1.0, "step": 0.1})
+    (tmp_path / "a_file").write_text("x")
+    for out, why in ((tmp_path / "a_file", "is an existing file"), (tmp_path / "a_file" / "below", "is a file")):
+        with pytest.raises(ScenarioError) as info:
+            load(good, LoadOptions(output=out))
+        assert [p.key for p in info.value.problems] == ["--out"] and why in str(info.value)

@@ -20,7 +20,7 @@ from master.engine.scenario.model import CheckContext, LoadOptions, Problem, Sce
 from master.engine.scenario.names import hint
 
 TOP_KEYS = ("name", "description", "extends", "units", "connections", "algorithm", "start", "stop", "step",
-            "recording", "output", "plots")
+            "recording", "output", "plots", "allow_non_finite")
 
 
 class Checker:
@@ -83,10 +83,13 @@ def parse(data: Any, source: Path, base_dir: Optional[Path] = None, options: Loa
     name = data.get("name", ck.source.stem)
     if not isinstance(name, str):
         ck.error("name", f"must be a string, got {name!r}")
+    allow_non_finite = data.get("allow_non_finite", False)
+    if not isinstance(allow_non_finite, bool):
+        ck.error("allow_non_finite", f"must be true or false, got {allow_non_finite!r}")
     if ck.problems:
         raise ScenarioError(ck.problems, ck.warnings)
     specs = tuple(UnitSpec(u["name"], u["fmu"], MappingProxyType(u["parameters"]),
                            MappingProxyType(u["start"])) for u in units)
     return Scenario(ck.source, str(name), str(data.get("description", "") or ""), specs,
                     tuple(connections), algo, t0, t1, h, n, recording, out, plots,
-                    tuple(str(w) for w in ck.warnings), MappingProxyType(dict(ck.infos)))
+                    tuple(str(w) for w in ck.warnings), MappingProxyType(dict(ck.infos)), allow_non_finite is True)

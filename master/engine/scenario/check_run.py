@@ -1,6 +1,7 @@
 """Checking time, algorithm, recording, output folder and plots of a scenario."""
 from __future__ import annotations
 
+import os
 import re
 from pathlib import Path
 from types import MappingProxyType
@@ -140,14 +141,36 @@ def check_recording(ck, raw, units, n_steps) -> Recording:
 
 
 def check_output(ck, raw, override) -> Path:
+    """The output folder (absolute); it must be a folder or creatable as one."""
     if override is not None:
-        return Path(override).resolve()
-    if raw is None:
-        return (Path.cwd() / "results" / ck.source.stem).resolve()
-    if not isinstance(raw, str):
+        folder, key = Path(override).resolve(), "--out"
+    elif raw is None:
+        folder, key = (Path.cwd() / "results" / ck.source.stem).resolve(), "output"
+    elif not isinstance(raw, str):
         ck.error("output", f"must be a folder path, got {raw!r}")
         return Path("results")
-    return (ck.base / raw).resolve()
+    else:
+        folder, key = (ck.base / raw).resolve(), "output"
+    problem = output_problem(folder)
+    if problem:
+        ck.error(key, problem)
+    return folder
+
+
+def output_problem(folder: Path) -> str:
+    """Why results cannot be written into folder ('' when they can)."""
+    if folder.exists():
+        if not folder.is_dir():
+            return f"output folder {folder} is an existing file, not a folder"
+        return "" if os.access(folder, os.W_OK | os.X_OK) else f"output folder {folder} is not writable"
+    ancestor = folder.parent
+    while not ancestor.exists():
+        ancestor = ancestor.parent
+    if not ancestor.is_dir():
+        return f"output folder {folder} cannot be created: {ancestor} is a file"
+    if not os.access(ancestor, os.W_OK | os.X_OK):
+        return f"output folder {folder} cannot be created: {ancestor} is not writable"
+    return ""
 
 
 def check_plots(ck, raw, figures) -> Tuple[str, ...]:

@@ -44,6 +44,11 @@ def check_units(ck, raw) -> List[dict]:
             ck.error(f"{key}.fmu", str(exc))
             ck.failed_units.add(name)
             continue
+        missing = info.binary_problem()
+        if missing:
+            ck.error(f"{key}.fmu", missing)
+            ck.failed_units.add(name)
+            continue
         ck.infos[name] = info
         unit = {"name": name, "fmu": fmu, "parameters": {}, "start": {}}
         for section in ("parameters", "start"):

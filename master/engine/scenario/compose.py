@@ -28,16 +28,47 @@ from master.engine.scenario.model import Problem, ScenarioError
 NOT_INHERITED = ("name", "output", "extends")
 
 
+class _UniqueKeyLoader(yaml.SafeLoader):
+    """YAML's safe loader that refuses a key given twice in one mapping (YAML itself lets
+    the last one win without a word)."""
+
+    def construct_mapping(self, node, deep=False):
+        seen = {}
+        for key_node, _ in node.value:
+            key = self.construct_object(key_node, deep=deep)
+            try:
+                hash(key)
+            except TypeError:
+                continue  # the base class reports unhashable keys
+            if key in seen:
+                raise yaml.constructor.ConstructorError(
+                    "while reading a mapping", node.start_mark,
+                    f"key {key!r} is given twice (line {seen[key] + 1} and line {key_node.start_mark.line + 1})",
+                    key_node.start_mark)
+            seen[key] = key_node.start_mark.line
+        return super().construct_mapping(node, deep=deep)
+
+
+def load_yaml(text: str) -> Any:
+    """The YAML document in text, with duplicate keys refused."""
+    return yaml.load(text, Loader=_UniqueKeyLoader)
+
+
 def _read_yaml(path: Path, referrer: str = "") -> Any:
     where = str(referrer or path)
     key = "extends" if referrer else ""
+    if path.suffix.lower() == ".fmu":
+        raise ScenarioError([Problem(where, key, f"{path} is an FMU, not a scenario: `master info {path}` lists its "
+                                                 "variables; a scenario with one unit runs it (docs/scenario.md)")])
     try:
         text = path.read_text()
+    except UnicodeDecodeError:
+        raise ScenarioError([Problem(where, key, f"{path} is not a text file (a scenario is YAML, docs/scenario.md)")])
     except OSError as exc:
         what = f"base scenario {path}" if referrer else "scenario file"
         raise ScenarioError([Problem(where, key, f"cannot read {what}: {exc.strerror or exc}")])
     try:
-        return yaml.safe_load(text)
+        return load_yaml(text)
     except yaml.YAMLError as exc:
         raise ScenarioError([Problem(str(path), "", f"invalid YAML: {exc}")])
 

@@ -95,6 +95,8 @@ class Scenario:
     plots: Tuple[str, ...]
     warnings: Tuple[str, ...] = ()
     infos: Mapping[str, FmuInfo] = field(default_factory=dict, compare=False, repr=False)
+    #: record NaN and inf outputs instead of stopping the run at the first one
+    allow_non_finite: bool = False
 
     def time(self, k: int) -> float:
         """Communication point k: t0 + k h (never accumulated)."""

@@ -1,0 +1,116 @@
+"""How a run ends when it does not end well: non-finite outputs, SIGTERM, a busy output
+folder, and what the command says exists afterwards. Units: ramp (pythonfmu) y = c + s t
+and the C integrator x(t + h) = x(t) + k h u, with u = y (tests/helpers)."""
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from master.cli.main import main
+from master.engine import execution, observers, scenario
+
+PROJECT = Path(__file__).resolve().parents[2]
+H = 0.01
+
+
+def write_scenario(folder: Path, fmus: Path, stop: float, s: float = 0.0, **extra) -> Path:
+    data = {"units": {"ramp": {"fmu": str(fmus / "ramp.fmu"), "parameters": {"c": 1.0, "s": s}},
+                      "integ": {"fmu": str(fmus / "integrator.fmu"), "parameters": {"k": 1e-10, "x0": 0.0}}},
+            "connections": ["ramp.y -> integ.u"], "algorithm": "jacobi", "stop": stop, "step": H,
+            "recording": {"variables": ["ramp.y", "integ.x"]}, "output": "out", **extra}
+    path = folder / "s.yaml"
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    return path
+
+
+def test_first_non_finite_output_stops_the_run_and_keeps_the_finite_rows(tmp_path, test_fmus):
+    """The exchanged ramp output y = 1 + s t with s = 1e308 overflows to inf once s t passes
+    the largest double, 1.797e308: at the first communication point after t = 1.7977 s."""
+    s = 1e308
+    t_inf = sys.float_info.max / s
+    sc = scenario.load(write_scenario(tmp_path, test_fmus, stop=3.0, s=s))
+    rec = observers.CsvRecorder(sc.output)
+    result = execution.run(sc, [rec])
+    assert result.status == "error"
+    assert result.error["unit"] == "ramp" and result.error["variable"] == "y"
+    assert t_inf < result.error["time"] <= t_inf + H
+    assert result.steps_taken == round(result.error["time"] / H) - 1  # the steps with finite outputs
+    data = np.loadtxt(rec.path, delimiter=",", skiprows=1)
+    assert np.all(np.isfinite(data)) and data[-1, 0] == pytest.approx(result.steps_taken * H)
+    # refused, not silently recorded, through the command too
+    assert main(["run", str(sc.source), "--quiet", "--no-plots"]) == 3
+    # and recorded when the scenario asks for it
+    sc = scenario.load(write_scenario(tmp_path, test_fmus, stop=3.0, s=s, allow_non_finite=True))
+    rec = observers.CsvRecorder(sc.output)
+    assert execution.run(sc, [rec]).status == "ok"
+    assert np.isinf(np.loadtxt(rec.path, delimiter=",", skiprows=1)[-1, 1])
+
+
+def test_sigterm_ends_like_ctrl_c_with_exit_143(tmp_path, test_fmus):
+    path = write_scenario(tmp_path, test_fmus, stop=1e5)  # far longer than the test
+    out = tmp_path / "term"
+    proc = subprocess.Popen([sys.executable, "-m", "master", "run", str(path), "--out", str(out), "--no-plots"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=dict(os.environ, PYTHONPATH=str(PROJECT)))
+    partial = out / ".results.csv.part"
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and not (partial.exists() and partial.stat().st_size > 200):
+        time.sleep(0.1)
+    proc.send_signal(signal.SIGTERM)
+    rc = proc.wait(timeout=60)
+    assert rc == 143, proc.stderr.read().decode()
+    report = json.loads((out / "report.json").read_text())
+    assert report["status"] == "interrupted" and report["error"]["signal"] == "SIGTERM"
+    data = np.loadtxt(out / "results.csv", delimiter=",", skiprows=1)
+    assert report["results"]["rows"] == len(data) > 1
+    assert data[-1, 0] == pytest.approx(report["time_reached"], abs=1e-9)  # the last point reached is recorded
+    assert not partial.exists() and not (out / ".master.lock").exists()
+
+
+def test_busy_output_folder_is_refused_and_a_stale_lock_taken_over(tmp_path, test_fmus, capsys):
+    path = write_scenario(tmp_path, test_fmus, stop=0.1)
+    out = tmp_path / "busy"
+    out.mkdir()
+    sleeper = subprocess.Popen(["sleep", "30"])
+    try:
+        (out / ".master.lock").write_text(str(sleeper.pid))
+        assert main(["run", str(path), "--quiet", "--no-plots", "--out", str(out)]) == 2
+        assert f"pid {sleeper.pid}" in capsys.readouterr().err and not (out / "results.csv").exists()
+    finally:
+        sleeper.kill()
+        sleeper.wait()
+    # its process is gone: the lock is stale and the run goes ahead
+    assert main(["run", str(path), "--quiet", "--no-plots", "--out", str(out)]) == 0
+    assert len(np.loadtxt(out / "results.csv", delimiter=",", skiprows=1)) == 11
+
+
+def test_failed_run_says_what_exists(tmp_path, test_fmus, capsys):
+    data = yaml.safe_load(write_scenario(tmp_path, test_fmus, stop=0.1).read_text())
+    data["units"]["ramp"]["parameters"]["fail_init"] = True
+    path = tmp_path / "fail.yaml"
+    path.write_text(yaml.safe_dump(data))
+    assert main(["run", str(path), "--quiet", "--no-plots", "--out", str(tmp_path / "f")]) == 3
+    text = capsys.readouterr().err
+    assert "no results were written" in text and "results so far" not in text
+    report = json.loads((tmp_path / "f" / "report.json").read_text())
+    assert report["terminated_units"] == []  # nobody left initialisation
+    data["units"]["ramp"]["parameters"].update(fail_init=False, fail_time=0.05)
+    path.write_text(yaml.safe_dump(data))
+    assert main(["run", str(path), "--quiet", "--no-plots", "--out", str(tmp_path / "g")]) == 3
+    text = capsys.readouterr().err
+    assert "results so far:" in text and "(6 rows, t = 0 .. 0.05 s)" in text
+    report = json.loads((tmp_path / "g" / "report.json").read_text())
+    assert report["terminated_units"] == ["integ"]  # every unit but the failed one
+
+
+def test_an_fmu_is_not_a_scenario(test_fmus, capsys):
+    assert main(["run", str(test_fmus / "integrator.fmu")]) == 2
+    assert "is an FMU, not a scenario" in capsys.readouterr().err
