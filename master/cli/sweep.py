@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from master.cli.common import EXIT_OK, EXIT_USAGE, err
+from master.cli.common import EXIT_FMU, EXIT_OK, EXIT_USAGE, err
 from master.endo_am.sweep_profile import ENDO_AM
 from master.engine.scenario import ScenarioError
 from master.engine.sweep import SweepOptions, sweep
@@ -58,4 +58,7 @@ def handle(args) -> int:
     print(Path(summary["markdown"]).read_text())
     print(f"sweep done in {summary['wall_time']:.1f} s: {summary['csv']}, {summary['markdown']}, "
           + ", ".join(summary["plots"]))
+    if not any(r["status"] == "ok" for r in summary["rows"]):
+        err(f"no run of the sweep succeeded ({len(summary['rows'])} failed or unstable): see {summary['markdown']}")
+        return EXIT_FMU
     return EXIT_OK

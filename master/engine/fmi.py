@@ -22,6 +22,7 @@ from __future__ import annotations
 import atexit
 import collections
 import ctypes
+import multiprocessing.util
 import os
 import shutil
 import tempfile
@@ -218,17 +219,54 @@ class FmuInfo:
 
 # --------------------------------------------------------------------------- extraction cache
 _EXTRACTED: Dict[Path, str] = {}
-_TMP_ROOT: List[str] = []
+_TMP_ROOT: List[Tuple[int, str]] = []   # (pid, folder) of this process
+
+
+#: prefix of the folders FMUs are unpacked into: master_fmus_<pid>_<random>
+TMP_PREFIX = "master_fmus_"
+
+
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def remove_stale_folders(tmp: Optional[Path] = None) -> List[Path]:
+    """Remove the unpack folders of master processes that no longer exist (killed runs,
+    killed workers); returns what was removed."""
+    removed = []
+    for folder in Path(tmp or tempfile.gettempdir()).glob(f"{TMP_PREFIX}*_*"):
+        pid = folder.name[len(TMP_PREFIX):].split("_", 1)[0]
+        if pid.isdigit() and int(pid) != os.getpid() and not _pid_alive(int(pid)):
+            shutil.rmtree(folder, ignore_errors=True)
+            removed.append(folder)
+    return removed
+
+
+def _tmp_root() -> str:
+    """This process's unpack folder, removed when the process ends: at interpreter exit and,
+    in a multiprocessing worker (which leaves through os._exit), by its finalizers."""
+    if not _TMP_ROOT or _TMP_ROOT[0][0] != os.getpid():  # none yet, or inherited over a fork
+        remove_stale_folders()
+        root = tempfile.mkdtemp(prefix=f"{TMP_PREFIX}{os.getpid()}_")
+        _TMP_ROOT[:] = [(os.getpid(), root)]
+        _EXTRACTED.clear()  # the parent's folders are the parent's to remove
+        atexit.register(shutil.rmtree, root, True)
+        multiprocessing.util.Finalize(None, shutil.rmtree, args=(root, True), exitpriority=0)
+    return _TMP_ROOT[0][1]
 
 
 def extracted(path: Path) -> str:
     """Folder where the FMU at path is unpacked (once per process and file)."""
     key = Path(path).resolve()
+    root = _tmp_root()
     if key not in _EXTRACTED:
-        if not _TMP_ROOT:
-            _TMP_ROOT.append(tempfile.mkdtemp(prefix="master_fmus_"))
-            atexit.register(shutil.rmtree, _TMP_ROOT[0], True)
-        target = tempfile.mkdtemp(prefix=key.stem + "_", dir=_TMP_ROOT[0])
+        target = tempfile.mkdtemp(prefix=key.stem + "_", dir=root)
         try:
             _EXTRACTED[key] = fmpy.extract(str(key), unzipdir=target)
         except Exception as exc:

@@ -83,3 +83,37 @@ def test_banks_gather_with_unit_conversion(test_fmus, tmp_path):
         assert [(s.kind, s.scale, s.offset) for s in system.connections] == [("real", 1000.0, 0.0)]
     finally:
         execution.shutdown(system, terminate=True)
+
+
+def _unpack_folders(pid: int):
+    import tempfile
+    from pathlib import Path
+    return sorted(Path(tempfile.gettempdir()).glob(f"master_fmus_{pid}_*"))
+
+
+def test_unpack_folders_of_workers_and_killed_runs_are_removed(test_fmus):
+    """A multiprocessing worker (which leaves through os._exit) removes its unpack folder;
+    a killed process's folder is removed by the next process that unpacks an FMU."""
+    import multiprocessing
+    import subprocess
+    import sys
+
+    from master.engine import fmi
+
+    ctx = multiprocessing.get_context("fork")
+    queue = ctx.Queue()
+    worker = ctx.Process(target=lambda: queue.put((__import__("os").getpid(), fmi.extracted(test_fmus / "integrator.fmu"))))
+    worker.start()
+    pid, folder = queue.get(timeout=60)
+    worker.join(60)
+    assert folder and not _unpack_folders(pid)
+    code = ("import os, sys, time; from master.engine import fmi; fmi.extracted(sys.argv[1]); "
+            "print(os.getpid(), flush=True); time.sleep(60)")
+    proc = subprocess.Popen([sys.executable, "-c", code, str(test_fmus / "integrator.fmu")], stdout=subprocess.PIPE, text=True)
+    killed = int(proc.stdout.readline())
+    assert _unpack_folders(killed)
+    proc.kill()
+    proc.wait()
+    assert _unpack_folders(killed)                       # SIGKILL: nothing ran at exit
+    assert any(f.name.startswith(f"master_fmus_{killed}_") for f in fmi.remove_stale_folders())
+    assert not _unpack_folders(killed)

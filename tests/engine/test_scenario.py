@@ -311,3 +311,17 @@ def test_duplicate_keys_and_bad_output_folders(tmp_path, fmus):
         with pytest.raises(ScenarioError) as info:
             load(good, LoadOptions(output=out))
         assert [p.key for p in info.value.problems] == ["--out"] and why in str(info.value)
+
+
+def test_unitless_output_into_a_dimensioned_input_is_warned_unless_intended(tmp_path, fmus):
+    """probe.flag has no unit; coupling.p8 is in Pa."""
+    data = {"units": {"probe": {"fmu": "fmus/probe.fmu"}, "coupling": {"fmu": "fmus/coupling.fmu"}},
+            "connections": [], "stop": 1.0, "step": 0.1}
+    md_fmu(tmp_path / "fmus" / "gauge.fmu", [("level", "output", "Real", None), ("bar", "output", "Real", "Pa")])
+    data["units"]["gauge"] = {"fmu": "fmus/gauge.fmu"}
+    data["connections"] = ["gauge.level -> coupling.p8", "gauge.bar -> coupling.p9"]
+    sc = load(write(tmp_path, data))
+    warned = [w for w in sc.warnings if "has no unit" in w]
+    assert len(warned) == 1 and "'gauge.level' has no unit and feeds 'coupling.p8' [Pa]" in warned[0]
+    data["connections"][0] = {"from": "gauge.level", "to": "coupling.p8", "unitless": True}
+    assert not [w for w in load(write(tmp_path, data)).warnings if "has no unit" in w]

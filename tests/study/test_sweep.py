@@ -94,3 +94,25 @@ def test_relative_output_folder_from_another_working_directory(scenario_file, tm
                         compare_interval=0.004, compare=["m1.x"])
     assert [r["status"] for r in summary["rows"]] == ["ok", "ok"], [r["reason"] for r in summary["rows"]]
     assert (tmp_path / "relative" / "out" / "sweep.csv").exists()
+
+
+def test_every_pair_is_checked_before_any_run(scenario_file, tmp_path):
+    """stop 3.2 s: 0.3 ms does not divide it (and neither the 1.2 ms grid it must land on... it
+    does not divide 3.2 s either); an unknown option of one variant: all said at once."""
+    with pytest.raises(ValueError) as info:
+        run_sweep(scenario_file, [0.0003, 0.0006, 0.0012], ["jacobi", "jacobi-extrapolated:extrapolaton=1"],
+                  out=tmp_path, compare_interval=0.0012)
+    text = str(info.value)
+    assert "nothing was run" in text
+    assert text.count("is not a whole number of steps") == 6  # 3 steps x 2 variants
+    assert "unknown option 'extrapolaton'" in text
+    assert not any(tmp_path.glob("jacobi_h*"))  # no run folder was made
+
+
+def test_command_exits_non_zero_when_no_run_succeeds(scenario_file, tmp_path):
+    from master.cli.main import main
+    args = ["sweep", str(scenario_file), "--steps", "0.002", "0.004", "--stop", "0.4", "--out", str(tmp_path),
+            "--algorithms", "strong:method=fixed_point;relaxation=0.05;max_iter=2", "--compare", "m1.x"]
+    # two heavily under-relaxed iterations cannot converge: every run fails (NotConverged)
+    assert main(args) == 3
+    assert main([*args[:-4], "--algorithms", "jacobi", "--compare", "m1.x"]) == 0

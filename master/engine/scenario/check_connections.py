@@ -18,12 +18,14 @@ def check_connections(ck, raw, units: List[dict]) -> List[Connection]:
     fed: Dict[Tuple[str, str], str] = {}
     for i, item in enumerate(raw):
         key = f"connections[{i}]"
-        if isinstance(item, dict) and set(item) == {"from", "to"}:
+        unitless_ok = False
+        if isinstance(item, dict) and {"from", "to"} <= set(item) <= {"from", "to", "unitless"}:
             left, right = str(item["from"]), str(item["to"])
+            unitless_ok = item.get("unitless") is True
         elif isinstance(item, str) and "->" in item:
             left, _, right = item.partition("->")
         else:
-            ck.error(key, f"expected 'unit.output -> unit.input' or {{from: ..., to: ...}}, got {item!r}")
+            ck.error(key, f"expected 'unit.output -> unit.input' or {{from: ..., to: ..., unitless: true}}, got {item!r}")
             continue
         try:
             su, sv = split_ref(left)
@@ -42,9 +44,8 @@ def check_connections(ck, raw, units: List[dict]) -> List[Connection]:
         pairs = expand(ck, key, su, sv, du, dv)
         for sname, dname in pairs:
             where = f"{key} ({su}.{sname} -> {du}.{dname})" if len(pairs) > 1 or sv != sname else key
-            check_pair(ck, where, (su, sname), (du, dname), result, fed)
+            check_pair(ck, where, (su, sname), (du, dname), result, fed, unitless_ok)
     return result
-
 
 
 def expand(ck, key, su, sv, du, dv) -> List[Tuple[str, str]]:
@@ -70,9 +71,10 @@ def expand(ck, key, su, sv, du, dv) -> List[Tuple[str, str]]:
 
 
 
-def check_pair(ck, where, src, dst, result, fed):
+def check_pair(ck, where, src, dst, result, fed, unitless_ok: bool = False):
     """One connection src = (unit, output) -> dst = (unit, input): appended to result when
-    names, causalities, types and units fit; fed maps the inputs already fed to their key."""
+    names, causalities, types and units fit; fed maps the inputs already fed to their key.
+    A unitless output feeding a dimensioned input is warned about unless unitless_ok."""
     (su, sv), (du, dv) = src, dst
     si, di = ck.infos[su], ck.infos[du]
     s, d = si.variables.get(sv), di.variables.get(dv)
@@ -101,6 +103,9 @@ def check_pair(ck, where, src, dst, result, fed):
             ck.error(where, f"unit mismatch: {reason}")
             return
         scale, offset = conv
+        if not unitless_ok and (s.unit or "1") == "1" and (d.unit or "1") != "1":
+            ck.warn(where, f"'{su}.{sv}' has no unit and feeds '{du}.{dv}' [{d.unit}] as it is; if that is "
+                           "intended, write the connection as {from: ..., to: ..., unitless: true}")
     if (du, dv) in fed:
         ck.error(where, f"input '{du}.{dv}' is fed twice (also by {fed[(du, dv)]})")
         return

@@ -26,10 +26,10 @@ from typing import Dict, List, Mapping, Optional, Sequence
 
 from master.engine import scenario
 from master.engine.results import RESULTS, read_results
-from master.engine.scenario import STEP_RTOL, LoadOptions
+from master.engine.scenario import STEP_RTOL, LoadOptions, ScenarioError
 from master.engine.sweep.compare import against_finest, classify, errors_against, observed_orders, richardson
 from master.engine.sweep.report import write_plots, write_tables
-from master.engine.sweep.jobs import Variant, new_row, previous_row, run_one, run_parallel
+from master.engine.sweep.jobs import Variant, load_variant, new_row, previous_row, run_one, run_parallel
 from master.engine.sweep.profile import Profile
 
 
@@ -98,6 +98,22 @@ def _job_list(scenario_path, opts: SweepOptions, variants: List[Variant], steps,
     return common, jobs
 
 
+def _check_jobs(job_list: List[dict]) -> None:
+    """Every (algorithm, step) pair checked as a scenario before any run starts; all
+    problems raised at once as ValueError."""
+    problems = []
+    for job in job_list:
+        try:
+            load_variant(Path(job["scenario"]), Variant(**job["variant"]), job["step"], Path(job["output"]),
+                         job["compare_interval"], LoadOptions(stop=job["stop"], sets=job["sets"]), job["fmus"])
+        except (ScenarioError, ValueError) as exc:
+            lines = [ln.strip() for ln in str(exc).splitlines() if ln.strip() and not ln.strip().endswith("in scenario:")]
+            problems += [f"{job['variant']['label']} at h = {job['step']:g} s: {ln.lstrip('- ')}" for ln in lines]
+    if problems:
+        raise ValueError(f"{len(problems)} problem(s) in the sweep, nothing was run:\n" +
+                         "\n".join(f"  - {p}" for p in problems))
+
+
 def _reusable_reference(out: Path, base, interval: float) -> Optional[dict]:
     """The reference of an earlier sweep into out, if it was computed for the same case."""
     ref_json = out / "reference" / "reference.json"
@@ -163,6 +179,7 @@ def sweep(scenario_path: Path, opts: SweepOptions, profile: Profile = Profile(),
     out.mkdir(parents=True, exist_ok=True)
     common, job_list = _job_list(scenario_path, opts, variants, steps, interval,
                                  _snapshot(base, out, opts.resume), out)
+    _check_jobs(job_list)
     t0 = time.perf_counter()
     log(f"sweep {base.name}: {len(steps)} steps x {len(variants)} algorithms, "
         f"{opts.jobs or os.cpu_count() or 1} workers -> {out}")
