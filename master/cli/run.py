@@ -53,9 +53,11 @@ def handle(args) -> int:
     rf = result.realtime_factor
     summary = (f"{result.status}: {result.steps_taken}/{sc.n_steps} steps, t = {result.time_reached:.6g} s, "
                f"wall {result.wall_time:.2f} s" + (f", real-time factor {rf:.3g}" if rf else ""))
-    if result.status == "ok":
+    if result.status in ("ok", "terminated"):  # terminated: a unit ended the run, as FMI 2.0 allows
         if not args.quiet:
             print(summary)
+            if result.status == "terminated":
+                print(result.error["message"])
             print(f"results: {sc.output / RESULTS}  report: {sc.output / REPORT}")
         return EXIT_OK
     err(summary)

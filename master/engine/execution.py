@@ -275,6 +275,28 @@ class _Run:
                 "phase": "stepping", "unit": unit, "variable": var, "time": t,
                 "non_finite": [f"{a}.{b}" for a, b, _ in bad]}
 
+    def discarded(self, exc: Exception) -> None:
+        """After fmi2Discard from fmi2DoStep (FMI 2.0 sec. 4.2.3): ask the unit whether it
+        wants to terminate. If so the run ends cleanly (status 'terminated') at the last
+        communication point every unit completed; otherwise it stays an error, with the
+        unit's last successful time in the report."""
+        if not (isinstance(exc, FmiCallError) and exc.status == 2 and exc.function == "fmi2DoStep"):
+            return
+        inst = self.system.unit(exc.unit).inst
+        ends, last = inst.asks_to_terminate(), inst.last_successful_time()
+        error = self.result.error
+        error["last_successful_time"] = last
+        if ends:
+            self.result.status = "terminated"
+            error["message"] = (f"unit '{exc.unit}' asked to terminate at t = {last:.9g} s (fmi2Discard with "
+                                f"fmi2Terminated); results end at the last communication point, "
+                                f"t = {self.scenario.time(self.result.steps_taken):.9g} s")
+        else:
+            why = "it did not ask to terminate" if ends is False else "it cannot say whether it asks to terminate"
+            error["message"] = (f"{error['message']}; {why}"
+                                + (f" (last successful time {last:.9g} s)" if last is not None else "")
+                                + "; the step was not repeated")
+
     def close(self) -> None:
         """Step 10 and the observers' finish, on every exit path."""
         result, system = self.result, self.system
@@ -328,6 +350,7 @@ def run(scenario: Scenario, observers: Sequence = (), logging_on: bool = True) -
     except (RunError, FmiError) as exc:  # gathered failures, one FMI call, loading
         state.result.status = "error"
         state.result.error = _error_record(exc)
+        state.discarded(exc)
     except NonFiniteOutput as exc:
         state.result.status = "error"
         state.result.error = exc.record

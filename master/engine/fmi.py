@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import atexit
 import collections
+import math
 import ctypes
 import multiprocessing.util
 import os
@@ -381,6 +382,20 @@ class Instance:
         else:
             vals = (ctype * n)(*[int(x) for x in values])
         self._call(setter, self.component, vr, n, vals)
+
+    # -- status queries after fmi2Discard (FMI 2.0 sec. 4.2.3) ---------------------------
+    def asks_to_terminate(self) -> Optional[bool]:
+        """fmi2GetBooleanStatus(fmi2Terminated): the slave wants to end the simulation;
+        None when it cannot say (the query returned anything but fmi2OK)."""
+        value = fmi2.fmi2Boolean(fmi2.fmi2False)
+        status = self._f["fmi2GetBooleanStatus"](self.component, fmi2.fmi2Terminated, ctypes.byref(value))
+        return bool(value.value) if status == 0 else None
+
+    def last_successful_time(self) -> Optional[float]:
+        """fmi2GetRealStatus(fmi2LastSuccessfulTime) [s], or None when it cannot say."""
+        value = fmi2.fmi2Real(math.nan)
+        status = self._f["fmi2GetRealStatus"](self.component, fmi2.fmi2LastSuccessfulTime, ctypes.byref(value))
+        return float(value.value) if status == 0 else None
 
     # -- FMU state (for rollback algorithms) ----------------------------------------------
     def get_state(self) -> ctypes.c_void_p:

@@ -114,3 +114,40 @@ def test_failed_run_says_what_exists(tmp_path, test_fmus, capsys):
 def test_an_fmu_is_not_a_scenario(test_fmus, capsys):
     assert main(["run", str(test_fmus / "integrator.fmu")]) == 2
     assert "is an FMU, not a scenario" in capsys.readouterr().err
+
+
+def stopper_scenario(folder: Path, fmus: Path, discard: bool, t_end: float = 0.555) -> Path:
+    """ramp -> integ beside a stopper that ends at t_end = 0.555 s, inside the step from 0.55 to 0.56 s."""
+    data = yaml.safe_load(write_scenario(folder, fmus, stop=1.0).read_text())
+    data["units"]["stop"] = {"fmu": str(fmus / "stopper.fmu"), "parameters": {"t_end": t_end, "discard": discard}}
+    data["recording"]["variables"].append("stop.y")
+    path = folder / f"stopper_{discard}.yaml"
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
+def test_unit_that_asks_to_terminate_ends_the_run_cleanly(tmp_path, test_fmus, capsys):
+    """FMI 2.0 sec. 4.2.3: fmi2Discard, then fmi2GetBooleanStatus(fmi2Terminated) true: the
+    run ends (exit 0, status terminated) at the last communication point all units
+    completed, t = 0.55 s, every unit terminated."""
+    path = stopper_scenario(tmp_path, test_fmus, discard=False)
+    out = tmp_path / "t"
+    assert main(["run", str(path), "--quiet", "--no-plots", "--out", str(out)]) == 0
+    report = json.loads((out / "report.json").read_text())
+    assert report["status"] == "terminated" and report["time_reached"] == pytest.approx(0.55)
+    assert report["error"]["unit"] == "stop" and report["error"]["last_successful_time"] == pytest.approx(0.555)
+    assert sorted(report["terminated_units"]) == ["integ", "ramp", "stop"]
+    data = np.loadtxt(out / "results.csv", delimiter=",", skiprows=1)
+    assert len(data) == 56 and data[-1, 0] == pytest.approx(0.55)
+    assert np.allclose(data[:, 3], data[:, 0], rtol=0, atol=1e-12)  # stop.y = t
+
+
+def test_discarded_step_without_termination_is_an_error_with_the_partial_results(tmp_path, test_fmus):
+    path = stopper_scenario(tmp_path, test_fmus, discard=True)
+    out = tmp_path / "d"
+    assert main(["run", str(path), "--quiet", "--no-plots", "--out", str(out)]) == 3
+    report = json.loads((out / "report.json").read_text())
+    assert report["status"] == "error" and report["error"]["status"] == "Discard"
+    assert "did not ask to terminate" in report["error"]["message"]
+    assert report["error"]["last_successful_time"] == pytest.approx(0.55)
+    assert report["results"]["rows"] == 56 and "stop" in report["terminated_units"]

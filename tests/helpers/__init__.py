@@ -2,7 +2,8 @@
 
 * C FMUs (``helpers/c``, built with :func:`units.cfmu.build_c_fmu`): ``integrator``
   (x(t + h) = x(t) + k h u, u held over the step), ``integrator_mm`` (the same C code with
-  a model description in mm), ``counter`` (Integer and Boolean ports); ``host.c`` is the
+  a model description in mm), ``counter`` (Integer and Boolean ports), ``stopper`` (ends
+  inside a step: fmi2Discard with fmi2Terminated, or a discarded step); ``host.c`` is the
   C host that loads FMUs without Python.
 * pythonfmu FMUs (``helpers/fmus``, one :class:`units.fmu_base.UnitSlave` adapter each,
   built with :func:`units.build.package_fmu`): ``ramp``, ``latch``, ``ring``, and the
@@ -65,11 +66,11 @@ def build_c_test_fmu(name: str, dest_dir: Path) -> Path:
 
 
 def build_engine_fmus(dest_dir: Path) -> Path:
-    """Every FMU of the engine tests (ramp, latch, integrator, integrator_mm, counter)."""
+    """Every FMU of the engine tests (ramp, latch, integrator, integrator_mm, counter, stopper)."""
     dest_dir = Path(dest_dir)
     for module in ("ramp_fmu", "latch_fmu"):
         build_python_fmu(module, dest_dir)
-    for name in ("integrator", "integrator_mm", "counter"):
+    for name in ("integrator", "integrator_mm", "counter", "stopper"):
         build_c_test_fmu(name, dest_dir)
     return dest_dir
 

@@ -24,8 +24,9 @@ typedef enum { CFMU_INSTANTIATED, CFMU_INIT, CFMU_STEP, CFMU_TERMINATED, CFMU_ER
 
 typedef struct {
     ModelValues v;       /* every variable value: the whole FMU state */
-    double time;         /* current communication point [s] */
+    double time;         /* current communication point, or the last successful time [s] */
     CfmuMode mode;
+    int terminate;       /* the model asks to end the simulation (fmi2GetBooleanStatus(fmi2Terminated)) */
 } CfmuState;
 
 typedef struct ModelInstance {
@@ -47,6 +48,10 @@ typedef struct ModelInstance {
 /* model hooks (defined by each model) */
 fmi2Status cfmu_initialize(ModelInstance *m);
 fmi2Status cfmu_do_step(ModelInstance *m, double t, double h);
+
+/* From cfmu_do_step: the model reached its end at time t_end inside the step. The slave
+ * reports t_end as fmi2LastSuccessfulTime and fmi2Terminated true; return fmi2Discard. */
+#define CFMU_TERMINATE_AT(t_end) (m->s.time = (t_end), m->s.terminate = 1, fmi2Discard)
 
 /* log through the host's callback; debug-level messages (fmi2OK) only if logging is on */
 void cfmu_log(ModelInstance *m, fmi2Status status, const char *category, const char *fmt, ...)

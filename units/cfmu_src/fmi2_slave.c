@@ -372,6 +372,7 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2R
     status = cfmu_do_step(m, currentCommunicationPoint, communicationStepSize);
     if (status > fmi2Warning) {
         if (status != fmi2Discard) m->s.mode = CFMU_ERROR;
+        if (status == fmi2Discard && !m->s.terminate) m->s.time = currentCommunicationPoint;
         return status;
     }
     m->s.time = currentCommunicationPoint + communicationStepSize;
@@ -401,8 +402,9 @@ fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Int
 }
 
 fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boolean *value) {
-    (void)c;
-    if (s == fmi2Terminated) { *value = fmi2False; return fmi2OK; }
+    ModelInstance *m = (ModelInstance *)c;
+    if (!m) return fmi2Error;
+    if (s == fmi2Terminated) { *value = m->s.terminate ? fmi2True : fmi2False; return fmi2OK; }
     return fmi2Discard;
 }
 
