@@ -35,12 +35,17 @@ from typing import Any, Dict, List, Optional, Sequence
 
 import numpy as np
 
+from master.engine.algorithms.base import AlgorithmError
 from master.engine.fmi import FmiCallError, FmiError
 from master.engine.scenario import Scenario, dependency_order
+from master.engine.snapshot import Snapshot
 from master.engine.system import System
 
 INIT_RTOL = 1e-12
 INIT_MAX_SWEEPS = 100
+#: ``on_discard: retry``: a discarded step is split in halves at most this often, so the
+#: smallest step taken is the scenario's step / 2**MAX_HALVINGS (1/1024 of it)
+MAX_HALVINGS = 10
 
 
 class NonFiniteOutput(Exception):
@@ -79,6 +84,7 @@ class RunResult:
     fmu_warnings: Dict[str, int] = field(default_factory=dict)
     init_sweeps: Dict[str, int] = field(default_factory=dict)
     terminated: List[str] = field(default_factory=list)   # units that got fmi2Terminate
+    discarded_steps: List[dict] = field(default_factory=list)   # steps repeated in halves
 
     @property
     def realtime_factor(self) -> Optional[float]:
@@ -219,6 +225,7 @@ class _Run:
         self.loop0: Optional[float] = None
         self.stop_flag: List[int] = []   # the signals received
         self.between_steps = False  # stopped by the flag between two steps: the units hold t_k
+        self.snapshot: Optional[Snapshot] = None
         self.wall0 = time.perf_counter()
 
     def prepare(self) -> None:
@@ -240,7 +247,7 @@ class _Run:
         sc, result, stop_flag = self.scenario, self.result, self.stop_flag
         t0, h, n = sc.start, sc.step, sc.n_steps
         observe = tuple(obs.observe for obs in self.observers)
-        step = self.algorithm.step
+        step = self.algorithm.step if sc.on_discard != "retry" else self._retrying_step()
         bank = self.system.out_real
         zeros, dot, isfinite = np.zeros_like(bank), np.dot, math.isfinite
         screen = not sc.allow_non_finite
@@ -260,6 +267,45 @@ class _Run:
                 for fn in observe:
                     fn(k + 1, t)
         result.stepping_time = time.perf_counter() - self.loop0
+
+    def _retrying_step(self):
+        """The algorithm's step, repeated in halves from the saved system state when a unit
+        discards it without asking to terminate (``on_discard: retry``); the next step
+        is tried at the full size again."""
+        snap = self.snapshot = Snapshot(self.system)
+        step = self.algorithm.step
+
+        def retrying(k, t, h):
+            snap.save()
+            try:
+                step(k, t, h)
+            except FmiCallError as exc:
+                if not self._may_retry(exc):
+                    raise
+                self._halves(k, t, h, exc, 1)
+        return retrying
+
+    def _may_retry(self, exc: FmiCallError) -> bool:
+        return (exc.status == 2 and exc.function == "fmi2DoStep"
+                and self.system.unit(exc.unit).inst.asks_to_terminate() is False)
+
+    def _halves(self, k: int, t: float, h: float, exc: FmiCallError, depth: int) -> None:
+        """[t, t + h] again as two steps of h / 2 from the state saved at t (recursively)."""
+        if depth > MAX_HALVINGS:
+            raise exc
+        self.snapshot.restore()
+        self.result.discarded_steps.append({"time": t, "step": h, "unit": exc.unit})
+        half = 0.5 * h
+        for j in (0, 1):
+            start = t + j * half
+            if j:
+                self.snapshot.save()  # at t + h/2, for a discard of the second half
+            try:
+                self.algorithm.step(k, start, half)
+            except FmiCallError as inner:
+                if not self._may_retry(inner):
+                    raise
+                self._halves(k, start, half, inner, depth + 1)
 
     def _non_finite(self, t: float) -> dict:
         """The report's error entry for the first non-finite exchanged output at t."""
@@ -314,6 +360,8 @@ class _Run:
                 result.algorithm_stats = self.algorithm.stats()
             finally:
                 self.algorithm.finish()
+        if self.snapshot is not None:
+            self.snapshot.free()
         if system is not None:
             result.dostep_ns = {u.name: u.step_ns for u in system.units}
             result.io_ns = {u.name: u.io_ns for u in system.units}
@@ -354,6 +402,10 @@ def run(scenario: Scenario, observers: Sequence = (), logging_on: bool = True) -
     except NonFiniteOutput as exc:
         state.result.status = "error"
         state.result.error = exc.record
+    except AlgorithmError as exc:
+        state.result.status = "error"
+        state.result.error = {"message": f"{type(exc).__name__}: {exc}", "phase": "stepping",
+                              "algorithm": scenario.algorithm.name, "time": scenario.time(state.result.steps_taken)}
     finally:
         for signum, handler in previous.items():
             signal.signal(signum, handler)

@@ -224,6 +224,7 @@ class JsonReport(Observer):
             "init_sweeps": result.init_sweeps,
             "fmu_warnings": result.fmu_warnings,
             "terminated_units": result.terminated,
+            "discarded_steps": result.discarded_steps,
             "warnings": result.warnings + ([self.plotter.error] if self.plotter and self.plotter.error else []),
             "units": {u.name: {"fmu": str(u.fmu), "parameters": dict(u.parameters), "start": dict(u.start)}
                       for u in sc.units},

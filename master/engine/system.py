@@ -93,6 +93,8 @@ class System:
             self.units.append(u)
             self._by_name[spec.name] = u
         self._layout(scenario.connections)
+        #: a step may be repeated from a saved state: fmi2DoStep is told so
+        self.may_roll_back = scenario.on_discard == "retry"
 
     def unit(self, name: str) -> UnitRuntime:
         return self._by_name[name]
@@ -225,7 +227,7 @@ class System:
     def step_unit(self, u: UnitRuntime, t: float, h: float, no_prior_state: bool = True) -> None:
         """Timed fmi2DoStep of one unit (no input/output exchange)."""
         t_ns = time.perf_counter_ns()
-        st = u.do_step_c(u.inst.component, t, h, 1 if no_prior_state else 0)
+        st = u.do_step_c(u.inst.component, t, h, 1 if no_prior_state and not self.may_roll_back else 0)
         u.step_ns += time.perf_counter_ns() - t_ns
         if st:
             u.inst.check("fmi2DoStep", st, t)

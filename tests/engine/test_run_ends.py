@@ -151,3 +151,40 @@ def test_discarded_step_without_termination_is_an_error_with_the_partial_results
     assert "did not ask to terminate" in report["error"]["message"]
     assert report["error"]["last_successful_time"] == pytest.approx(0.55)
     assert report["results"]["rows"] == 56 and "stop" in report["terminated_units"]
+
+
+def test_discarded_steps_are_repeated_in_halves_with_on_discard_retry(tmp_path, test_fmus):
+    """The stopper discards steps longer than 3 ms; with on_discard: retry each 10 ms step is
+    rolled back and taken as four of 2.5 ms (10 -> 5 -> 2.5). The integrator, fed the ramp
+    y = 1 + 2 t held over each 2.5 ms substep, then gives exactly
+    x(t) = k (c t + s (t^2 - t dt) / 2) with dt = 2.5 ms (not the 10 ms Jacobi value)."""
+    c, s, k, dt = 1.0, 2.0, 3.0, 0.0025
+    data = yaml.safe_load(write_scenario(tmp_path, test_fmus, stop=0.1).read_text())
+    data["units"]["ramp"]["parameters"].update(c=c, s=s)
+    data["units"]["integ"]["parameters"]["k"] = k
+    data["units"]["stop"] = {"fmu": str(test_fmus / "stopper.fmu"), "parameters": {"t_end": 10.0, "max_step": 0.003}}
+    data["recording"]["variables"].append("stop.y")
+    path = tmp_path / "retry.yaml"
+    path.write_text(yaml.safe_dump(data))
+    assert main(["run", str(path), "--quiet", "--no-plots", "--out", str(tmp_path / "stop")]) == 3  # on_discard: stop
+    data["on_discard"] = "retry"
+    path.write_text(yaml.safe_dump(data))
+    sc = scenario.load(path)
+    rec = observers.CsvRecorder(sc.output)
+    rep = observers.JsonReport(sc.output, rec)
+    result = execution.run(sc, [rec, rep])
+    assert result.status == "ok", result.error
+    assert len(result.discarded_steps) == 3 * 10  # per 10 ms step: 10 ms once, 5 ms twice
+    assert {d["unit"] for d in result.discarded_steps} == {"stop"}
+    t, y, x, stop_y = np.loadtxt(rec.path, delimiter=",", skiprows=1).T
+    assert np.allclose(x, k * (c * t + s * (t * t - t * dt) / 2), rtol=1e-12, atol=1e-15)
+    assert np.allclose(stop_y, t, atol=1e-12) and rep.data["discarded_steps"][0]["step"] == 0.01
+
+
+def test_on_discard_retry_needs_state_and_any_step(tmp_path, test_fmus):
+    data = yaml.safe_load(write_scenario(tmp_path, test_fmus, stop=0.1).read_text())
+    data.update(on_discard="retry", algorithm={"name": "jacobi-extrapolated"})
+    path = tmp_path / "r.yaml"
+    path.write_text(yaml.safe_dump(data))
+    with pytest.raises(scenario.ScenarioError, match="keeps a history of equal steps"):
+        scenario.load(path)

@@ -149,7 +149,11 @@ def test_strong_coupling_refuses_fmu_without_state_handling(fmus, tmp_path):
 
 
 def test_strong_coupling_reports_non_convergence(fmus, tmp_path):
-    from master.engine.algorithms.interface_solvers import NotConverged
-    with pytest.raises(NotConverged, match=r"did not converge at t = 0 s .* in 2 iterations"):
-        run_two_mass(fmus["mass"], tmp_path, "strong", 0.004, 0.04, P, method="fixed_point",
-                     relaxation=0.05, max_iter=2)
+    """The run ends with status error naming the solver's failure (no exception escapes),
+    with the points before it kept."""
+    import re
+    t, x, result = run_two_mass(fmus["mass"], tmp_path, "strong", 0.004, 0.04, P, method="fixed_point",
+                                relaxation=0.05, max_iter=2)
+    assert result.status == "error" and result.error["phase"] == "stepping"
+    assert re.search(r"NotConverged: .*did not converge at t = 0 s .* in 2 iterations", result.error["message"])
+    assert result.steps_taken == 0 and len(t) == 1  # the start point is kept

@@ -41,6 +41,11 @@ from typing import Any, Callable, ClassVar, Dict, List, Mapping, Sequence, Tuple
 Problems = List[Tuple[str, str]]
 
 
+class AlgorithmError(RuntimeError):
+    """An algorithm cannot advance the system (no convergence, step size underflow): the
+    run stops with status error and the message, its results kept."""
+
+
 @dataclass(frozen=True)
 class Option:
     default: Any
@@ -56,6 +61,9 @@ class Algorithm:
     NAME: ClassVar[str] = ""
     ALIASES: ClassVar[Tuple[str, ...]] = ()
     OPTIONS: ClassVar[Mapping[str, Option]] = {}
+    #: step() may be called with any h, and again from a restored state (no history kept
+    #: across steps): the master may then split a discarded step into smaller ones
+    ANY_STEP: ClassVar[bool] = False
 
     def __init__(self, system, options: Mapping[str, Any]):
         self.system = system

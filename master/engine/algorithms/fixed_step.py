@@ -13,6 +13,7 @@ class Jacobi(Algorithm):
 
     NAME = "jacobi"
     ALIASES = ("parallel",)
+    ANY_STEP = True
 
     def step(self, k, t, h):
         self.system.gather()
@@ -27,6 +28,7 @@ class GaussSeidel(Algorithm):
 
     NAME = "gauss-seidel"
     ALIASES = ("gauss_seidel", "gs", "sequential")
+    ANY_STEP = True
     OPTIONS = {"order": Option(None, "unit names in stepping order; default: the dependency "
                                      "(topological) order of the connections, loops broken in "
                                      "scenario order")}

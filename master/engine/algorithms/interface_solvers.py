@@ -33,11 +33,13 @@ from typing import Callable, List, Optional, Sequence, Union
 
 import numpy as np
 
+from master.engine.algorithms.base import AlgorithmError
+
 Residual = Callable[[np.ndarray, np.ndarray], np.ndarray]
 METHODS = ("fixed_point", "newton")
 
 
-class NotConverged(RuntimeError):
+class NotConverged(AlgorithmError):
     """Strong coupling did not reach the tolerance within max_iter iterations."""
 
 

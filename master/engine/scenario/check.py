@@ -13,14 +13,15 @@ from typing import Any, Dict, List, Mapping, Optional
 
 from master.engine.fmi import FmuInfo
 from master.engine.scenario.check_connections import check_connections, check_unconnected
-from master.engine.scenario.check_run import check_algorithm, check_output, check_plots, check_recording, check_time
+from master.engine.scenario.check_run import (check_algorithm, check_on_discard, check_output, check_plots,
+                                              check_recording, check_time)
 from master.engine.scenario.check_units import apply_sets, check_units
 from master.engine.scenario.graph import dependency_order
 from master.engine.scenario.model import CheckContext, LoadOptions, Problem, Scenario, ScenarioError, UnitSpec
 from master.engine.scenario.names import hint
 
 TOP_KEYS = ("name", "description", "extends", "units", "connections", "algorithm", "start", "stop", "step",
-            "recording", "output", "plots", "allow_non_finite")
+            "recording", "output", "plots", "allow_non_finite", "on_discard")
 
 
 class Checker:
@@ -86,10 +87,12 @@ def parse(data: Any, source: Path, base_dir: Optional[Path] = None, options: Loa
     allow_non_finite = data.get("allow_non_finite", False)
     if not isinstance(allow_non_finite, bool):
         ck.error("allow_non_finite", f"must be true or false, got {allow_non_finite!r}")
+    on_discard = check_on_discard(ck, data.get("on_discard", "stop"), algo)
     if ck.problems:
         raise ScenarioError(ck.problems, ck.warnings)
     specs = tuple(UnitSpec(u["name"], u["fmu"], MappingProxyType(u["parameters"]),
                            MappingProxyType(u["start"])) for u in units)
     return Scenario(ck.source, str(name), str(data.get("description", "") or ""), specs,
                     tuple(connections), algo, t0, t1, h, n, recording, out, plots,
-                    tuple(str(w) for w in ck.warnings), MappingProxyType(dict(ck.infos)), allow_non_finite is True)
+                    tuple(str(w) for w in ck.warnings), MappingProxyType(dict(ck.infos)), allow_non_finite is True,
+                    on_discard)

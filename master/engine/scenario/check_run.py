@@ -188,3 +188,26 @@ def check_plots(ck, raw, figures) -> Tuple[str, ...]:
         if figures is not None and name not in figures:
             ck.error(f"plots[{i}]", f"unknown figure '{name}'{_hint(str(name), figures)} (known: {known})")
     return tuple(str(x) for x in raw)
+
+
+ON_DISCARD = ("stop", "retry")
+
+
+def check_on_discard(ck, raw, algorithm: AlgorithmSpec) -> str:
+    """``on_discard: retry`` needs every unit to save and restore its state and to take a
+    smaller step, and an algorithm that can be called with any step."""
+    if raw not in ON_DISCARD:
+        ck.error("on_discard", f"must be one of {', '.join(ON_DISCARD)}, got {raw!r}")
+        return "stop"
+    if raw == "retry":
+        for name, info in ck.infos.items():
+            if not info.can_get_set_state:
+                ck.error("on_discard", f"retry repeats a step from a saved state, but unit '{name}' "
+                                       f"({info.path.name}) declares canGetAndSetFMUstate=false")
+            if not info.variable_step:
+                ck.error("on_discard", f"retry takes smaller steps, but unit '{name}' ({info.path.name}) "
+                                       "declares canHandleVariableCommunicationStepSize=false")
+        if algorithm.cls is not None and not algorithm.cls.ANY_STEP:
+            ck.error("on_discard", f"retry needs an algorithm that can take any step (jacobi, gauss-seidel); "
+                                   f"'{algorithm.name}' keeps a history of equal steps")
+    return raw

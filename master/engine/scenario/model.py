@@ -97,6 +97,9 @@ class Scenario:
     infos: Mapping[str, FmuInfo] = field(default_factory=dict, compare=False, repr=False)
     #: record NaN and inf outputs instead of stopping the run at the first one
     allow_non_finite: bool = False
+    #: after fmi2Discard from a unit that does not ask to terminate: "stop" the run, or
+    #: "retry" the step from the saved system state in halves (at most MAX_HALVINGS times)
+    on_discard: str = "stop"
 
     def time(self, k: int) -> float:
         """Communication point k: t0 + k h (never accumulated)."""

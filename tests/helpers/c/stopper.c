@@ -1,7 +1,8 @@
 /* Test FMU: y = t (its own clock). With discard = 0 it reaches its end at t_end inside a
  * step and asks to terminate (fmi2Discard, fmi2Terminated true, last successful time
  * t_end); with discard = 1 it returns fmi2Discard from the step that would pass t_end
- * without asking to terminate (a step it could not take). */
+ * without asking to terminate (a step it could not take). A step longer than max_step
+ * (when > 0) is discarded too: a smaller one would succeed. */
 #include "cfmu.h"
 
 fmi2Status cfmu_initialize(ModelInstance *m) {
@@ -10,6 +11,7 @@ fmi2Status cfmu_initialize(ModelInstance *m) {
 }
 
 fmi2Status cfmu_do_step(ModelInstance *m, double t, double h) {
+    if (R(max_step) > 0.0 && h > R(max_step) * (1.0 + 1e-12)) return fmi2Discard;
     if (t + h > R(t_end) + 1e-12) {
         if (B(discard)) return fmi2Discard;
         R(y) = R(t_end);

@@ -12,6 +12,7 @@
     <!-- index 1 --><ScalarVariable name="y" valueReference="0" causality="output" variability="continuous" initial="calculated" description="the unit's own time [s]"><Real unit="s"/></ScalarVariable>
     <!-- index 2 --><ScalarVariable name="t_end" valueReference="1" causality="parameter" variability="fixed" initial="exact" description="where the unit ends [s]"><Real unit="s" start="0.5"/></ScalarVariable>
     <!-- index 3 --><ScalarVariable name="discard" valueReference="2" causality="parameter" variability="fixed" initial="exact" description="discard the step past t_end instead of asking to terminate"><Boolean start="false"/></ScalarVariable>
+    <!-- index 4 --><ScalarVariable name="max_step" valueReference="3" causality="parameter" variability="fixed" initial="exact" description="longest step taken (0: any); a longer one is discarded [s]"><Real unit="s" start="0"/></ScalarVariable>
   </ModelVariables>
   <ModelStructure>
     <Outputs><Unknown index="1"/></Outputs>
