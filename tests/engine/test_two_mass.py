@@ -157,3 +157,30 @@ def test_strong_coupling_reports_non_convergence(fmus, tmp_path):
     assert result.status == "error" and result.error["phase"] == "stepping"
     assert re.search(r"NotConverged: .*did not converge at t = 0 s .* in 2 iterations", result.error["message"])
     assert result.steps_taken == 0 and len(t) == 1  # the start point is kept
+
+
+def test_adaptive_step_error_follows_the_tolerance(fmus, tmp_path):
+    """Step doubling on the two masses against the exact solution: the global error falls
+    with the tolerance (local error ~ tol, error per unit time ~ tol / h ~ sqrt(tol) for
+    a first-order coupling, so a slope near 1/2 in log-log), and tighter tolerances take
+    more steps. Results are recorded on the 8 ms grid either way."""
+    tols, stop = (1e-2, 1e-3, 1e-4), STOP / 2
+    errors, steps = [], []
+    for tol in tols:
+        t, x, result = run_two_mass(fmus["mass"], tmp_path, "adaptive", 0.008, stop, P, rtol=tol)
+        assert result.status == "ok", result.error
+        assert np.allclose(np.diff(t), 0.008)
+        errors.append(max_error(t, x))
+        steps.append(result.algorithm_stats["accepted_steps"])
+        assert result.algorithm_stats["accepted_at_min_step"] == 0
+    slope = np.polyfit(np.log(tols), np.log(errors), 1)[0]
+    assert all(a > b for a, b in zip(errors, errors[1:])), errors
+    assert 0.3 < slope < 1.0, (slope, errors)
+    assert all(a < b for a, b in zip(steps, steps[1:])), steps
+    assert errors[-1] < max_error(*run_two_mass(fmus["mass"], tmp_path, "jacobi", 0.001, stop, P)[:2])
+
+
+def test_adaptive_step_refuses_units_without_state(fmus, tmp_path):
+    with pytest.raises(ScenarioError, match="adaptive step repeats rejected steps from a saved state.*"
+                                            "canGetAndSetFMUstate=false"):
+        run_two_mass(fmus["mass_nostate"], tmp_path, "adaptive", 0.008, 0.08, P)
