@@ -180,7 +180,14 @@ def test_cli_exit_codes_overrides_and_info(tmp_path, test_fmus, capsys):
     assert "ramp.y -> integ.u" in text and "unit integ:" in text
     assert main(["info", str(test_fmus / "integrator.fmu")]) == 0
     text = capsys.readouterr().out
-    assert "u" in text and "input" in text and "m/s" in text
+    # one row per variable of tests/helpers/c/integrator.xml: name, causality, type, unit,
+    # variability, start; parameters first, then inputs, then outputs
+    rows = [line.split() for line in text.splitlines()[3:]]
+    assert rows == [["k", "parameter", "Real", "1", "tunable", "start=1"],
+                    ["x0", "parameter", "Real", "m", "fixed", "start=0"],
+                    ["u", "input", "Real", "m/s", "continuous", "start=0"],
+                    ["x", "output", "Real", "m", "continuous", "start="]]
+    assert "FMI 2.0 co-simulation, 4 variables" in text.splitlines()[1]
     assert main(["info", str(tmp_path / "nope.fmu")]) == 2
 
 
