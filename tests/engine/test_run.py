@@ -219,6 +219,14 @@ def test_ctrl_c_exits_130_and_keeps_results(tmp_path, test_fmus):
     assert report["status"] == "interrupted"
     header, data = read_csv(results)
     assert report["results"]["rows"] == data.shape[0] > 1
+    # nothing buffered is lost: every step up to the interruption has its row (interval 1,
+    # rows at t0 and after each of the steps taken), the last one at the time reached
+    assert report["results"]["interval_steps"] == 1
+    n = report["steps_taken"]
+    assert 0 < n < report["steps_planned"]
+    assert data.shape[0] == n // 1 + 1
+    assert data[-1, 0] == report["time_reached"] == pytest.approx(n * H, rel=1e-12)
+    assert np.allclose(data[:, 0], np.arange(n + 1) * H, rtol=1e-12, atol=0)
     assert np.allclose(data[:, header.index("integ.x")], jacobi_x(data[:, 0]), rtol=1e-9)
 
 
