@@ -100,7 +100,24 @@ def test_export_is_read_by_fmpy(scenario, tmp_path):
 
 
 def test_load_ssp_round_trip(scenario, tmp_path):
-    back = ssp.load_ssp(ssp.export_ssp(scenario, tmp_path / "system.ssp"))
+    # every setting away from its default, so a setting the archive drops shows
+    from master.endo_am.figures import FIGURES
+    data = yaml.safe_load(scenario.source.read_text())
+    order = ["flow_controller", "extruder", "coupling", "arm"]  # not the dependency order
+    data.update(algorithm={"name": "gauss-seidel", "order": order},
+                recording={"variables": RECORDED[:3], "interval": 5},
+                output=str(tmp_path / "elsewhere"), plots=["fig4"])
+    path = tmp_path / "settings.yaml"
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    options = LoadOptions(figures=tuple(FIGURES))
+    scenario = load(path, options)
+    back = ssp.load_ssp(ssp.export_ssp(scenario, tmp_path / "system.ssp"), options)
+    assert (back.algorithm.name, list(back.algorithm.options["order"])) == ("gauss-seidel", order)
+    assert dict(back.algorithm.options) == dict(scenario.algorithm.options)
+    assert back.recording.interval == 5
+    assert [f"{u}.{v}" for u, v in back.recording.variables] == RECORDED[:3]
+    assert back.output == tmp_path / "elsewhere"
+    assert tuple(back.plots) == ("fig4",)
     assert [(u.name, dict(u.parameters), dict(u.start)) for u in back.units] == \
            [(u.name, dict(u.parameters), dict(u.start)) for u in scenario.units]
     assert [str(c) for c in back.connections] == [str(c) for c in scenario.connections]
