@@ -64,3 +64,77 @@ def test_pngs_written_only_for_recorded_columns(tmp_path):
     np.savetxt(csv, np.column_stack([c[k] for k in cols]), delimiter=",", header=",".join(cols), comments="")
     made = draw(csv, ["fig4"], FIGURES, tmp_path)
     assert [p.name for p in made] == ["fig4.png"]
+
+
+def _drawn(monkeypatch, tmp_path, columns, name):
+    """Draw figure `name` from a results.csv of `columns`; return the Figure it saved."""
+    import master.endo_am.figures as figures
+    saved = {}
+
+    def capture(fig, path, dpi=120):
+        saved[path.name] = fig
+        return path
+
+    monkeypatch.setattr(figures, "save_figure", capture)
+    cols = list(columns)
+    csv = tmp_path / "results.csv"
+    np.savetxt(csv, np.column_stack([columns[k] for k in cols]), delimiter=",", header=",".join(cols),
+               comments="", fmt="%.17g")
+    draw(csv, [name], FIGURES, tmp_path)
+    return saved[f"{name}.png"]
+
+
+def _lines(ax):
+    return {line.get_label(): (np.asarray(line.get_xdata()), np.asarray(line.get_ydata())) for line in ax.lines}
+
+
+def test_fig4_plots_the_flows_and_pressures_in_display_units(monkeypatch, tmp_path):
+    t = np.linspace(0.0, 4.0, 41)
+    c = {"time": t, "path.Q_ref": 2e-9 + 0 * t, "extruder.Q_out": 2e-9 * (1 - np.exp(-t)),
+         "flow_controller.Q_in": 3e-9 * np.exp(-t), "extruder.P_r": 3e5 + 1e4 * t,
+         "extruder.P_1": 2.6e5 - 1e3 * t, "extruder.P_2": 2.2e5 * np.sin(t) ** 2}
+    fig = _drawn(monkeypatch, tmp_path, c, "fig4")
+    flows, pressures = fig.axes
+    lines = _lines(flows)
+    assert set(lines) == {"Q_ref", "Q_out", "Q_in"}
+    # 1 m^3/s = 1e9 mm^3/s, 1 Pa = 1e-3 kPa
+    for label, column in (("Q_ref", "path.Q_ref"), ("Q_out", "extruder.Q_out"), ("Q_in", "flow_controller.Q_in")):
+        x, y = lines[label]
+        assert np.array_equal(x, t)
+        assert np.allclose(y, c[column] * 1e9, rtol=1e-15, atol=0), label
+    lines = _lines(pressures)
+    assert set(lines) == {"P_r", "P_1", "P_2"}
+    for label in ("P_r", "P_1", "P_2"):
+        x, y = lines[label]
+        assert np.array_equal(x, t)
+        assert np.allclose(y, c[f"extruder.{label}"] * 1e-3, rtol=1e-15, atol=0), label
+
+
+def test_fig5_plots_path_standoff_and_orientation_from_independent_formulas(monkeypatch, tmp_path):
+    c, offset, a = synthetic()
+    t = c["time"]
+    fig = _drawn(monkeypatch, tmp_path, c, "fig5")
+    path, standoff, orientation = fig.axes
+    lines = _lines(path)
+    assert set(lines) == {"desired", "actual"}
+    # Y0-Z0 plane in mm
+    assert np.allclose(lines["desired"][0], c["path.y_des"] * 1e3, rtol=1e-15, atol=0)
+    assert np.allclose(lines["desired"][1], c["path.z_des"] * 1e3, rtol=1e-15, atol=0)
+    assert np.allclose(lines["actual"][0], c["arm.y_tip"] * 1e3, rtol=1e-15, atol=0)
+    assert np.allclose(lines["actual"][1], c["arm.z_tip"] * 1e3, rtol=1e-15, atol=0)
+    # the synthetic tip sits `offset` below the desired point along the normal +x0 (and
+    # shifted tangentially, which does not count): both stand-off curves are offset [mm]
+    lines = _lines(standoff)
+    curves = {k: v for k, v in lines.items() if not k.startswith("surface")}
+    assert len(curves) == 2
+    for label, (x, y) in curves.items():
+        assert np.array_equal(x, t)
+        assert np.allclose(y, offset * 1e3, rtol=0, atol=1e-12), label
+    # the surface line at minus the stand-off distance
+    from master.endo_am.metrics import STANDOFF
+    (surface,) = [v for k, v in lines.items() if k.startswith("surface")]
+    assert np.allclose(surface[1], -STANDOFF * 1e3)
+    # ||Rz(a) - I||_F = 2 sqrt(2) |sin(a/2)|
+    (line,) = orientation.lines
+    assert np.array_equal(line.get_xdata(), t)
+    assert np.allclose(line.get_ydata(), 2 * math.sqrt(2) * np.abs(np.sin(a / 2)), rtol=1e-12, atol=1e-15)
