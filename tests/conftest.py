@@ -54,7 +54,7 @@ def open_fmu():
 @pytest.fixture(scope="session")
 def test_fmus(tmp_path_factory):
     """Folder with the engine's test FMUs: ramp, latch (pythonfmu), integrator,
-    integrator_mm, counter (C); see tests/helpers."""
+    integrator_mm, integrator_degC, integrator_K, counter (C); see tests/helpers."""
     return helpers.build_engine_fmus(tmp_path_factory.mktemp("engine_fmus"))
 
 

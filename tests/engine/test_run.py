@@ -107,6 +107,31 @@ def test_unit_conversion_applied_in_the_run(tmp_path, test_fmus):
     assert "x 1000 + 0" in report["connections"][0]
 
 
+def test_offset_unit_conversion_applied_in_the_run(tmp_path, test_fmus):
+    """warm.x in degC feeds heat.u in K: K = degC + 273.15 (scale 1, offset 273.15).
+    warm: x(t_n) = T0 + r t_n (u = r held); Gauss-Seidel warm first: heat.u over the step
+    to t_n is warm.x(t_n) + 273.15, so heat.x(t_n) = k_h (T0 + 273.15) t_n + k_h r t_n (t_n + h) / 2."""
+    T0, RATE, KH = 20.0, 0.5, 2.0
+    data = {"units": {"warm": {"fmu": str(test_fmus / "integrator_degC.fmu"), "parameters": {"x0": T0},
+                               "start": {"u": RATE}},
+                      "heat": {"fmu": str(test_fmus / "integrator_K.fmu"), "parameters": {"k": KH}}},
+            "connections": ["warm.x -> heat.u"], "algorithm": {"name": "gauss-seidel", "order": ["warm", "heat"]},
+            "stop": 1.0, "step": H, "recording": {"variables": ["warm.x", "heat.u", "heat.x"]}, "output": "out"}
+    path = tmp_path / "temperature.yaml"
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    sc, result, report, col = run_api(path)
+    assert result.status == "ok"
+    conn = sc.connections[0]
+    assert (conn.scale, conn.offset) == (1.0, 273.15)
+    assert report["connections"] == ["warm.x -> heat.u (x 1 + 273.15)"]
+    t = col["time"]
+    assert np.allclose(col["warm.x"], T0 + RATE * t, rtol=1e-13)
+    # the conversion itself, to the last bit: 1.0 * x + 273.15 in double precision
+    assert np.array_equal(col["heat.u"], col["warm.x"] + 273.15)
+    assert col["heat.u"][0] == T0 + 273.15 and col["heat.u"][-1] == pytest.approx(T0 + RATE + 273.15, rel=1e-14)
+    assert np.allclose(col["heat.x"], KH * ((T0 + 273.15) * t + RATE * t * (t + H) / 2), rtol=1e-12)
+
+
 def test_results_and_report_contents(tmp_path, test_fmus):
     path = make_scenario(tmp_path, test_fmus, recording={"variables": ["ramp.*", "integ.x"], "interval": 10})
     sc, result, report, col = run_api(path)

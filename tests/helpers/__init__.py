@@ -2,7 +2,8 @@
 
 * C FMUs (``helpers/c``, built with :func:`units.cfmu.build_c_fmu`): ``integrator``
   (x(t + h) = x(t) + k h u, u held over the step), ``integrator_mm`` (the same C code with
-  a model description in mm), ``counter`` (Integer and Boolean ports); ``host.c`` is the
+  a model description in mm), ``integrator_degC`` and ``integrator_K`` (the same C code
+  as a temperature in degC, an offset unit, and fed a temperature in K), ``counter`` (Integer and Boolean ports); ``host.c`` is the
   C host that loads FMUs without Python.
 * pythonfmu FMUs (``helpers/fmus``, one :class:`units.fmu_base.UnitSlave` adapter each,
   built with :func:`units.build.package_fmu`): ``ramp``, ``latch``, ``ring``, and the
@@ -57,19 +58,21 @@ def build_python_fmu(module: str, dest_dir: Path, name: str = "", extra_files: S
 
 
 def build_c_test_fmu(name: str, dest_dir: Path) -> Path:
-    """Build the C test FMU ``name`` (integrator, integrator_mm, counter) into dest_dir."""
+    """Build the C test FMU ``name`` (integrator, integrator_mm, integrator_degC,
+    integrator_K, counter) into dest_dir."""
     from units.cfmu import build_c_fmu
 
-    source = {"integrator_mm": "integrator"}.get(name, name)
+    source = {"integrator_mm": "integrator", "integrator_degC": "integrator",
+              "integrator_K": "integrator"}.get(name, name)
     return build_c_fmu(name, [C_DIR / f"{source}.c"], C_DIR / f"{name}.xml", Path(dest_dir) / f"{name}.fmu")
 
 
 def build_engine_fmus(dest_dir: Path) -> Path:
-    """Every FMU of the engine tests (ramp, latch, integrator, integrator_mm, counter)."""
+    """Every FMU of the engine tests (ramp, latch, integrator and its variants, counter)."""
     dest_dir = Path(dest_dir)
     for module in ("ramp_fmu", "latch_fmu"):
         build_python_fmu(module, dest_dir)
-    for name in ("integrator", "integrator_mm", "counter"):
+    for name in ("integrator", "integrator_mm", "integrator_degC", "integrator_K", "counter"):
         build_c_test_fmu(name, dest_dir)
     return dest_dir
 
