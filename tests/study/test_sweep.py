@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import csv
 import math
+from pathlib import Path
 
 import pytest
 import yaml
@@ -94,3 +95,46 @@ def test_relative_output_folder_from_another_working_directory(scenario_file, tm
                         compare_interval=0.004, compare=["m1.x"])
     assert [r["status"] for r in summary["rows"]] == ["ok", "ok"], [r["reason"] for r in summary["rows"]]
     assert (tmp_path / "relative" / "out" / "sweep.csv").exists()
+
+
+def test_sweep_command_line(scenario_file, tmp_path, capsys):
+    """`master sweep` through main: the options reach the runs, the files are written."""
+    import json
+
+    import numpy as np
+
+    from master.cli.main import main
+    from master.engine.results import read_results
+
+    out = tmp_path / "cli"
+    assert main(["sweep", str(scenario_file), "--steps", "0.002", "0.004", "--algorithms", "jacobi",
+                 "--jobs", "1", "--stop", "0.4", "--compare-interval", "0.004", "--compare", "m1.x",
+                 "--out", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert "| jacobi | ok |" in printed and str(out / "sweep.csv") in printed
+    with open(out / "sweep.csv") as f:
+        table = list(csv.DictReader(f))
+    assert [(float(r["step"]), r["algorithm"], r["status"]) for r in table] == [(0.002, "jacobi", "ok"),
+                                                                                 (0.004, "jacobi", "ok")]
+    runs = {}
+    for h, row in zip((0.002, 0.004), table):
+        report = json.loads((Path(row["folder"]) / "report.json").read_text())
+        assert (report["stop"], report["step"], report["status"]) == (0.4, h, "ok")  # --stop, not 3.2 s
+        runs[h] = read_results(Path(row["folder"]) / "results.csv")
+        # recorded on the comparison grid, 4 ms, up to --stop
+        assert np.allclose(runs[h]["time"], np.arange(101) * 0.004, rtol=0, atol=1e-12)
+    # no reference for the two-mass units: the 4 ms run is compared with the 2 ms one
+    diff = runs[0.004]["m1.x"] - runs[0.002]["m1.x"]
+    assert float(table[1]["max_m1.x"]) == pytest.approx(np.max(np.abs(diff)), rel=1e-9)
+    assert float(table[1]["rms_m1.x"]) == pytest.approx(np.sqrt(np.mean(diff ** 2)), rel=1e-9)
+    for name in ("sweep.md", "sweep.json", "study_error.png", "study_walltime.png"):
+        assert (out / name).stat().st_size > 0
+    # usage errors: exit 2, nothing run
+    bad = tmp_path / "bad"
+    assert main(["sweep", str(tmp_path / "missing.yaml"), "--steps", "0.002", "--out", str(bad)]) == 2
+    assert main(["sweep", str(scenario_file), "--steps", "0.002", "--algorithms", "jacobbi", "--out", str(bad)]) == 2
+    assert "unknown algorithm or preset" in capsys.readouterr().err
+    assert main(["sweep", str(scenario_file), "--steps", "0.002", "--min-step", "jacobi", "--out", str(bad)]) == 2
+    assert "--min-step expects ALGORITHM=H" in capsys.readouterr().err
+    assert main(["sweep", str(scenario_file)]) == 2  # --steps is required
+    assert not (bad / "sweep.csv").exists()
