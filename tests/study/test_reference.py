@@ -95,3 +95,37 @@ def test_reference_refuses_a_scenario_without_the_endo_am_units(tmp_path, study_
     sc = two_mass_scenario(fmu, tmp_path, "jacobi", 0.01, 0.1)
     with pytest.raises(reference.MonolithicReferenceError, match="no monolithic counterpart"):
         reference.reference(sc, tmp_path / "ref")
+
+
+def test_reference_command_line(fmu_dir, study_fmus, tmp_path, capsys):
+    """`master reference` through main: --stop, --every, --rtol, --method reach the
+    integration; exit 2 for a bad scenario or option, 3 for units without a reference."""
+    import json
+
+    from master.cli.main import main
+
+    out = tmp_path / "ref"
+    assert main(["reference", str(QUICK), "--stop", "0.5", "--every", "5", "--rtol", "1e-8",
+                 "--method", "Radau", "--out", str(out)]) == 0
+    # quick.yaml: step 1 ms, recorded every 10 steps; every 5th of those: a 50 ms grid
+    c = read_results(out / "results.csv")
+    assert len(c["time"]) == 11
+    assert np.allclose(c["time"], np.arange(11) * 0.05, rtol=0, atol=1e-12)
+    info = json.loads((out / "reference.json").read_text())
+    assert (info["stop"], info["rows"], info["rtol"], info["method"]) == (0.5, 11, 1e-8, "Radau")
+    assert info["grid"] == pytest.approx(0.05, rel=1e-12)
+    assert "reference of quick: 11 rows" in capsys.readouterr().out
+    # inside the 3 s dwell the commands hold the start pose: the wrist command is constant
+    assert np.ptp(c["arm.theta8_cmd"]) == 0.0
+    bad = tmp_path / "bad"
+    assert main(["reference", str(tmp_path / "missing.yaml"), "--out", str(bad)]) == 2
+    assert main(["reference", str(QUICK), "--stop", "0.5", "--method", "Euler", "--out", str(bad)]) == 2
+    assert "reference method must be" in capsys.readouterr().err
+    assert main(["reference", str(QUICK), "--stop", "0.5", "--rtol", "0.1", "--out", str(bad)]) == 2
+    assert main(["reference", str(QUICK), "--set", "arm.KK=1", "--out", str(bad)]) == 2
+    assert main(["reference", str(QUICK), "--every", "x"]) == 2  # argparse
+    assert not bad.exists()
+    other = tmp_path / "other.yaml"
+    other.write_text(yaml.safe_dump({"units": {"m1": {"fmu": str(study_fmus["mass"])}}, "stop": 0.1, "step": 0.01}))
+    assert main(["reference", str(other), "--out", str(bad)]) == 3
+    assert "no monolithic counterpart" in capsys.readouterr().err
