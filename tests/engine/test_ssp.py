@@ -86,6 +86,34 @@ def libcosim_trajectories(ssp_path, n_steps, names=RECORDED, every=1):
     return out
 
 
+def libcosim_series(ssp_path, n_steps, names=RECORDED):
+    """As :func:`libcosim_trajectories`, every step, but libcosim runs all steps in one call
+    (a step per call costs it several ms) and a time-series observer keeps the values."""
+    from libcosimpy.CosimEnums import CosimVariableType
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+    from libcosimpy.CosimObserver import CosimObserver
+
+    log_output_level(CosimLogLevel.WARNING)
+    ex = CosimExecution.from_ssp_file(str(ssp.extract_ssp(ssp_path)))
+    observer = CosimObserver.create_time_series(buffer_size=n_steps + 10)
+    ex.add_observer(observer)
+    refs = {}
+    for name in names:
+        unit, var = name.split(".")
+        index = ex.slave_index_from_instance_name(unit)
+        vr = next(v.reference for v in ex.slave_variables(index) if v.name.decode() == var)
+        assert observer.start_time_series(index, vr, CosimVariableType.REAL)
+        refs[name] = (index, vr)
+    assert ex.step(n_steps)
+    out = {}
+    for name, (index, vr) in refs.items():
+        _, steps, values = observer.time_series_real_samples(index, vr, from_step=1, sample_count=n_steps)
+        assert list(steps) == list(range(1, n_steps + 1)), name
+        out[name] = list(values)
+    return out
+
+
 def test_export_is_read_by_fmpy(scenario, tmp_path):
     path = ssp.export_ssp(scenario, tmp_path / "system.ssp")
     ssd = read_ssd(str(path))  # validates against the SSP 1.0 schema
@@ -174,7 +202,7 @@ def case1_runs(tmp_path, stop=0.3):
     sc = dataclasses.replace(sc, recording=Recording(tuple(tuple(n.split(".")) for n in CASE_NAMES), 1))
     path = ssp.export_ssp(sc, tmp_path / "case1.ssp")
     ours = master_trajectories(ssp.load_ssp(path), tmp_path / "master", CASE_NAMES)
-    theirs = libcosim_trajectories(path, sc.n_steps, CASE_NAMES)
+    theirs = libcosim_series(path, sc.n_steps, CASE_NAMES)
     assert ours["extruder.P_2"][-1] > 1e3 and ours["coupling.tau_dis8"][-1] < 0  # the loop is live
     return sc, ours, theirs
 
@@ -186,8 +214,18 @@ def test_paper_case_libcosim_equals_master(tmp_path, fmu_dir):
     algorithm too (the file says Gauss-Seidel). libcosim reads outputs while the FMUs are
     in initialization mode; our units compute them there (units.fmu_base), so both start
     from the same initial values and agree step by step.
+
+    6 s: the 3 s dwell (constant commands) and 3 s of motion, so the commanded rates and
+    accelerations and the moving wrist are exchanged too. Same FMUs, same scheme: equal to
+    rounding. Tolerance 1e-12 relative to the value, with an absolute floor of 1e-12 times
+    the signal's largest magnitude over the run (its scale), for values crossing zero.
     """
-    sc, ours, theirs = case1_runs(tmp_path)
+    sc, ours, theirs = case1_runs(tmp_path, stop=6.0)
+    assert sc.n_steps == 6000
+    moved = [abs(a - ours["path.theta8_cmd"][0]) for a in ours["path.theta8_cmd"][3100:]]
+    assert max(moved) > 1e-2, max(moved)  # the wrist command has left the start pose: past the dwell
     for name in CASE_NAMES:
+        assert len(theirs[name]) == len(ours[name]) == sc.n_steps
+        floor = 1e-12 * max(abs(a) for a in ours[name])
         for k, (a, b) in enumerate(zip(ours[name], theirs[name])):
-            assert b == pytest.approx(a, rel=1e-9, abs=1e-15), f"{name} at step {k + 1}"
+            assert b == pytest.approx(a, rel=1e-12, abs=floor), f"{name} at step {k + 1}"
