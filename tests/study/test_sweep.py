@@ -138,3 +138,88 @@ def test_sweep_command_line(scenario_file, tmp_path, capsys):
     assert "--min-step expects ALGORITHM=H" in capsys.readouterr().err
     assert main(["sweep", str(scenario_file)]) == 2  # --steps is required
     assert not (bad / "sweep.csv").exists()
+
+
+def _run_preset(scenario_file, tmp_path, label, h, n):
+    """The preset `label` run by name, as the sweep loads it, every step recorded."""
+    import numpy as np
+
+    from master.engine import execution, observers, scenario
+    from master.engine.results import read_results
+
+    variant = ENDO_AM.variant(label, scenario.load(scenario_file))
+    sc = sweep.load_variant(scenario_file, variant, h, n * h, (), tmp_path / label, h)
+    assert sc.n_steps == n
+    rec = observers.CsvRecorder(sc.output)
+    result = execution.run(sc, [rec])
+    assert result.status == "ok", result.error
+    c = read_results(rec.path)
+    return np.column_stack([c["m1.x"], c["m2.x"]]), result
+
+
+def _mass_maps(h):
+    from tests.helpers.fmus.two_mass import held_step, system_matrices
+    a1, b1, a2, b2 = system_matrices(P)
+    return held_step(a1, b1, h), held_step(a2, b2, h)
+
+
+def _extrapolated_jacobi(h, n, weights):
+    """Jacobi whose held input over [t_k, t_k + h] is sum_j w_j z_other(t_{k-j}): each FMU
+    integrates exactly for held inputs, so z_i(t_{k+1}) = Phi_i z_i(t_k) + Gamma_i u_i.
+    weights[s]: the weights when s + 1 samples exist (the first steps fall back)."""
+    import numpy as np
+    (phi1, gam1), (phi2, gam2) = _mass_maps(h)
+    z1, z2 = [np.array([P.x1_0, 0.0])], [np.array([P.x2_0, 0.0])]
+    for k in range(n):
+        w = weights[min(k, len(weights) - 1)]
+        u1 = sum(wj * z2[k - j] for j, wj in enumerate(w))
+        u2 = sum(wj * z1[k - j] for j, wj in enumerate(w))
+        z1.append(phi1 @ z1[k] + gam1 @ u1)
+        z2.append(phi2 @ z2[k] + gam2 @ u2)
+    return np.column_stack([np.array(z1)[:, 0], np.array(z2)[:, 0]])
+
+
+def test_preset_jacobi_x2_is_jacobi_with_quadratic_mean_extrapolation(scenario_file, tmp_path):
+    """The two masses are not the Endo AM roles: jacobi-x2 extrapolates every connection
+    with the quadratic through the last three exchanged values, held at its mean over the
+    step: the Adams-Bashforth weights 23/12, -16/12, 5/12 (1 and 3/2, -1/2 while fewer
+    samples exist). The run is that linear recurrence, to rounding."""
+    import numpy as np
+    h, n = 0.004, 100
+    x, _ = _run_preset(scenario_file, tmp_path, "jacobi-x2", h, n)
+    x2 = _extrapolated_jacobi(h, n, [(1.0,), (1.5, -0.5), (23 / 12, -16 / 12, 5 / 12)])
+    x1 = _extrapolated_jacobi(h, n, [(1.0,), (1.5, -0.5)])
+    bound = 1e-12 * P.x1_0
+    assert np.max(np.abs(x - x2)) < bound
+    assert np.max(np.abs(x1 - x2)) > 1e4 * bound  # the bound tells the orders apart
+
+
+def test_preset_strong_fp_is_the_converged_implicit_scheme(scenario_file, tmp_path):
+    """strong-fp (fixed point, Aitken) at 3 x the Jacobi stability limit (~10.8 ms): each
+    step converges to the implicit scheme with inputs interpolated between the step's ends
+    (held at their mean): z1' = Phi1 z1 + Gamma1 (z2 + z2') / 2, and the same for z2. The
+    iteration stops at rtol 1e-8 on every exchanged value, so each step is off by at most
+    ~1e-8 of the state (|z| <= x1_0 and |v| <= omega x1_0), a stable map (spectral radius
+    < 1) sums these to at most n 1e-8 of the amplitude over n steps."""
+    import numpy as np
+    h, n = 0.032, 30
+    x, result = _run_preset(scenario_file, tmp_path, "strong-fp", h, n)
+    (phi1, gam1), (phi2, gam2) = _mass_maps(h)
+    eye = np.eye(2)
+    lhs = np.block([[eye, -0.5 * gam1], [-0.5 * gam2, eye]])
+    rhs = np.block([[phi1, 0.5 * gam1], [0.5 * gam2, phi2]])
+    step_map = np.linalg.solve(lhs, rhs)
+    assert np.max(np.abs(np.linalg.eigvals(step_map))) < 1.0
+    z = [np.array([P.x1_0, 0.0, P.x2_0, 0.0])]
+    for _ in range(n):
+        z.append(step_map @ z[-1])
+    predicted = np.array(z)[:, [0, 2]]
+    assert np.max(np.abs(x - predicted)) < n * 1e-8 * P.x1_0
+    # Jacobi-x2 from the same start would already be far off after these steps
+    assert np.max(np.abs(_extrapolated_jacobi(h, n, [(1.0,), (1.5, -0.5), (23 / 12, -16 / 12, 5 / 12)])
+                         - predicted)) > 0.1 * P.x1_0
+    # fixed-point iteration: one evaluation of the units per iteration (no Jacobian)
+    stats = result.algorithm_stats
+    assert stats["method"] == "fixed_point" and stats["iterations_per_step_max"] >= 2
+    assert stats["residual_evaluations"] == n * stats["iterations_per_step_mean"]
+    assert stats["evaluations_per_step_mean"] == stats["iterations_per_step_mean"]
