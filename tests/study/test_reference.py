@@ -61,31 +61,38 @@ def _run(sc):
 
 def test_cosimulation_converges_to_the_reference(fmu_dir, tmp_path):
     stop, grid = 4.0, 0.008  # dwell and the first second of motion, compared every 8 ms
+    steps = (0.002, 0.004, 0.008)
     sc = quick(tmp_path / "ref", grid, stop)
     ref = read_results(Path(reference.reference(sc, tmp_path / "ref", log=lambda *_: None)["results"]))
     errors = {}
     for label in ("gauss-seidel", "jacobi-x1", "strong"):
         variant = ENDO_AM.variant(label, sc)
-        for h in (0.002, 0.004):
+        for h in steps:
             run_sc = sweep.load_variant(QUICK, variant, h, stop, (), tmp_path / f"{label}{h}", grid)
             errors[label, h] = errors_against(_run(run_sc), ref, ["standoff", "arm.theta8", "extruder.P_2"], ENDO_AM)
 
     def order(label, name):
-        return np.log2(errors[label, 0.004][name][0] / errors[label, 0.002][name][0])
+        """Least-squares slope of log(max error) against log(h) over the three steps; the
+        points must lie on that line (asymptotic range: residuals below 0.05 in log2)."""
+        log_h = np.log2(steps)
+        log_e = np.log2([errors[label, h][name][0] for h in steps])
+        slope, intercept = np.polyfit(log_h, log_e, 1)
+        assert np.max(np.abs(log_e - (slope * log_h + intercept))) < 0.05, (label, name, log_e)
+        return slope
     # zero-order hold, and the wrist loop one step behind: first order
-    assert order("gauss-seidel", "arm.theta8") == pytest.approx(1.0, abs=0.25)
-    assert order("gauss-seidel", "extruder.P_2") == pytest.approx(1.0, abs=0.25)
+    assert order("gauss-seidel", "arm.theta8") == pytest.approx(1.0, abs=0.1)
+    assert order("gauss-seidel", "extruder.P_2") == pytest.approx(1.0, abs=0.1)
     # extrapolated flow loop: second order; its wrist loop (order 0, delayed) stays first order
-    assert order("jacobi-x1", "extruder.P_2") == pytest.approx(2.0, abs=0.3)
-    assert order("jacobi-x1", "arm.theta8") == pytest.approx(1.0, abs=0.25)
+    assert order("jacobi-x1", "extruder.P_2") == pytest.approx(2.0, abs=0.1)
+    assert order("jacobi-x1", "arm.theta8") == pytest.approx(1.0, abs=0.1)
     # strong coupling solves the wrist loop at every point: second order everywhere
     # (theta8 at least second order: here ~3, the wrist command being extrapolated to third
     # order and the stiff loop nearly decoupled)
-    assert order("strong", "arm.theta8") > 1.7
-    assert order("strong", "extruder.P_2") == pytest.approx(2.0, abs=0.3)
+    assert order("strong", "arm.theta8") > 1.9
+    assert order("strong", "extruder.P_2") == pytest.approx(2.0, abs=0.1)
     # ... and in the nozzle stand-off, which also needs the arm to track its commands to
     # second order inside a step (jerk estimate; holding qdd_cmd made it first order)
-    assert order("strong", "standoff") == pytest.approx(2.0, abs=0.3)
+    assert order("strong", "standoff") == pytest.approx(2.0, abs=0.15)
     assert errors["strong", 0.002]["extruder.P_2"][0] < 1.0  # Pa, on ~2e5 Pa
 
 
