@@ -19,12 +19,16 @@ Python callback; ours dispatches on the componentEnvironment pointer to the inst
 """
 from __future__ import annotations
 
+import atexit
 import collections
+import math
 import ctypes
+import multiprocessing.util
 import os
 import shutil
 import tempfile
 import threading
+import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Deque, Dict, List, Optional, Sequence, Tuple
@@ -188,21 +192,82 @@ class FmuInfo:
     def by_causality(self, *causalities: str) -> List[Variable]:
         return [v for v in self.variables.values() if v.causality in causalities]
 
+    @property
+    def platforms(self) -> List[str]:
+        """The platform folders under binaries/ that hold this FMU's shared library."""
+        name = self.cs.modelIdentifier
+        try:
+            with zipfile.ZipFile(self.path) as archive:
+                members = archive.namelist()
+        except (zipfile.BadZipFile, OSError):  # an unpacked FMU folder
+            members = [p.relative_to(self.path).as_posix() for p in self.path.glob("binaries/*/*")]
+        found = []
+        for member in members:
+            parts = member.split("/")
+            if len(parts) == 3 and parts[0] == "binaries" and parts[2].rsplit(".", 1)[0] == name:
+                found.append(parts[1])
+        return sorted(set(found))
+
+    def binary_problem(self) -> str:
+        """Why this FMU cannot be loaded on this platform ('' when it can)."""
+        have = self.platforms
+        if fmpy.platform in have:
+            return ""
+        shown = ", ".join(have) if have else "none"
+        return (f"{self.path.name} has no binary for this platform ({fmpy.platform}: binaries/{fmpy.platform}/"
+                f"{self.cs.modelIdentifier}{fmpy.sharedLibraryExtension}); platforms it has: {shown}")
+
 
 # --------------------------------------------------------------------------- extraction cache
 _EXTRACTED: Dict[Path, str] = {}
-_TMP_ROOT: List[str] = []
+_TMP_ROOT: List[Tuple[int, str]] = []   # (pid, folder) of this process
+
+
+#: prefix of the folders FMUs are unpacked into: master_fmus_<pid>_<random>
+TMP_PREFIX = "master_fmus_"
+
+
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def remove_stale_folders(tmp: Optional[Path] = None) -> List[Path]:
+    """Remove the unpack folders of master processes that no longer exist (killed runs,
+    killed workers); returns what was removed."""
+    removed = []
+    for folder in Path(tmp or tempfile.gettempdir()).glob(f"{TMP_PREFIX}*_*"):
+        pid = folder.name[len(TMP_PREFIX):].split("_", 1)[0]
+        if pid.isdigit() and int(pid) != os.getpid() and not _pid_alive(int(pid)):
+            shutil.rmtree(folder, ignore_errors=True)
+            removed.append(folder)
+    return removed
+
+
+def _tmp_root() -> str:
+    """This process's unpack folder, removed when the process ends: at interpreter exit and,
+    in a multiprocessing worker (which leaves through os._exit), by its finalizers."""
+    if not _TMP_ROOT or _TMP_ROOT[0][0] != os.getpid():  # none yet, or inherited over a fork
+        remove_stale_folders()
+        root = tempfile.mkdtemp(prefix=f"{TMP_PREFIX}{os.getpid()}_")
+        _TMP_ROOT[:] = [(os.getpid(), root)]
+        _EXTRACTED.clear()  # the parent's folders are the parent's to remove
+        atexit.register(shutil.rmtree, root, True)
+        multiprocessing.util.Finalize(None, shutil.rmtree, args=(root, True), exitpriority=0)
+    return _TMP_ROOT[0][1]
 
 
 def extracted(path: Path) -> str:
     """Folder where the FMU at path is unpacked (once per process and file)."""
     key = Path(path).resolve()
+    root = _tmp_root()
     if key not in _EXTRACTED:
-        if not _TMP_ROOT:
-            _TMP_ROOT.append(tempfile.mkdtemp(prefix="master_fmus_"))
-            import atexit
-            atexit.register(shutil.rmtree, _TMP_ROOT[0], True)
-        target = tempfile.mkdtemp(prefix=key.stem + "_", dir=_TMP_ROOT[0])
+        target = tempfile.mkdtemp(prefix=key.stem + "_", dir=root)
         try:
             _EXTRACTED[key] = fmpy.extract(str(key), unzipdir=target)
         except Exception as exc:
@@ -229,6 +294,8 @@ class Instance:
         self.component = None
         self.failed = False   # returned Error or Fatal: no fmi2Terminate
         self.fatal = False    # returned Fatal: no further call to any instance of this FMU
+        self.initialized = False  # left initialization mode: fmi2Terminate is allowed
+        self.terminated = False   # fmi2Terminate returned
         unzip = extracted(info.path)
         try:
             self.fmu = fmi2.FMU2Slave(guid=info.md.guid, unzipDirectory=unzip,
@@ -290,9 +357,11 @@ class Instance:
 
     def exit_initialization_mode(self):
         self._call("fmi2ExitInitializationMode", self.component)
+        self.initialized = True
 
     def terminate(self):
         self._call("fmi2Terminate", self.component)
+        self.terminated = True
 
     def free(self) -> None:
         """fmi2FreeInstance (the shared library stays loaded until the process ends)."""
@@ -313,6 +382,20 @@ class Instance:
         else:
             vals = (ctype * n)(*[int(x) for x in values])
         self._call(setter, self.component, vr, n, vals)
+
+    # -- status queries after fmi2Discard (FMI 2.0 sec. 4.2.3) ---------------------------
+    def asks_to_terminate(self) -> Optional[bool]:
+        """fmi2GetBooleanStatus(fmi2Terminated): the slave wants to end the simulation;
+        None when it cannot say (the query returned anything but fmi2OK)."""
+        value = fmi2.fmi2Boolean(fmi2.fmi2False)
+        status = self._f["fmi2GetBooleanStatus"](self.component, fmi2.fmi2Terminated, ctypes.byref(value))
+        return bool(value.value) if status == 0 else None
+
+    def last_successful_time(self) -> Optional[float]:
+        """fmi2GetRealStatus(fmi2LastSuccessfulTime) [s], or None when it cannot say."""
+        value = fmi2.fmi2Real(math.nan)
+        status = self._f["fmi2GetRealStatus"](self.component, fmi2.fmi2LastSuccessfulTime, ctypes.byref(value))
+        return float(value.value) if status == 0 else None
 
     # -- FMU state (for rollback algorithms) ----------------------------------------------
     def get_state(self) -> ctypes.c_void_p:

@@ -25,9 +25,11 @@ import sys
 import time
 from datetime import datetime, timezone
 from pathlib import Path
+from importlib import metadata
 from typing import List, Mapping, Optional
 
 import numpy as np
+from tqdm import tqdm
 
 from master.engine import plotting
 from master.engine.fmi import CTYPES, vr_array
@@ -41,6 +43,10 @@ class Observer:
     def observe(self, k: int, t: float) -> None:
         pass
 
+    def stopped(self, k: int, t: float) -> None:
+        """The run stops early at communication point k (interrupted between steps): the
+        units still hold their values of t_k and can be read."""
+
     def finish(self, result) -> None:
         pass
 
@@ -53,6 +59,7 @@ class CsvRecorder(Observer):
         self.block_rows = block_rows
         self.flush_seconds = flush_seconds
         self.rows_written = 0
+        self.last_time = float("nan")   # time of the last row written [s]
         self.path = self.folder / RESULTS
         self._file = None
 
@@ -94,6 +101,7 @@ class CsvRecorder(Observer):
         write_units(self.folder, [(col, variable_unit(v), v.causality, v.description or "")
                                   for col, v in zip(self.columns, infos)])
         self._record(scenario.start)
+        self._recorded_k = 0
 
     def _record(self, t: float):
         row = self._block[self._rows]
@@ -112,10 +120,20 @@ class CsvRecorder(Observer):
     def observe(self, k, t):
         if k % self.interval == 0 or k == self._last:  # the stop time is always recorded
             self._record(t)
+            self._recorded_k = k
+        elif self._rows and not k & 255 and time.monotonic() - self._last_flush > self.flush_seconds:
+            self.flush()  # a long recording interval must not hold recorded rows for long
+
+    def stopped(self, k, t):
+        if self._file is not None and k != self._recorded_k:
+            self._record(t)  # the last point reached is always recorded
+            self._recorded_k = k
 
     def flush(self):
         if self._file is None:
             return
+        if self._rows:
+            self.last_time = float(self._block[self._rows - 1, 0])
         self._file.append(self._block[:self._rows])
         self.rows_written += self._rows
         self._rows = 0
@@ -154,16 +172,17 @@ class Plotter(Observer):
             self.error = f"plotting failed: {exc}"
 
 
+#: installed packages whose versions every report names (when installed)
+REPORTED_PACKAGES = ("fmpy", "pythonfmu", "endo-am-cosim")
+
+
 def versions() -> dict:
-    import fmpy
-    import pythonfmu
-    out = {"python": platform.python_version(), "fmpy": fmpy.__version__,
-           "pythonfmu": pythonfmu.__version__, "numpy": np.__version__, "platform": platform.platform()}
-    try:
-        from importlib.metadata import version
-        out["endo-am-cosim"] = version("endo-am-cosim")
-    except Exception:
-        pass
+    out = {"python": platform.python_version(), "numpy": np.__version__, "platform": platform.platform()}
+    for name in REPORTED_PACKAGES:
+        try:
+            out[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            pass
     return out
 
 
@@ -204,6 +223,7 @@ class JsonReport(Observer):
             "master_own_time": max(stepping - sum(dostep.values()) - sum(exchange.values()), 0.0),
             "init_sweeps": result.init_sweeps,
             "fmu_warnings": result.fmu_warnings,
+            "terminated_units": result.terminated,
             "warnings": result.warnings + ([self.plotter.error] if self.plotter and self.plotter.error else []),
             "units": {u.name: {"fmu": str(u.fmu), "parameters": dict(u.parameters), "start": dict(u.start)}
                       for u in sc.units},
@@ -238,7 +258,6 @@ class Progress(Observer):
         self._done = 0
         self.stop = scenario.stop
         if self.tty:
-            from tqdm import tqdm
             self._bar = tqdm(total=self.n, file=self.stream, unit="step", desc=scenario.name,
                              dynamic_ncols=True, leave=True)
 
