@@ -203,11 +203,18 @@ PAPER_CASE = build.PROJECT_DIR / "scenarios" / "case4.yaml"  # pulsed, compliant
 def paper_case(tmp_path, fmu_dir, coupling_fmu: str, stop, step=None):
     """scenarios/case4.yaml with the given coupling FMU, run to stop [s] (None: whole case)
     at the communication step [s] (None: the scenario's)."""
+    # the case extends a base scenario that names the FMUs: both files go to a folder of
+    # their own, the base with this run's FMUs
+    folder = tmp_path / f"case4_{coupling_fmu}"
+    folder.mkdir()
     data = yaml.safe_load(PAPER_CASE.read_text())
-    for name, unit in data["units"].items():
+    base = yaml.safe_load((PAPER_CASE.parent / data["extends"]).read_text())
+    for name, unit in base["units"].items():
         unit["fmu"] = str(fmu_dir / (coupling_fmu if name == "coupling" else f"{name}.fmu"))
-    data.pop("plots", None)
-    path = tmp_path / f"case4_{coupling_fmu}.yaml"
+    for scenario in (data, base):
+        scenario.pop("plots", None)
+    (folder / data["extends"]).write_text(yaml.safe_dump(base, sort_keys=False))
+    path = folder / PAPER_CASE.name
     path.write_text(yaml.safe_dump(data, sort_keys=False))
     sc = load(path, LoadOptions(stop=stop, step=step, output=str(tmp_path / coupling_fmu)))
     out = tmp_path / f"out_{coupling_fmu}"
