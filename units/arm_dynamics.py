@@ -335,11 +335,17 @@ def _unclipped_torque(body: ArmRigidBody, q, qd, a_ref):
     return tau.copy(), 0.0
 
 
-def _saturates(body: ArmRigidBody, q, qd, a_ref) -> bool:
-    """True if the computed torque for a_ref exceeds a joint's limit (hot path)."""
+def saturation_mask(body: ArmRigidBody, q, qd, a_ref) -> int:
+    """Joints whose computed torque for a_ref exceeds its limit, as a bit mask (hot path).
+
+    Bit i (value 2**i) is joint i + 1 in chain order: theta1 = 1, theta2 = 2, theta3 = 4,
+    theta4 = 8, theta5 = 16, d6 = 32; 0 = no joint saturates.
+    """
     tau, _ = _unclipped_torque(body, q, qd, a_ref)
     ratio = (tau * body.inv_tau_max).tolist()  # Python max/min on 6 floats beat numpy's any()
-    return max(ratio) > 1.0 or min(ratio) < -1.0
+    if max(ratio) <= 1.0 and min(ratio) >= -1.0:
+        return 0
+    return sum(1 << i for i, r in enumerate(ratio) if r > 1.0 or r < -1.0)
 
 
 def closed_loop_acceleration(body: ArmRigidBody, gains: TrackingGains, q, qd, q_ref, qd_ref, qdd_ref) -> np.ndarray:
@@ -387,6 +393,15 @@ def step_matrices(gains: TrackingGains, h: float) -> StepMatrices:
 
 def step_closed_loop(body: ArmRigidBody, x, cmd, h: float, substeps: int, gains: TrackingGains,
                      matrices: StepMatrices, jerk=None) -> np.ndarray:
+    """Advance x = [q, q'] (12,) [rad, m, rad/s, m/s] over h [s]; the new x.
+
+    The state part of step_closed_loop_saturation (see there).
+    """
+    return step_closed_loop_saturation(body, x, cmd, h, substeps, gains, matrices, jerk)[0]
+
+
+def step_closed_loop_saturation(body: ArmRigidBody, x, cmd, h: float, substeps: int, gains: TrackingGains,
+                                matrices: StepMatrices, jerk=None) -> Tuple[np.ndarray, int]:
     """Advance x = [q, q'] (12,) [rad, m, rad/s, m/s] over h [s]; the FMU's step.
 
     cmd = [q_cmd, qd_cmd, qdd_cmd] (18,) at the start of the step; jerk (6,) [rad/s^3,
@@ -395,11 +410,15 @@ def step_closed_loop(body: ArmRigidBody, x, cmd, h: float, substeps: int, gains:
     rk4_step) evolves linearly and is advanced exactly. If the
     controller saturates at the start or at the end of that step, the step is redone from
     the start with rk4_step on the full nonlinear, saturated dynamics.
+
+    Returns (new x, saturation_mask of the controller at the start of the step or at its
+    end): the checks that pick the method, plus one at the end of a redone step.
     """
     n = N_RIGID
     err = x - cmd[:2 * n]
     qdd_cmd = cmd[2 * n:]
-    if not _saturates(body, x[:n], x[n:], qdd_cmd - matrices.feedback @ err):
+    mask = saturation_mask(body, x[:n], x[n:], qdd_cmd - matrices.feedback @ err)
+    if not mask:
         err = matrices.error @ err
         x1 = matrices.reference @ cmd + err
         qdd_end = qdd_cmd
@@ -407,9 +426,29 @@ def step_closed_loop(body: ArmRigidBody, x, cmd, h: float, substeps: int, gains:
             x1[:n] += (h * h * h / 6.0) * jerk
             x1[n:] += (0.5 * h * h) * jerk
             qdd_end = qdd_cmd + h * jerk
-        if not _saturates(body, x1[:n], x1[n:], qdd_end - matrices.feedback @ err):
-            return x1
-    return step_rk4(body, x, cmd, h, substeps, gains, jerk)
+        if not saturation_mask(body, x1[:n], x1[n:], qdd_end - matrices.feedback @ err):
+            return x1, 0
+    x1 = step_rk4(body, x, cmd, h, substeps, gains, jerk)
+    return x1, mask | end_saturation_mask(body, x1, cmd, h, matrices, jerk)
+
+
+def end_saturation_mask(body: ArmRigidBody, x1, cmd, h: float, matrices: StepMatrices, jerk=None) -> int:
+    """saturation_mask at the end of a step: state x1 (12,), command cmd (18,) of the step
+    start extrapolated over h [s] (with jerk (6,) or None, as in step_closed_loop_saturation)."""
+    n = N_RIGID
+    reference = matrices.reference @ cmd
+    qdd_end = cmd[2 * n:]
+    if jerk is not None:
+        reference[:n] += (h * h * h / 6.0) * jerk
+        reference[n:] += (0.5 * h * h) * jerk
+        qdd_end = qdd_end + h * jerk
+    return saturation_mask(body, x1[:n], x1[n:], qdd_end - matrices.feedback @ (x1 - reference))
+
+
+def start_saturation_mask(body: ArmRigidBody, x, cmd, matrices: StepMatrices) -> int:
+    """saturation_mask at the start of a step: state x (12,), command cmd (18,)."""
+    n = N_RIGID
+    return saturation_mask(body, x[:n], x[n:], cmd[2 * n:] - matrices.feedback @ (x - cmd[:2 * n]))
 
 
 def step_rk4(body: ArmRigidBody, x, cmd, h: float, substeps: int, gains: TrackingGains,

@@ -286,6 +286,39 @@ def test_saturated_acceleration_is_forward_dynamics_of_clipped_torque(body):
     np.testing.assert_allclose(a, dyn.forward_dynamics(body, q, qd, tau), atol=1e-12)
 
 
+def test_saturation_mask_names_the_joints_over_their_limit(body):
+    """Bit i of the mask is set exactly when |inverse_dynamics(a_ref)_i| > tau_max_i."""
+    gains = dyn.TrackingGains(40.0, 1.0)
+    q = np.array([0.1, -2.4, -1.8, 3.0, -1.9, 0.15])
+    rng = np.random.default_rng(3)
+    seen = set()
+    for _ in range(200):
+        qd = rng.normal(0.0, 0.3, N)
+        a_ref = rng.normal(0.0, 1.0, N) * rng.choice([1.0, 30.0, 300.0])
+        tau = dyn.inverse_dynamics(body, q, qd, a_ref)
+        expected = sum(1 << i for i in range(N) if abs(tau[i]) > body.tau_max[i])
+        mask = dyn.saturation_mask(body, q, qd, a_ref)
+        assert mask == expected
+        seen.add(mask == 0)
+    assert seen == {True, False}  # both cases drawn
+
+
+def test_step_reports_the_saturation_it_falls_back_on(body):
+    """step_closed_loop_saturation: the state of step_closed_loop bit for bit, mask 0 while
+    the exact branch runs, the start or end check's joints when it falls back to RK4."""
+    gains = dyn.TrackingGains(40.0, 1.0)
+    h = 1e-3
+    mats = dyn.step_matrices(gains, h)
+    q = np.array([0.1, -2.4, -1.8, 3.0, -1.9, 0.15])
+    x = np.concatenate([q, np.zeros(N)])
+    for offset, saturates in ((1e-3, False), (0.3, True)):
+        cmd = np.concatenate([q + offset, np.zeros(2 * N)])
+        x1, mask = dyn.step_closed_loop_saturation(body, x, cmd, h, 1, gains, mats)
+        assert x1.tobytes() == dyn.step_closed_loop(body, x, cmd, h, 1, gains, mats).tobytes()
+        assert mask == (dyn.start_saturation_mask(body, x, cmd, mats) | dyn.end_saturation_mask(body, x1, cmd, h, mats))
+        assert (mask != 0) == saturates
+
+
 def test_wrist_spring_equilibrium_matches_brentq():
     """theta8 of the arm-coupling loop: K (theta - theta_cmd) = tau_dis(theta)."""
     pressure = 3.0e5  # [Pa], a few hundred kPa at the wrist (MODEL-NOTES)
