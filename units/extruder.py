@@ -445,6 +445,23 @@ class Extruder:
         return float(sol.y[0, -1]), float(sol.y[1, -1])
 
 
+#: the instrument's default start state (P_r [Pa], P_1 [Pa], V_in [m^3]): at rest, gauge
+#: pressures 0, nothing displaced yet (the paper's cases start so, and the flow rises
+#: during the path's dwell)
+START_STATE = {"P_r": 0.0, "P_1": 0.0, "V_in": 0.0}
+
+
+def outputs_in(state: Dict[str, float], params: ExtruderParameters = EXTRUDER) -> Dict[str, float]:
+    """P_2 [Pa], Q_prime, Q_out [m^3/s] of the instrument in a state {P_r, P_1 [Pa], V_in [m^3]}."""
+    e = Extruder(params, **state)
+    return {"P_2": e.P_2, "Q_prime": e.Q_prime, "Q_out": e.Q_out}
+
+
+#: outputs of the default instrument in START_STATE: the start values of the inputs the
+#: extruder feeds (the flow controller's Q_out, the coupling's p8 and p9)
+START_OUTPUTS = outputs_in(START_STATE)
+
+
 # --------------------------------------------------------------------------------------
 # Open-loop step response (documented command)
 # --------------------------------------------------------------------------------------

@@ -49,7 +49,6 @@ from dataclasses import dataclass
 from typing import Tuple
 
 import numpy as np
-from scipy.interpolate import CubicSpline
 
 from units.arm_kinematics import inverse_kinematics
 from units.arm_parameters import ARM_GEOMETRY, ArmGeometry
@@ -307,6 +306,8 @@ class JointTrajectory:
         q = inverse_kinematics(positions, rotations, g)   # batch: theta7 continuous along t
         self.samples = q
         table = np.concatenate([q, positions, rotations.reshape(-1, 9), normals], axis=1)
+        from scipy.interpolate import CubicSpline  # here: importing units.path for START_COMMAND stays light
+
         spline = CubicSpline(self.times, table, axis=0, bc_type="clamped")
         self.coefficients = np.ascontiguousarray(spline.c.transpose(1, 0, 2))  # (n, 4, 24)
         self.end = table[-1].copy()
@@ -382,6 +383,27 @@ def planned_path(params: PathParameters = PATH_PARAMETERS,
     (both are deterministic functions of the frozen parameters)."""
     path = RasterPath(params, geometry)
     return path, JointTrajectory(path)
+
+
+def start_values(params: PathParameters = PATH_PARAMETERS,
+                 geometry: ArmGeometry = ARM_GEOMETRY) -> Tuple[Tuple[float, ...], float, float]:
+    """(joint command q (9,) [rad, m], Q_ref [m^3/s]) of the path at t = 0, and its duration [s].
+
+    q is the IK of the start pose, the first sample of JointTrajectory, which the clamped
+    spline passes through with zero rate and (the path at rest during the dwell) zero
+    acceleration: the path FMU's first output, without planning the whole path.
+    """
+    path = RasterPath(params, geometry)
+    position, rotation, _, _ = path.pose(0.0)
+    q = inverse_kinematics(position[None], rotation[None], geometry)[0]
+    return tuple(float(v) for v in q), float(path.q_ref(0.0)), float(path.duration)
+
+
+#: joint commands theta1..theta5, d6, theta7..theta9 [rad, m] and flow reference [m^3/s] of
+#: the default path at t = 0: the start values of the inputs fed by the path (arm, coupling,
+#: flow controller), so that each of those units alone starts where the path starts; and
+#: the default path's duration [s]
+START_COMMAND, START_Q_REF, PATH_DURATION = start_values()
 
 
 def plot(filename: str, params: PathParameters = PATH_PARAMETERS, geometry: ArmGeometry = ARM_GEOMETRY) -> None:
