@@ -1,6 +1,17 @@
-"""FMU adapter of the coupling unit: copies values in and out of ``units.coupling``."""
+"""FMU adapter of the coupling unit: copies values in and out of ``units.coupling``.
+
+Alone with its defaults it sees what it sees at the start of the paper's cases: the wrist
+at the path's start angles and the channel at the extruder's start pressure (at rest, 0 Pa),
+so its torques are 0 until a pressure is set.
+"""
+from pythonfmu import DefaultExperiment
+
 from units.coupling import COUPLING, disturbance_torque
+from units.extruder import START_OUTPUTS
 from units.fmu_base import Port, UnitSlave
+from units.path import START_COMMAND
+
+_THETA8, _THETA9 = START_COMMAND[7], START_COMMAND[8]  # chain order theta1..theta5, d6, theta7..theta9
 
 
 class Coupling(UnitSlave):
@@ -8,10 +19,10 @@ class Coupling(UnitSlave):
 
     description = "Endo AM coupling: tau_dis on theta8, theta9 from channel pressure (Sec. II-C)"
     PORTS = (
-        Port("theta8", "input", "rad", "wrist joint 8 angle", 0.0),
-        Port("theta9", "input", "rad", "wrist joint 9 angle", 0.0),
-        Port("p8", "input", "Pa", "channel gauge pressure at joint 8 (default P_2)", 0.0),
-        Port("p9", "input", "Pa", "channel gauge pressure at joint 9 (default P_2)", 0.0),
+        Port("theta8", "input", "rad", "wrist joint 8 angle", _THETA8),
+        Port("theta9", "input", "rad", "wrist joint 9 angle", _THETA9),
+        Port("p8", "input", "Pa", "channel gauge pressure at joint 8 (default P_2)", START_OUTPUTS["P_2"]),
+        Port("p9", "input", "Pa", "channel gauge pressure at joint 9 (default P_2)", START_OUTPUTS["P_2"]),
         Port("R8", "parameter", "m", "fluid channel radius at joint 8", COUPLING.radius8),
         Port("L8", "parameter", "m", "bent fluid channel length at joint 8", COUPLING.length8),
         Port("R9", "parameter", "m", "fluid channel radius at joint 9", COUPLING.radius9),
@@ -19,6 +30,7 @@ class Coupling(UnitSlave):
         Port("tau_dis8", "output", "N.m", "disturbance torque on joint 8 (opposes the bend)", 0.0),
         Port("tau_dis9", "output", "N.m", "disturbance torque on joint 9 (opposes the bend)", 0.0),
     )
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time=1.0, step_size=1e-3)
 
     def initialize(self):
         self._update()

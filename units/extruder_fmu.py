@@ -1,5 +1,11 @@
-"""FMU adapter of the extruder: copies values in and out of ``units.extruder``."""
-from units.extruder import EXTRUDER, Extruder, parameters_from_ports
+"""FMU adapter of the extruder: copies values in and out of ``units.extruder``.
+
+Alone with its defaults it starts at rest (``units.extruder.START_STATE``) with the
+nominal flow pushed in: the open-loop charge of the instrument, Q_out rising towards Q_in.
+"""
+from pythonfmu import DefaultExperiment
+
+from units.extruder import EXTRUDER, START_STATE, Extruder, parameters_from_ports
 from units.fmu_base import Port, UnitSlave
 
 
@@ -9,7 +15,8 @@ class ExtruderUnit(UnitSlave):
     description = ("Endo AM microextrusion instrument: states P_r, P_1, V_in; Herschel-Bulkley "
                    "nozzles, linearised (paper) or nonlinear resistances (Sec. II-B)")
     PORTS = (
-        Port("Q_in", "input", "m3/s", "plunger input flow into the reservoir", EXTRUDER.Q_nominal),
+        Port("Q_in", "input", "m3/s", "plunger input flow into the reservoir (start: the nominal flow)",
+             EXTRUDER.Q_nominal),
         Port("P_r", "output", "Pa", "reservoir gauge pressure", 0.0),
         Port("P_1", "output", "Pa", "gauge pressure at the centre of nozzle 1", 0.0),
         Port("P_2", "output", "Pa", "gauge pressure at the nozzle 1 / nozzle 2 junction", 0.0),
@@ -29,15 +36,18 @@ class ExtruderUnit(UnitSlave):
              EXTRUDER.Q_nominal),
         Port("resistance_model", "parameter", "1", "'linear' (paper, default) or 'nonlinear' (Eq. 1 each step)",
              EXTRUDER.resistance_model),
-        Port("P_r_start", "parameter", "Pa", "initial reservoir pressure", 0.0),
-        Port("P_1_start", "parameter", "Pa", "initial nozzle 1 centre pressure", 0.0),
-        Port("V_in_start", "parameter", "m3", "initial displaced volume", 0.0),
+        Port("P_r_start", "parameter", "Pa", "initial reservoir pressure", START_STATE["P_r"]),
+        Port("P_1_start", "parameter", "Pa", "initial nozzle 1 centre pressure", START_STATE["P_1"]),
+        Port("V_in_start", "parameter", "m3", "initial displaced volume", START_STATE["V_in"]),
         Port("start_steady", "parameter", "1",
              "start at the steady state of the start value of Q_in (overrides P_r_start, P_1_start)", False),
         Port("R_11", "local", "Pa.s/m3", "linearised resistance of the first half of nozzle 1", 0.0),
         Port("R_12", "local", "Pa.s/m3", "linearised resistance of the second half of nozzle 1", 0.0),
         Port("R_2", "local", "Pa.s/m3", "linearised resistance of nozzle 2", 0.0),
     )
+    #: alone with its defaults: the open-loop charge from rest, over about six of its slow
+    #: time constants (9.9 s, docs/parameters-extruder.md); the linear model is exact at any step
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time=60.0, step_size=0.01)
 
     def initialize(self):
         # FMU parameter names are the ExtruderParameters field names (errors name them)

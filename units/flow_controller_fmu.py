@@ -1,7 +1,15 @@
-"""FMU adapter of the flow controller: copies values in and out of ``units.flow_controller``."""
-from units.extruder import EXTRUDER
+"""FMU adapter of the flow controller: copies values in and out of ``units.flow_controller``.
+
+Alone with its defaults it sees what it sees at the start of the paper's cases: the path's
+flow reference at t = 0 and the extruder at rest (Q_out = 0), so it commands the loop's
+first input flow (f + k_p) Q_ref.
+"""
+from pythonfmu import DefaultExperiment
+
+from units.extruder import START_OUTPUTS
 from units.flow_controller import FLOW_CONTROLLER, control_flow, parameters_from_ports
 from units.fmu_base import Port, UnitSlave
+from units.path import START_Q_REF
 
 
 class FlowController(UnitSlave):
@@ -10,8 +18,9 @@ class FlowController(UnitSlave):
     description = ("Endo AM flow controller: Q_in = f Q_ref + gain (Q_ref - Q_out), "
                    "clipped at 0 unless allow_retraction (paper Sec. III)")
     PORTS = (
-        Port("Q_ref", "input", "m3/s", "reference output flow", EXTRUDER.Q_nominal),
-        Port("Q_out", "input", "m3/s", "measured extruder output flow", 0.0),
+        Port("Q_ref", "input", "m3/s", "reference output flow (start: the path's at t = 0)", START_Q_REF),
+        Port("Q_out", "input", "m3/s", "measured extruder output flow (start: the extruder's at rest)",
+             START_OUTPUTS["Q_out"]),
         Port("gain", "parameter", "1", "proportional gain k_p on Q_ref - Q_out", FLOW_CONTROLLER.gain),
         Port("feedforward", "parameter", "1", "feedforward gain f on Q_ref (1: no steady-state error)",
              FLOW_CONTROLLER.feedforward),
@@ -19,6 +28,7 @@ class FlowController(UnitSlave):
              FLOW_CONTROLLER.allow_retraction),
         Port("Q_in", "output", "m3/s", "commanded extruder input flow", 0.0),
     )
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time=1.0, step_size=1e-3)
 
     def initialize(self):
         self.params = parameters_from_ports(self.parameter_values())

@@ -16,8 +16,8 @@
     <Category name="logAll" description="Log all messages."/>
   </LogCategories>
   <ModelVariables>
-    <!-- 1 --><ScalarVariable name="theta8" valueReference="0" description="wrist joint 8 angle [rad]" causality="input"><Real start="0" unit="rad"/></ScalarVariable>
-    <!-- 2 --><ScalarVariable name="theta9" valueReference="1" description="wrist joint 9 angle [rad]" causality="input"><Real start="0" unit="rad"/></ScalarVariable>
+    <!-- 1 --><ScalarVariable name="theta8" valueReference="0" description="wrist joint 8 angle [rad]" causality="input"><Real start="1.265289916918971" unit="rad"/></ScalarVariable>
+    <!-- 2 --><ScalarVariable name="theta9" valueReference="1" description="wrist joint 9 angle [rad]" causality="input"><Real start="-1.401452821584536" unit="rad"/></ScalarVariable>
     <!-- 3 --><ScalarVariable name="p8" valueReference="2" description="channel gauge pressure at joint 8 (default P_2) [Pa]" causality="input"><Real start="0" unit="Pa"/></ScalarVariable>
     <!-- 4 --><ScalarVariable name="p9" valueReference="3" description="channel gauge pressure at joint 9 (default P_2) [Pa]" causality="input"><Real start="0" unit="Pa"/></ScalarVariable>
     <!-- 5 --><ScalarVariable name="R8" valueReference="4" description="fluid channel radius at joint 8 [m]" causality="parameter" variability="fixed"><Real start="0.00115" unit="m"/></ScalarVariable>
