@@ -3,15 +3,25 @@
 Physics in ``units.arm_dynamics`` (extracorporeal joints under the computed-torque
 controller, wrist springs) and ``units.arm_kinematics`` (chain, tip frame). At
 initialisation the arm stands at rest at the commanded pose (the inputs' start values).
+
+Alone with its defaults the arm holds the start pose of the default path
+(``units.path.START_COMMAND``): the command inputs start there, at rest (rates and
+accelerations 0), and the wrist torques at 0 (the channel at rest). A command the
+controller cannot follow within the joints' effort limits (a pose it cannot hold against
+gravity, too large a jump) shows in the outputs ``saturated`` and ``saturated_joints``,
+and each onset of saturation is logged as a warning naming the joints and the time.
 """
 from operator import attrgetter
 
 import numpy as np
+from pythonfmu import DefaultExperiment
+from pythonfmu.enums import Fmi2Status
 
 from units import arm_dynamics as dyn
 from units.arm_kinematics import dh_table, forward_kinematics, link_transforms
 from units.arm_parameters import ARM_DYNAMICS, ARM_GEOMETRY, JOINT_NAMES, dynamics_from_ports, wrist_stiffness
 from units.fmu_base import Port, UnitSlave
+from units.path import START_COMMAND
 
 _RIGID = JOINT_NAMES[:dyn.N_RIGID]            # theta1..theta5, d6
 _WRIST = JOINT_NAMES[dyn.N_RIGID:]            # theta7..theta9
@@ -20,6 +30,10 @@ _VEL_UNIT = {"m": "m/s", "rad": "rad/s"}
 _ACC_UNIT = {"m": "m/s2", "rad": "rad/s2"}
 _R_NAMES = tuple(f"R{i}{j}" for i in (1, 2, 3) for j in (1, 2, 3))
 _OUTPUTS = JOINT_NAMES + ("x_tip", "y_tip", "z_tip") + _R_NAMES
+_START = dict(zip(JOINT_NAMES, START_COMMAND))
+_EFFORT_UNIT = {"m": "N", "rad": "N.m"}
+#: saturation onsets logged per instance; later ones only show in the outputs
+MAX_SATURATION_WARNINGS = 10
 
 
 def tool_frame(geometry):
@@ -31,14 +45,15 @@ def tool_frame(geometry):
 
 
 def _ports():
-    ports = [Port(f"{n}_cmd", "input", _POS_UNIT[n], f"commanded {n}") for n in JOINT_NAMES]
+    ports = [Port(f"{n}_cmd", "input", _POS_UNIT[n], f"commanded {n} (start: the path's start pose)", _START[n])
+             for n in JOINT_NAMES]
     ports += [Port(f"{n}_dot_cmd", "input", _VEL_UNIT[_POS_UNIT[n]], f"commanded rate of {n}") for n in _RIGID]
     ports += [Port(f"{n}_dot_cmd", "input", "rad/s", f"commanded rate of {n} (optional; 0 = command held over the step)")
               for n in _WRIST]
     ports += [Port(f"{n}_ddot_cmd", "input", _ACC_UNIT[_POS_UNIT[n]], f"commanded acceleration of {n}")
               for n in _RIGID]
-    ports += [Port("tau_dis8", "input", "N.m", "disturbance torque on theta8 (coupling unit)"),
-              Port("tau_dis9", "input", "N.m", "disturbance torque on theta9 (coupling unit)")]
+    ports += [Port(f"tau_dis{j}", "input", "N.m", f"disturbance torque on theta{j} (coupling unit; start 0: "
+                   "the channel at rest)", 0.0) for j in (8, 9)]
     d = ARM_DYNAMICS
     ports += [
         Port("K", "parameter", "N.m/rad", "wrist cable spring constant K7 = K8 = K9 (Table IV)", d.spring_K),
@@ -62,6 +77,12 @@ def _ports():
     ports += [Port(n, "output", _POS_UNIT[n], f"joint {n}") for n in JOINT_NAMES]
     ports += [Port(f"{c}_tip", "output", "m", f"nozzle tip {c} in the base frame") for c in "xyz"]
     ports += [Port(r, "output", "1", f"nozzle tip rotation matrix entry {r[1:]} (base frame)") for r in _R_NAMES]
+    ports += [
+        Port("saturated", "output", "1", "1 if the controller's torque demand exceeded a joint's effort limit at "
+             "the start or the end of the last step (the arm then moves under the limited torque), else 0", 0),
+        Port("saturated_joints", "output", "1", "joints over their effort limit in the last step, bit mask in "
+             "chain order: theta1 1, theta2 2, theta3 4, theta4 8, theta5 16, d6 32; 0 = none", 0),
+    ]
     return tuple(ports)
 
 
@@ -70,6 +91,7 @@ class Arm(UnitSlave):
 
     description = "Endo AM 9-joint arm: Euler-Lagrange extracorporeal joints, spring wrist (Sec. II-A)"
     PORTS = _ports()
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time=1.0, step_size=1e-3)
 
     _cmd = attrgetter(*(f"{n}_cmd" for n in _RIGID))
     #: q_cmd, qd_cmd, qdd_cmd of theta1..d6 in one tuple (18 values)
@@ -103,6 +125,14 @@ class Arm(UnitSlave):
         self._wrist = [dyn.wrist_equilibrium(c, tau, k) for c, tau, k in
                        zip(self._wrist_cmd(self), (0.0, self.tau_dis8, self.tau_dis9), self._stiffness)]
         self._wrist_rate = [0.0, 0.0, 0.0]
+        # at rest at the commanded pose: can the controller hold it (and start its motion)?
+        n = dyn.N_RIGID
+        cmd = np.array(self._rigid_cmd(self))
+        self.saturated_joints = dyn.saturation_mask(self._body, self._x[:n], self._x[n:],
+                                                    cmd[2 * n:] + self._gains.kd * cmd[n:2 * n])
+        self.saturated = int(self.saturated_joints != 0)
+        self._saturation_onsets = 0
+        self._was_saturated = False  # the first step reports a saturation present from the start
         self._publish()
 
     def _prepare(self, h):
@@ -129,11 +159,18 @@ class Arm(UnitSlave):
                 jerk = (qdd_cmd - last[1]) / dt
                 wrist_acc = [(r - r0) / dt for r, r0 in zip(rates, last[2])]
             self._last_cmd = (t, qdd_cmd, rates)
+        x0 = self._x
         if self.integrator == "exact":
-            self._x = dyn.step_closed_loop(self._body, self._x, cmd, h, self._n_sub, self._gains, self._matrices,
-                                           jerk)
+            self._x, mask = dyn.step_closed_loop_saturation(self._body, x0, cmd, h, self._n_sub, self._gains,
+                                                            self._matrices, jerk)
         else:
-            self._x = dyn.step_rk4(self._body, self._x, cmd, h, self._n_sub, self._gains, jerk)
+            mask = dyn.start_saturation_mask(self._body, x0, cmd, self._matrices)
+            self._x = dyn.step_rk4(self._body, x0, cmd, h, self._n_sub, self._gains, jerk)
+            mask |= dyn.end_saturation_mask(self._body, self._x, cmd, h, self._matrices, jerk)
+        if mask and not self._was_saturated:
+            self._warn_saturation(t, h, mask, x0, cmd)
+        self._was_saturated = mask != 0
+        self.saturated, self.saturated_joints = int(mask != 0), mask
         taus = (0.0, self.tau_dis8, self.tau_dis9)
         if self._wrist_phi is None:  # massless springs: equilibrium with the command at t + h
             self._wrist = [dyn.wrist_equilibrium(c + (r + 0.5 * a * h) * h, tau, k)
@@ -143,6 +180,24 @@ class Arm(UnitSlave):
                 self._wrist[i], self._wrist_rate[i] = dyn.wrist_step(
                     self._wrist[i], self._wrist_rate[i], c, r, tau, k, self.wrist_damping, phi, h)
         self._publish()
+
+    def _warn_saturation(self, t, h, mask, x0, cmd):
+        """Log the onset of a saturation: joints, their demand at the step start, the time."""
+        self._saturation_onsets += 1
+        if self._saturation_onsets > MAX_SATURATION_WARNINGS:
+            return
+        n = dyn.N_RIGID
+        q, qd = x0[:n], x0[n:]
+        a_ref = cmd[2 * n:] + self._gains.kd * (cmd[n:2 * n] - qd) + self._gains.kp * (cmd[:n] - q)
+        demand = dyn.inverse_dynamics(self._body, q, qd, a_ref)
+        joints = ", ".join(
+            f"{name} (demand {demand[i]:.4g} {_EFFORT_UNIT[_POS_UNIT[name]]} at the step start, limit "
+            f"{self._body.tau_max[i]:.4g})" for i, name in enumerate(_RIGID) if mask >> i & 1)
+        last = (" Further onsets are not logged (see the output saturated)."
+                if self._saturation_onsets == MAX_SATURATION_WARNINGS else "")
+        self.log(f"arm: torque saturation from t = {t:.6g} s (step to {t + h:.6g} s) on {joints}: the controller "
+                 "cannot follow the command within the effort limits, the arm moves under the limited torque "
+                 f"(pose it cannot hold against gravity, or too fast a command).{last}", Fmi2Status.warning)
 
     def _publish(self):
         q = self._x[:dyn.N_RIGID].tolist() + list(self._wrist)
