@@ -98,8 +98,10 @@ def test_packs_exactly_the_modules_its_adapter_needs(fmu_dir, unit):
 #: file of units/ -> the Python units whose FMU packs it (read off the adapters' imports)
 PACKED_BY = {
     "coupling.py": {"coupling"},
-    "extruder.py": {"extruder", "flow_controller"},
-    "arm_parameters.py": {"path", "arm"},
+    # the flow controller's and the coupling's start values are the extruder's at rest ...
+    "extruder.py": {"extruder", "flow_controller", "coupling"},
+    # ... and the path's at t = 0 (units.path imports the arm's geometry for the IK)
+    "arm_parameters.py": {"path", "arm", "coupling", "flow_controller"},
     "fmu_base.py": set(UNITS),
     "build.py": set(),  # the build tooling is in no FMU
 }
