@@ -48,6 +48,10 @@ typedef struct ModelInstance {
 fmi2Status cfmu_initialize(ModelInstance *m);
 fmi2Status cfmu_do_step(ModelInstance *m, double t, double h);
 
+/* optional hook, if cfmu_vars.h defines CFMU_HAS_INPUT_HOOK: after every fmi2Set* in step
+ * mode (outputs with direct feedthrough) */
+fmi2Status cfmu_inputs_set(ModelInstance *m);
+
 /* log through the host's callback; debug-level messages (fmi2OK) only if logging is on */
 void cfmu_log(ModelInstance *m, fmi2Status status, const char *category, const char *fmt, ...)
     __attribute__((format(printf, 4, 5)));

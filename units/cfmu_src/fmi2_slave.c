@@ -69,6 +69,14 @@ static int allowed(ModelInstance *m, const char *function, unsigned modes) {
 #define M_ERR (1u << CFMU_ERROR)
 #define M_ANY (M_INST | M_INIT | M_STEP | M_TERM | M_ERR)
 
+/* a model with direct feedthrough defines CFMU_HAS_INPUT_HOOK: its outputs follow the
+ * inputs as soon as they are set in step mode */
+#ifdef CFMU_HAS_INPUT_HOOK
+#define INPUTS_SET(m) ((m)->s.mode == CFMU_STEP ? cfmu_inputs_set(m) : fmi2OK)
+#else
+#define INPUTS_SET(m) fmi2OK
+#endif
+
 static void reset_values(ModelInstance *m) {
     size_t k;
     memset(&m->s.v, 0, sizeof m->s.v);
@@ -240,7 +248,7 @@ fmi2Status fmi2Set##Type(fmi2Component c, const fmi2ValueReference vr[], size_t 
         m->s.v.field[slot] = value[k];                                                         \
     }                                                                                          \
     m->outputs_stale = m->s.mode == CFMU_INIT;                                                 \
-    return fmi2OK;                                                                             \
+    return INPUTS_SET(m);                                                                      \
 }
 
 GET_SET(Real, fmi2Real, REAL, r)
