@@ -2,19 +2,34 @@
  *
  *   host BINARY GUID RESOURCE_URI STEP NSTEPS [VR=VALUE ...] -- VR [VR ...]
  *
- * dlopens the FMU binary (already extracted), resolves the fmi2 functions with dlsym,
+ * dlopens (LoadLibrary on Windows) the FMU binary (already extracted), resolves the fmi2 functions with dlsym,
  * instantiates with the resources URI, sets the Real values VR=VALUE (before
  * initialisation), runs setup/enter/exit initialisation, takes NSTEPS steps of STEP
  * seconds and prints "VR VALUE" (%.17g) for each requested output, then "status ok".
  * Any failure prints the failing call and exits non-zero.
  */
-#include <dlfcn.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "fmi2Functions.h"
+
+#ifdef _WIN32
+/* the same host for win64 binaries (built with x86_64-w64-mingw32-gcc, run under Wine) */
+#include <windows.h>
+#define RTLD_NOW 0
+#define RTLD_LOCAL 0
+#define dlopen(path, flags) ((void *)LoadLibraryA(path))
+#define dlsym(lib, name) ((void *)GetProcAddress((HMODULE)(lib), (name)))
+static const char *dlerror(void) {
+    static char text[32];
+    snprintf(text, sizeof text, "Windows error %lu", (unsigned long)GetLastError());
+    return text;
+}
+#else
+#include <dlfcn.h>
+#endif
 
 static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status, fmi2String category,
                    fmi2String message, ...) {
