@@ -200,6 +200,8 @@ UNITS_DIR = Path(__file__).resolve().parent
 #: C unit name -> its folder under units/ (modelDescription.xml + *.c); FMU fmus/<name>.fmu
 C_UNITS: Dict[str, str] = {
     "coupling_c": "c_coupling",
+    # C twins of the Python units, built by units/native_twins.py (same variables, no Python)
+    "flow_controller_c": "c_twins",
 }
 #: resource carrying the source hash (same member name as units.build.HASH_MEMBER)
 HASH_RESOURCE = "units_source.sha256"
@@ -214,6 +216,9 @@ def c_unit_sources(unit: str) -> List[Path]:
 
 def c_unit_hash(unit: str) -> str:
     """sha256 over the C unit's sources (stored in the FMU for the stale check)."""
+    if C_UNITS[unit] == "c_twins":
+        from units import native_twins
+        return native_twins.twin_hash(unit)
     digest = hashlib.sha256()
     for path in c_unit_sources(unit):
         digest.update(path.relative_to(UNITS_DIR).as_posix().encode())
@@ -223,6 +228,9 @@ def c_unit_hash(unit: str) -> str:
 
 def build_c_unit(unit: str, dest: Path) -> Path:
     """Build the C unit ``unit`` (a key of :data:`C_UNITS`) into the FMU file dest."""
+    if C_UNITS[unit] == "c_twins":
+        from units import native_twins
+        return native_twins.build_twin(unit, dest)
     folder = UNITS_DIR / C_UNITS[unit]
     description = folder / "modelDescription.xml"
     identifier = ET.parse(description).getroot().find("CoSimulation").get("modelIdentifier")

@@ -1,0 +1,301 @@
+"""The C twins (units/native_twins.py, units/c_twins/) against their Python units.
+
+Each twin ``<role>_c`` must be a drop-in for the Python FMU ``<role>``: the same variable
+list, the same numbers, and it must run with no Python at all.
+
+Tolerance of the C-vs-Python comparison: both sides evaluate the same equations in the
+same order in IEEE double precision, with the same libm (glibc) for exp, sin, cos, sqrt
+on Linux; the C is compiled without -ffast-math and without FMA contraction (-std=c99),
+so each output agrees to a few ulps per step. Over thousands of steps of a stable
+(contracting) dynamics rounding does not grow, so we require, for every output y over
+the whole run, max |y_C - y_Py| <= RTOL * max |y_Py| + ATOL with RTOL = 1e-12 (about
+4500 ulps: margin for the few places numpy's vectorised kernels round differently from
+glibc by one ulp) and ATOL = 1e-300 (outputs identically 0 on both sides). Where a role
+needs more, its entry in ROLES says why.
+"""
+from __future__ import annotations
+
+import math
+import os
+import shutil
+import subprocess
+import zipfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable, Dict, List
+from xml.etree import ElementTree as ET
+
+import numpy as np
+import pytest
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import FMU2Slave
+from fmpy.validation import validate_fmu
+
+from tests.helpers import HOST_SOURCE
+from units import build, cfmu, native_twins
+
+RTOL, ATOL = 1e-12, 1e-300
+STEP = 1e-3
+CLEAN_ENV = {"PATH": "/usr/bin:/bin"}
+MINGW = shutil.which(native_twins.MINGW_GCC)
+WINE = shutil.which("wine")
+
+
+@dataclass
+class Case:
+    """How to drive one role: parameters, inputs u(t) (name -> value), number of steps."""
+
+    parameters: Dict[str, object]
+    inputs: Callable[[float], Dict[str, float]]
+    steps: int
+    rtol: float = RTOL
+
+
+def _flow_inputs(t: float) -> Dict[str, float]:
+    # Q_ref steps between 0 and twice nominal, Q_out a smooth wave crossing above Q_ref
+    # (so the clip at 0 is active part of the time)
+    q_ref = 2e-9 * (1.0 + math.copysign(1.0, math.sin(2.0 * math.pi * 0.7 * t)))
+    return {"Q_ref": q_ref, "Q_out": 2e-9 * (1.0 + 1.5 * math.sin(2.0 * math.pi * 1.3 * t))}
+
+
+ROLES: Dict[str, List[Case]] = {
+    "flow_controller": [
+        Case({}, _flow_inputs, 3000),
+        Case({"gain": 2.5, "feedforward": 0.0, "allow_retraction": True}, _flow_inputs, 1000),
+    ],
+}
+TWINS = [r for r in ROLES if f"{r}_c" in native_twins.TWINS]
+
+
+# -- driving an FMU through fmpy --------------------------------------------------------------
+class Driven:
+    """One FMU instance (fmpy FMU2Slave) with values set and read by name."""
+
+    def __init__(self, fmu: Path, where: Path, unzipdir: str | None = None):
+        self.md = read_model_description(str(fmu))
+        self.dir = unzipdir or extract(str(fmu), unzipdir=str(where))
+        self.vars = {v.name: v for v in self.md.modelVariables}
+        self.slave = FMU2Slave(guid=self.md.guid, unzipDirectory=self.dir,
+                               modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=where.name)
+        self.outputs = [v.name for v in self.md.modelVariables if v.causality == "output"]
+
+    def set(self, values: Dict[str, object]) -> None:
+        for name, value in values.items():
+            v = self.vars[name]
+            if v.type == "Real":
+                self.slave.setReal([v.valueReference], [float(value)])
+            elif v.type == "Integer":
+                self.slave.setInteger([v.valueReference], [int(value)])
+            elif v.type == "Boolean":
+                self.slave.setBoolean([v.valueReference], [bool(value)])
+            else:
+                self.slave.setString([v.valueReference], [str(value)])
+
+    def get(self, names) -> List[float]:
+        out = []
+        for name in names:
+            v = self.vars[name]
+            get = {"Real": self.slave.getReal, "Integer": self.slave.getInteger,
+                   "Boolean": self.slave.getBoolean}[v.type]
+            out.append(float(get([v.valueReference])[0]))
+        return out
+
+    def run(self, case: Case) -> np.ndarray:
+        """Outputs after initialisation and after every step: array (steps + 1, outputs).
+
+        Inputs u(t_k) are set at every communication point t_k, then the outputs are read
+        (so direct feedthrough shows), then the step t_k -> t_k + h is taken.
+        """
+        self.slave.instantiate()
+        try:
+            self.set(case.parameters)
+            self.set(case.inputs(0.0))
+            self.slave.setupExperiment(startTime=0.0)
+            self.slave.enterInitializationMode()
+            self.slave.exitInitializationMode()
+            rows = [self.get(self.outputs)]
+            for k in range(case.steps):
+                t = k * STEP
+                self.set(case.inputs(t))
+                rows.append(self.get(self.outputs))
+                self.slave.doStep(t, STEP)
+            rows.append(self.get(self.outputs))
+            self.slave.terminate()
+            return np.array(rows)
+        finally:
+            self.slave.freeInstance()
+
+
+def compare(c: np.ndarray, py: np.ndarray, names, rtol: float) -> Dict[str, float]:
+    """Relative max difference per output (to the output's max |y|); asserts <= rtol."""
+    worst = {}
+    for k, name in enumerate(names):
+        scale = float(np.max(np.abs(py[:, k])))
+        diff = float(np.max(np.abs(c[:, k] - py[:, k])))
+        worst[name] = diff / scale if scale > 0 else diff
+        assert diff <= rtol * scale + ATOL, f"{name}: max |C - Py| = {diff:.3e}, max |Py| = {scale:.3e}"
+    return worst
+
+
+def fmu(unit: str, fmu_dir) -> Path:
+    return build.fmu_path(unit, fmu_dir)
+
+
+# -- (1) the same numbers ---------------------------------------------------------------------
+@pytest.mark.parametrize("role", TWINS)
+def test_c_twin_equals_python_twin(role, fmu_dir, tmp_path, record_property):
+    for n, case in enumerate(ROLES[role]):
+        py = Driven(fmu(role, fmu_dir), tmp_path / f"py{n}")
+        c = Driven(fmu(f"{role}_c", fmu_dir), tmp_path / f"c{n}")
+        assert c.outputs == py.outputs
+        worst = compare(c.run(case), py.run(case), py.outputs, case.rtol)
+        record_property(f"case{n}_max_rel_diff", max(worst.values()))
+        print(f"{role} case {n}: max relative difference C vs Python {max(worst.values()):.3e} "
+              f"({max(worst, key=worst.get)})")
+
+
+# -- the same interface -----------------------------------------------------------------------
+def _variables(path: Path):
+    """Every ScalarVariable's attributes and its type element's (tag, attributes), in order."""
+    with zipfile.ZipFile(path) as archive:
+        root = ET.fromstring(archive.read("modelDescription.xml"))
+    return [(sv.attrib, [(child.tag, child.attrib) for child in sv])
+            for sv in root.find("ModelVariables").findall("ScalarVariable")]
+
+
+@pytest.mark.parametrize("role", TWINS)
+def test_c_twin_has_the_python_variables(role, fmu_dir):
+    assert _variables(fmu(f"{role}_c", fmu_dir)) == _variables(fmu(role, fmu_dir))
+
+
+@pytest.mark.parametrize("role", TWINS)
+def test_c_twin_model_description(role, fmu_dir):
+    md = read_model_description(str(fmu(f"{role}_c", fmu_dir)))
+    assert md.defaultExperiment.stepSize == "0.001" or float(md.defaultExperiment.stepSize) == STEP
+    with zipfile.ZipFile(fmu(f"{role}_c", fmu_dir)) as archive:
+        names = archive.namelist()
+    sources = md.buildConfigurations[0].sourceFileSets[0].sourceFiles
+    assert sources and all(f"sources/{s}" in names for s in sources)
+    assert f"binaries/linux64/{role}_c.so" in names
+    if MINGW:
+        assert f"binaries/win64/{role}_c.dll" in names
+    twin = native_twins.TWINS[f"{role}_c"]
+    for out in md.outputs:  # dependencies="" (no direct feedthrough) reads as []
+        deps = sorted(d.name for d in (out.dependencies or []))
+        assert deps == sorted(twin.feedthrough.get(out.variable.name, ())), out.variable.name
+
+
+# -- (3) validation ---------------------------------------------------------------------------
+@pytest.mark.parametrize("role", TWINS)
+def test_c_twin_validates(role, fmu_dir):
+    assert validate_fmu(str(fmu(f"{role}_c", fmu_dir))) == []
+
+
+# -- (2) no Python in the process -------------------------------------------------------------
+@pytest.fixture(scope="module")
+def host(tmp_path_factory):
+    exe = tmp_path_factory.mktemp("twin_host") / "host"
+    subprocess.run([shutil.which("gcc"), "-O2", "-Wall", f"-I{cfmu.FMI2_HEADERS}", str(HOST_SOURCE),
+                    "-o", str(exe), "-ldl"], check=True, capture_output=True, text=True)
+    return exe
+
+
+@pytest.fixture(scope="module")
+def host_exe(tmp_path_factory):
+    if not (MINGW and WINE):
+        pytest.skip(f"needs {native_twins.MINGW_GCC} and wine")
+    exe = tmp_path_factory.mktemp("twin_host_win") / "host.exe"
+    subprocess.run([MINGW, "-O2", "-Wall", f"-I{cfmu.FMI2_HEADERS}", str(HOST_SOURCE), "-o", str(exe)],
+                   check=True, capture_output=True, text=True)
+    return exe
+
+
+def host_values(md, case: Case) -> Dict[int, float]:
+    """Real parameters and start inputs of a case as VR -> value (the host sets Reals only)."""
+    vars_ = {v.name: v for v in md.modelVariables}
+    values = {**{k: v for k, v in case.parameters.items() if vars_[k].type == "Real"}, **case.inputs(0.0)}
+    return {vars_[k].valueReference: float(v) for k, v in values.items()}
+
+
+def host_args(binary: str, md, resources: str, case: Case, steps: int, outputs) -> List[str]:
+    return [binary, md.guid, resources, repr(STEP), str(steps),
+            *(f"{vr}={v!r}" for vr, v in host_values(md, case).items()), "--",
+            *(str(v.valueReference) for v in outputs)]
+
+
+def parse_host(proc, outputs) -> Dict[str, float]:
+    assert proc.returncode == 0, f"host failed ({proc.returncode}):\n{proc.stdout}\n{proc.stderr[-3000:]}"
+    lines = [line for line in proc.stdout.replace("\r", "").split("\n") if line]
+    assert lines[-1] == "status ok"
+    by_vr = {int(a): float(b) for a, b in (line.split() for line in lines[:-1])}
+    return {v.name: by_vr[v.valueReference] for v in outputs}
+
+
+def fmpy_held_inputs(path: Path, where: Path, case: Case, steps: int) -> Dict[str, float]:
+    """The host's call sequence through fmpy: the inputs at t = 0 held for every step."""
+    held = Case(case.parameters, lambda t: case.inputs(0.0), steps)
+    d = Driven(path, where)
+    row = d.run(held)[-1]
+    return dict(zip(d.outputs, row))
+
+
+@pytest.mark.parametrize("role", TWINS)
+def test_c_twin_runs_without_python(role, host, fmu_dir, tmp_path):
+    path = fmu(f"{role}_c", fmu_dir)
+    md = read_model_description(str(path))
+    unzip = extract(str(path), unzipdir=str(tmp_path / "x"))
+    outputs = [v for v in md.modelVariables if v.causality == "output" and v.type == "Real"]
+    binary = os.path.join(unzip, "binaries", "linux64", f"{role}_c.so")
+    ldd = subprocess.run(["ldd", binary], capture_output=True, text=True).stdout
+    assert "python" not in ldd.lower(), ldd
+    case = ROLES[role][0]  # the host sets Reals only: the first case has Real parameters only
+    assert all(isinstance(v, float) for v in case.parameters.values())
+    steps = 200
+    proc = subprocess.run([str(host), *host_args(binary, md, "file://" + os.path.join(unzip, "resources"), case,
+                                                 steps, outputs)],
+                          capture_output=True, text=True, timeout=120, env={**CLEAN_ENV, "LD_DEBUG": "files"})
+    got = parse_host(proc, outputs)
+    loaded = [line for line in proc.stderr.splitlines() if "file=" in line]
+    assert loaded and not any("python" in line.lower() for line in loaded), loaded
+    expected = fmpy_held_inputs(path, tmp_path / "fmpy", case, steps)
+    for v in outputs:
+        assert got[v.name] == pytest.approx(expected[v.name], rel=1e-15, abs=1e-300), v.name
+
+
+# -- (4) the FMU rebuilt from its sources/ -----------------------------------------------------
+@pytest.mark.parametrize("role", TWINS)
+def test_c_twin_rebuilt_from_sources(role, fmu_dir, tmp_path):
+    from fmpy.build import build_platform_binary
+
+    path = fmu(f"{role}_c", fmu_dir)
+    unzip = Path(extract(str(path), unzipdir=str(tmp_path / "rebuilt")))
+    shutil.rmtree(unzip / "binaries")
+    (tmp_path / "cmake").mkdir()
+    build_platform_binary(unzip, build_dir=tmp_path / "cmake")
+    assert (unzip / "binaries" / "linux64" / f"{role}_c.so").is_file()
+    case = ROLES[role][0]
+    short = Case(case.parameters, case.inputs, min(case.steps, 500))
+    rebuilt = Driven(path, tmp_path / "r", unzipdir=str(unzip)).run(short)
+    shipped = Driven(path, tmp_path / "s").run(short)
+    np.testing.assert_allclose(rebuilt, shipped, rtol=1e-14, atol=1e-300)
+
+
+# -- (5) the win64 binary under Wine ----------------------------------------------------------
+@pytest.mark.parametrize("role", TWINS)
+def test_c_twin_win64_under_wine(role, host_exe, fmu_dir, tmp_path):
+    """Tolerance 1e-12 relative: mingw-w64's libm may round exp/sin/cos differently from
+    glibc by an ulp; the dynamics do not amplify it (see the module docstring)."""
+    path = fmu(f"{role}_c", fmu_dir)
+    md = read_model_description(str(path))
+    unzip = str(extract(str(path), unzipdir=str(tmp_path / "x")))
+    outputs = [v for v in md.modelVariables if v.causality == "output" and v.type == "Real"]
+    dll = "Z:" + os.path.join(unzip, "binaries", "win64", f"{role}_c.dll").replace("/", "\\")
+    case = ROLES[role][0]
+    steps = 200
+    proc = subprocess.run(["wine", str(host_exe), *host_args(dll, md, "file://" + unzip + "/resources", case,
+                                                              steps, outputs)],
+                          capture_output=True, text=True, timeout=120, env={**os.environ, "WINEDEBUG": "-all"})
+    got = parse_host(proc, outputs)
+    expected = fmpy_held_inputs(path, tmp_path / "fmpy", case, steps)
+    for v in outputs:
+        assert got[v.name] == pytest.approx(expected[v.name], rel=RTOL, abs=ATOL), v.name

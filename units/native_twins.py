@@ -1,0 +1,269 @@
+"""C twins of the Python units: FMI 2.0 co-simulation FMUs that run with no Python.
+
+Each twin ``<role>_c`` has the variables of the Python unit ``<role>`` (names, value
+references, causality, variability, units, descriptions, start values) and the same
+physics, written in C99 in ``units/c_twins/<role>.c`` on the hooks of
+``units/cfmu_src/cfmu.h``. One source of truth:
+
+* the model description is generated from the Python adapter (its ``PORTS``, through
+  pythonfmu's own ``to_xml`` and :func:`units.build._fix_model_description`, exactly as
+  the Python FMU's), then given the twin's identity, ``DefaultExperiment`` (1 ms), the
+  ``SourceFiles`` and the ``ModelStructure`` dependencies (direct feedthrough);
+* ``<role>_params.h`` holds every constant the C code needs beyond the FMI variables
+  (model constants, geometry, quadrature nodes), generated from the Python parameter
+  modules;
+* ``cfmu_vars.h`` comes from :func:`units.cfmu.generate_vars_header`, with the twin's
+  private state (``TwinState`` of ``units/c_twins/<role>_state.h``: what the Python unit
+  keeps outside its FMI variables) appended to ``ModelValues``, so FMU state
+  get/set/serialise stays a copy of one struct.
+
+Generated files are written at build time into the FMU's ``sources/`` (with the C files,
+so the FMU can be rebuilt from them) and never committed. The FMU carries
+``binaries/linux64/<id>.so`` (gcc) and, when ``x86_64-w64-mingw32-gcc`` is on PATH,
+``binaries/win64/<id>.dll``; without that compiler the win64 binary is skipped with a
+logged note.
+"""
+from __future__ import annotations
+
+import hashlib
+import logging
+import math
+import os
+import shutil
+import subprocess
+import tempfile
+import uuid
+import zipfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable, Dict, List, Mapping, Sequence, Tuple
+from xml.etree import ElementTree as ET
+
+from units import build, cfmu
+
+log = logging.getLogger(__name__)
+
+TWIN_DIR = cfmu.UNITS_DIR / "c_twins"
+MINGW_GCC = "x86_64-w64-mingw32-gcc"
+#: communication step of the DefaultExperiment [s]
+DEFAULT_STEP = 0.001
+
+
+def _define(name: str, value) -> str:
+    if isinstance(value, bool):
+        return f"#define {name} {int(value)}"
+    if isinstance(value, int):
+        return f"#define {name} {value}"
+    if isinstance(value, float):
+        return f"#define {name} ({cfmu._c_real(repr(value))})"
+    if isinstance(value, str):
+        return f"#define {name} {cfmu._c_string(value)}"
+    values = [float(v) for v in value]
+    return f"static const double {name}[{len(values)}] = {{{', '.join(cfmu._c_real(repr(v)) for v in values)}}};"
+
+
+@dataclass(frozen=True)
+class Twin:
+    """One C twin: the Python role it mirrors and what the build needs to know about it.
+
+    role: key of :data:`units.build.ADAPTERS`. feedthrough: output -> inputs it depends
+    on directly (an output not listed depends on no input within a step). constants:
+    function returning name -> value for ``<role>_params.h`` (numbers, strings, float
+    sequences as static arrays). input_hook: the model defines ``cfmu_inputs_set``,
+    called after every set in step mode (direct feedthrough).
+    """
+
+    role: str
+    feedthrough: Mapping[str, Tuple[str, ...]] = field(default_factory=dict)
+    constants: Callable[[], Mapping[str, object]] = dict
+    input_hook: bool = False
+
+    @property
+    def identifier(self) -> str:
+        return f"{self.role}_c"
+
+    @property
+    def c_file(self) -> Path:
+        return TWIN_DIR / f"{self.role}.c"
+
+    @property
+    def own_sources(self) -> List[Path]:
+        """Hand-written C of this twin: the model file and its headers."""
+        return sorted(p for p in TWIN_DIR.iterdir()
+                      if p.suffix in (".c", ".h") and (p.stem == self.role or p.stem.startswith(self.role + "_")))
+
+
+# -- constants of each role, from the Python parameter modules -----------------------------
+def _flow_controller_constants():
+    return {}
+
+
+def _extruder_constants():
+    from units.extruder import Extruder
+    return {"EXTRUDER_MAX_VOLUME_CHANGE": float(Extruder.MAX_VOLUME_CHANGE),
+            "EXTRUDER_MAX_SUBSTEPS": int(Extruder.MAX_SUBSTEPS)}
+
+
+TWINS: Dict[str, Twin] = {t.identifier: t for t in (
+    Twin("flow_controller", feedthrough={"Q_in": ("Q_ref", "Q_out")}, constants=_flow_controller_constants,
+         input_hook=True),
+    Twin("extruder", constants=_extruder_constants),
+)}
+
+
+# -- model description ------------------------------------------------------------------------
+def python_model_description(role: str) -> ET.Element:
+    """The model description of the Python FMU of ``role`` as units.build writes it."""
+    cls = build.adapter_class(role)
+    with tempfile.TemporaryDirectory(prefix="twin_md_") as tmp:
+        instance = cls(instance_name="dummyInstance", resources=tmp)
+        xml = ET.tostring(instance.to_xml({"canGetAndSetFMUstate": True, "canSerializeFMUstate": True}))
+    return ET.fromstring(build._fix_model_description(xml, {p.name: p for p in cls.PORTS}))
+
+
+def source_file_names(twin: Twin) -> List[str]:
+    """C files compiled into the binary (the SourceFiles of the model description)."""
+    return ["fmi2_slave.c", twin.c_file.name]
+
+
+def model_description(unit: str) -> str:
+    """modelDescription.xml of the C twin ``unit`` (a key of :data:`TWINS`)."""
+    twin = TWINS[unit]
+    root = python_model_description(twin.role)
+    variables = root.find("ModelVariables")
+    interface = ET.tostring(variables)
+    root.set("modelName", twin.identifier)
+    root.set("guid", "{%s}" % uuid.uuid5(uuid.NAMESPACE_URL, f"endo-am/{unit}/" + hashlib.sha256(interface).hexdigest()))
+    root.set("generationTool", "units/native_twins.py (C twin of the Python unit)")
+    root.attrib.pop("generationDateAndTime", None)
+    root.set("description", root.get("description", "") + " [C twin, no Python]")
+    root.set("numberOfEventIndicators", "0")
+
+    cs = root.find("CoSimulation")
+    cs.attrib.clear()
+    cs.attrib.update({"modelIdentifier": twin.identifier, "canHandleVariableCommunicationStepSize": "true",
+                      "canInterpolateInputs": "false", "canBeInstantiatedOnlyOncePerProcess": "false",
+                      "canGetAndSetFMUstate": "true", "canSerializeFMUstate": "true",
+                      "canNotUseMemoryManagementFunctions": "true"})
+    files = ET.SubElement(cs, "SourceFiles")
+    for name in source_file_names(twin):
+        ET.SubElement(files, "File", name=name)
+
+    # DefaultExperiment goes after LogCategories, before ModelVariables (FMI 2.0 order)
+    position = list(root).index(variables)
+    root.insert(position, ET.Element("DefaultExperiment", startTime="0.0", stepSize=repr(DEFAULT_STEP)))
+
+    index = {sv.get("name"): k for k, sv in enumerate(variables.findall("ScalarVariable"), start=1)}
+    inputs = {sv.get("name") for sv in variables.findall("ScalarVariable") if sv.get("causality") == "input"}
+    for name, deps in twin.feedthrough.items():
+        unknown = [d for d in deps if d not in inputs]
+        if name not in index or unknown:
+            raise cfmu.CFmuBuildError(f"{unit}: feedthrough {name} <- {deps} names no output/inputs {unknown}")
+    outputs = root.find("ModelStructure/Outputs")
+    for unknown in (outputs if outputs is not None else []):
+        name = variables.findall("ScalarVariable")[int(unknown.get("index")) - 1].get("name")
+        deps = twin.feedthrough.get(name, ())
+        unknown.set("dependencies", " ".join(str(index[d]) for d in deps))  # kind: "dependent"
+    ET.indent(root)
+    return ET.tostring(root, encoding="unicode", xml_declaration=True) + "\n"
+
+
+# -- generated headers ----------------------------------------------------------------------
+def params_header(twin: Twin) -> str:
+    """Source of ``<role>_params.h``: the role's constants from the Python modules."""
+    guard = f"{twin.role.upper()}_PARAMS_H"
+    lines = [f"/* generated by units/native_twins.py from the Python parameter modules: do not edit */",
+             f"#ifndef {guard}", f"#define {guard}"]
+    lines += [_define(name, value) for name, value in twin.constants().items()]
+    lines += ["#endif", ""]
+    return "\n".join(lines)
+
+
+def vars_header(twin: Twin, description: str) -> str:
+    """cfmu_vars.h with the twin's private state in ModelValues (and the input hook flag)."""
+    text = cfmu.generate_vars_header(description)
+    state = f"{twin.role}_state.h"
+    if (TWIN_DIR / state).is_file():
+        text = text.replace('#include "fmi2TypesPlatform.h"',
+                            f'#include "fmi2TypesPlatform.h"\n#include "{state}"', 1)
+        text = text.replace("} ModelValues;", "    TwinState x;  /* model state kept outside the FMI variables */\n"
+                            "} ModelValues;", 1)
+    if twin.input_hook:
+        text = text.replace("#define CFMU_GUID", "#define CFMU_HAS_INPUT_HOOK 1\n#define CFMU_GUID", 1)
+    return text
+
+
+def generated_sources(unit: str) -> Dict[str, str]:
+    """File name -> text of every file of the twin's sources/ folder."""
+    twin = TWINS[unit]
+    description = model_description(unit)
+    files = {"cfmu_vars.h": vars_header(twin, description)}
+    if twin.constants():
+        files[f"{twin.role}_params.h"] = params_header(twin)
+    for path in [*cfmu.slave_sources(), *twin.own_sources]:
+        files[path.name] = path.read_text()
+    return {"modelDescription.xml": description, **files}
+
+
+# -- build --------------------------------------------------------------------------------------
+def twin_sources(unit: str) -> List[Path]:
+    """Every file the twin is built from: its C, the slave, the builders, the Python units."""
+    return [*TWINS[unit].own_sources, *cfmu.slave_sources(), Path(cfmu.__file__).resolve(),
+            Path(__file__).resolve(), *sorted(cfmu.UNITS_DIR.glob("*.py"))]
+
+
+def twin_hash(unit: str) -> str:
+    """sha256 over :func:`twin_sources` and pythonfmu's version (it writes the variable list)."""
+    digest = hashlib.sha256(build.pythonfmu.__version__.encode())
+    for path in twin_sources(unit):
+        digest.update(path.relative_to(cfmu.UNITS_DIR).as_posix().encode())
+        digest.update(path.read_bytes())
+    return digest.hexdigest()
+
+
+def _compile(compiler: str, sources: Sequence[Path], include: Path, output: Path, windows: bool) -> None:
+    cmd = [compiler, "-shared", "-O2", "-std=c99", "-Wall", "-Wextra", "-Wno-type-limits",
+           f"-I{include}", f"-I{cfmu.FMI2_HEADERS}", *map(str, sources), "-o", str(output)]
+    cmd += ["-static-libgcc"] if windows else ["-fPIC", "-fvisibility=hidden"]
+    cmd += ["-lm"]
+    proc = subprocess.run(cmd, capture_output=True, text=True)
+    if proc.returncode != 0 or not output.is_file():
+        raise cfmu.CFmuBuildError(f"{compiler} failed building {output.name} (exit {proc.returncode}):\n{proc.stderr}")
+
+
+def build_twin(unit: str, dest: Path) -> Path:
+    """Build the C twin ``unit`` into the FMU file dest (atomically) and return dest."""
+    twin = TWINS[unit]
+    gcc = shutil.which(os.environ.get("CC", "gcc"))
+    if gcc is None:
+        raise cfmu.CFmuBuildError("gcc not found on PATH (set CC to a C compiler)")
+    dest = Path(dest)
+    dest.parent.mkdir(parents=True, exist_ok=True)
+    files = generated_sources(unit)
+    with tempfile.TemporaryDirectory(prefix=f"twin_{unit}_") as tmp:
+        src = Path(tmp) / "sources"
+        src.mkdir()
+        for name, text in files.items():
+            if name != "modelDescription.xml":
+                (src / name).write_text(text)
+        compiled = [src / name for name in source_file_names(twin)]
+        binaries = {f"binaries/linux64/{twin.identifier}.so": Path(tmp) / f"{twin.identifier}.so"}
+        _compile(gcc, compiled, src, binaries[f"binaries/linux64/{twin.identifier}.so"], windows=False)
+        mingw = shutil.which(MINGW_GCC)
+        if mingw:
+            dll = Path(tmp) / f"{twin.identifier}.dll"
+            _compile(mingw, compiled, src, dll, windows=True)
+            binaries[f"binaries/win64/{twin.identifier}.dll"] = dll
+        else:
+            log.warning("%s: %s not on PATH, no binaries/win64 in %s", unit, MINGW_GCC, dest.name)
+        tmp_dest = dest.with_name(dest.name + ".tmp")
+        with zipfile.ZipFile(tmp_dest, "w", zipfile.ZIP_DEFLATED) as fmu:
+            fmu.writestr("modelDescription.xml", files["modelDescription.xml"])
+            for member, path in binaries.items():
+                fmu.write(path, member)
+            for name in sorted(files):
+                if name != "modelDescription.xml":
+                    fmu.writestr(f"sources/{name}", files[name])
+            fmu.writestr(f"resources/{cfmu.HASH_RESOURCE}", twin_hash(unit) + "\n")
+        tmp_dest.replace(dest)
+    return dest
