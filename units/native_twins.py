@@ -107,7 +107,7 @@ def _extruder_constants():
 TWINS: Dict[str, Twin] = {t.identifier: t for t in (
     Twin("flow_controller", feedthrough={"Q_in": ("Q_ref", "Q_out")}, constants=_flow_controller_constants,
          input_hook=True),
-    Twin("extruder", constants=_extruder_constants),
+    Twin("extruder", constants=_extruder_constants),  # outputs follow the states: no feedthrough
 )}
 
 

@@ -58,10 +58,26 @@ def _flow_inputs(t: float) -> Dict[str, float]:
     return {"Q_ref": q_ref, "Q_out": 2e-9 * (1.0 + 1.5 * math.sin(2.0 * math.pi * 1.3 * t))}
 
 
+def _extruder_inputs(t: float) -> Dict[str, float]:
+    # Q_in around nominal with a step down to 0 and back (pressures rise and fall)
+    return {"Q_in": 0.0 if 1.5 <= t < 2.2 else 2e-9 * (1.0 + 0.5 * math.sin(2.0 * math.pi * 0.9 * t))}
+
+
+def _extruder_nearly_empty(t: float) -> Dict[str, float]:
+    # a 20 mm^3 reservoir drained at ~50 mm^3/s: the frozen-volume substeps go up to ~10
+    return {"Q_in": 5e-8 * (1.0 + 0.2 * math.sin(2.0 * math.pi * 3.0 * t))}
+
+
 ROLES: Dict[str, List[Case]] = {
     "flow_controller": [
         Case({}, _flow_inputs, 3000),
         Case({"gain": 2.5, "feedforward": 0.0, "allow_retraction": True}, _flow_inputs, 1000),
+    ],
+    "extruder": [
+        Case({}, _extruder_inputs, 3000),
+        Case({"V0r": 2e-8, "start_steady": True, "tau0": 50.0, "n": 0.9, "Q_nominal": 5e-8}, _extruder_nearly_empty,
+             300),
+        Case({"P_r_start": 4e5, "P_1_start": 1e5, "V_in_start": 1e-7, "radius2": 2e-4}, _extruder_inputs, 500),
     ],
 }
 TWINS = [r for r in ROLES if f"{r}_c" in native_twins.TWINS]
@@ -299,3 +315,19 @@ def test_c_twin_win64_under_wine(role, host_exe, fmu_dir, tmp_path):
     expected = fmpy_held_inputs(path, tmp_path / "fmpy", case, steps)
     for v in outputs:
         assert got[v.name] == pytest.approx(expected[v.name], rel=RTOL, abs=ATOL), v.name
+
+
+# -- role-specific ----------------------------------------------------------------------------
+def test_extruder_c_refuses_the_nonlinear_model(fmu_dir, tmp_path):
+    """The twin has the paper's linear resistances only: 'nonlinear' is an error at
+    initialisation (not a silent switch to the linear model)."""
+    d = Driven(fmu("extruder_c", fmu_dir), tmp_path / "c")
+    d.slave.instantiate()
+    try:
+        d.set({"resistance_model": "nonlinear"})
+        d.slave.setupExperiment(startTime=0.0)
+        d.slave.enterInitializationMode()
+        with pytest.raises(Exception, match="fmi2ExitInitializationMode"):
+            d.slave.exitInitializationMode()
+    finally:
+        d.slave.freeInstance()
