@@ -203,6 +203,7 @@ C_UNITS: Dict[str, str] = {
     # C twins of the Python units, built by units/native_twins.py (same variables, no Python)
     "flow_controller_c": "c_twins",
     "extruder_c": "c_twins",
+    "path_c": "c_twins",
 }
 #: resource carrying the source hash (same member name as units.build.HASH_MEMBER)
 HASH_RESOURCE = "units_source.sha256"

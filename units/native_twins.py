@@ -26,6 +26,7 @@ logged note.
 from __future__ import annotations
 
 import hashlib
+import inspect
 import logging
 import math
 import os
@@ -104,10 +105,37 @@ def _extruder_constants():
             "EXTRUDER_MAX_SUBSTEPS": int(Extruder.MAX_SUBSTEPS)}
 
 
+def _geometry_constants():
+    from units.arm_parameters import ARM_GEOMETRY as g
+    return {"ARM_A1": g.a1, "ARM_A2": g.a2, "ARM_A3": g.a3, "ARM_A4": g.a4, "ARM_D7": g.d7, "ARM_A8": g.a8,
+            "ARM_NOZZLE_LENGTH": g.nozzle_length, "ARM_RCM_HEIGHT": g.rcm_height,
+            "ARM_RCM_DISTANCE": g.rcm_distance, "ARM_LINK3_ANGLE": g.link3_angle, "ARM_ELBOW": int(g.elbow),
+            "ARM_JOINT_LOWER": g.joint_lower, "ARM_JOINT_UPPER": g.joint_upper,
+            "ARM_GRAVITY": g.gravity}
+
+
+def _path_constants():
+    import numpy as np
+    from units import path
+    from units.path import PATH_PARAMETERS as p
+    # the U-turn's lateral shift and overshoot per unit turn length, as RasterPath computes them
+    shift = float(path._GL_W @ np.sin(np.pi * path.smoothstep5(path._GL_X)))
+    over = 0.5 * float(path._GL_W @ np.cos(np.pi * path.smoothstep5(0.5 * path._GL_X)))
+    flow = inspect.signature(path.FlowSchedule.__init__).parameters
+    return {"PATH_SIDE": p.side, "PATH_DOME_HEIGHT": p.dome_height, "PATH_RAMP": p.ramp,
+            "PATH_APEX_FROM_RCM": p.apex_from_rcm, "PATH_SAMPLE_SPACING": p.sample_spacing,
+            "PATH_GL_N": len(path._GL_X), "PATH_GL_X": path._GL_X.tolist(), "PATH_GL_W": path._GL_W.tolist(),
+            "PATH_TURN_SHIFT": shift, "PATH_TURN_OVER": over,
+            "PATH_FLOW_GRID": float(flow["grid"].default), "PATH_FLOW_TOL": float(flow["tol"].default),
+            "PATH_FLOW_CONSTANT": path.FLOW_CONSTANT, "PATH_FLOW_PULSED": path.FLOW_PULSED,
+            **_geometry_constants()}
+
+
 TWINS: Dict[str, Twin] = {t.identifier: t for t in (
     Twin("flow_controller", feedthrough={"Q_in": ("Q_ref", "Q_out")}, constants=_flow_controller_constants,
          input_hook=True),
     Twin("extruder", constants=_extruder_constants),  # outputs follow the states: no feedthrough
+    Twin("path", constants=_path_constants),           # no inputs
 )}
 
 

@@ -22,7 +22,7 @@ import subprocess
 import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable, Dict, List
+from typing import Callable, Dict, List, Optional
 from xml.etree import ElementTree as ET
 
 import numpy as np
@@ -49,6 +49,9 @@ class Case:
     inputs: Callable[[float], Dict[str, float]]
     steps: int
     rtol: float = RTOL
+    step: float = STEP
+    #: absolute tolerance of an output given the Python run (name -> column); None: rtol
+    tolerance: Optional[Callable[[str, Dict[str, np.ndarray]], Optional[float]]] = None
 
 
 def _flow_inputs(t: float) -> Dict[str, float]:
@@ -68,6 +71,37 @@ def _extruder_nearly_empty(t: float) -> Dict[str, float]:
     return {"Q_in": 5e-8 * (1.0 + 0.2 * math.sin(2.0 * math.pi * 3.0 * t))}
 
 
+def _no_inputs(t: float) -> Dict[str, float]:
+    return {}
+
+
+def _path_tolerance(speed: float) -> Callable[[str, Dict[str, np.ndarray]], Optional[float]]:
+    """Joint rates and accelerations are the spline's derivatives over the IK grid step
+    dt = sample_spacing / speed. The IK samples agree to a few ulps only (numpy's
+    vectorised sin, cos, arctan2, arccos round differently from glibc's by up to an ulp;
+    the pose channels, computed without them, agree exactly), and the spline turns a
+    sample difference delta into rate differences ~ 3 delta / dt and acceleration
+    differences ~ 12 delta / dt^2. So with delta <= 1e-14 max|q| (45 ulps of margin):
+    |dq_dot| <= 1e-14 max|q| / dt, |dq_ddot| <= 1e-14 max|q| / dt^2 (rates ~1e-12 and
+    accelerations ~1e-9 relative at the default 5 ms grid). Rotation entries and normal
+    components are parts of unit vectors: RTOL absolute (an entry that is 0 up to
+    cancellation, as R31_des ~ 1e-17, carries the rounding of the vector). Other values
+    at RTOL."""
+    from units.path import PATH_PARAMETERS
+
+    dt = PATH_PARAMETERS.sample_spacing / speed
+
+    def tolerance(name, py):
+        for suffix, power in (("_ddot_cmd", 2), ("_dot_cmd", 1)):
+            if name.endswith(suffix):
+                q = py[name[: -len(suffix)] + "_cmd"]
+                return 1e-14 * float(np.max(np.abs(q))) / dt ** power + ATOL
+        if (name.startswith("R") and name.endswith("_des")) or name.startswith("n_"):
+            return RTOL
+        return None
+    return tolerance
+
+
 ROLES: Dict[str, List[Case]] = {
     "flow_controller": [
         Case({}, _flow_inputs, 3000),
@@ -78,6 +112,13 @@ ROLES: Dict[str, List[Case]] = {
         Case({"V0r": 2e-8, "start_steady": True, "tau0": 50.0, "n": 0.9, "Q_nominal": 5e-8}, _extruder_nearly_empty,
              300),
         Case({"P_r_start": 4e5, "P_1_start": 1e5, "V_in_start": 1e-7, "radius2": 2e-4}, _extruder_inputs, 500),
+    ],
+    "path": [
+        # the start: dwell, ramp up, first row (1 ms steps)
+        Case({"dwell": 0.5}, _no_inputs, 3000, tolerance=_path_tolerance(10e-3)),
+        # a whole coarse pulsed raster, its end and the hold after it (20 ms steps)
+        Case({"pitch": 5e-3, "speed": 20e-3, "dwell": 1.0, "flow_pattern": 1, "standoff": 1e-3}, _no_inputs,
+             1800, step=0.02, tolerance=_path_tolerance(20e-3)),
     ],
 }
 TWINS = [r for r in ROLES if f"{r}_c" in native_twins.TWINS]
@@ -108,12 +149,16 @@ class Driven:
                 self.slave.setString([v.valueReference], [str(value)])
 
     def get(self, names) -> List[float]:
-        out = []
-        for name in names:
-            v = self.vars[name]
+        """Values of the named variables (one fmi2Get call per type)."""
+        by_type = {}
+        for k, name in enumerate(names):
+            by_type.setdefault(self.vars[name].type, []).append(k)
+        out = [0.0] * len(names)
+        for kind, positions in by_type.items():
             get = {"Real": self.slave.getReal, "Integer": self.slave.getInteger,
-                   "Boolean": self.slave.getBoolean}[v.type]
-            out.append(float(get([v.valueReference])[0]))
+                   "Boolean": self.slave.getBoolean}[kind]
+            for k, value in zip(positions, get([self.vars[names[k]].valueReference for k in positions])):
+                out[k] = float(value)
         return out
 
     def run(self, case: Case) -> np.ndarray:
@@ -131,10 +176,10 @@ class Driven:
             self.slave.exitInitializationMode()
             rows = [self.get(self.outputs)]
             for k in range(case.steps):
-                t = k * STEP
+                t = k * case.step
                 self.set(case.inputs(t))
                 rows.append(self.get(self.outputs))
-                self.slave.doStep(t, STEP)
+                self.slave.doStep(t, case.step)
             rows.append(self.get(self.outputs))
             self.slave.terminate()
             return np.array(rows)
@@ -142,14 +187,18 @@ class Driven:
             self.slave.freeInstance()
 
 
-def compare(c: np.ndarray, py: np.ndarray, names, rtol: float) -> Dict[str, float]:
-    """Relative max difference per output (to the output's max |y|); asserts <= rtol."""
+def compare(c: np.ndarray, py: np.ndarray, names, case: Case) -> Dict[str, float]:
+    """Relative max difference per output (to the output's max |y|); asserts each is
+    within the case's tolerance."""
     worst = {}
+    columns = {name: py[:, k] for k, name in enumerate(names)}
     for k, name in enumerate(names):
         scale = float(np.max(np.abs(py[:, k])))
         diff = float(np.max(np.abs(c[:, k] - py[:, k])))
         worst[name] = diff / scale if scale > 0 else diff
-        assert diff <= rtol * scale + ATOL, f"{name}: max |C - Py| = {diff:.3e}, max |Py| = {scale:.3e}"
+        tol = case.tolerance(name, columns) if case.tolerance else None
+        tol = case.rtol * scale + ATOL if tol is None else tol
+        assert diff <= tol, f"{name}: max |C - Py| = {diff:.3e} > {tol:.3e}, max |Py| = {scale:.3e}"
     return worst
 
 
@@ -164,7 +213,7 @@ def test_c_twin_equals_python_twin(role, fmu_dir, tmp_path, record_property):
         py = Driven(fmu(role, fmu_dir), tmp_path / f"py{n}")
         c = Driven(fmu(f"{role}_c", fmu_dir), tmp_path / f"c{n}")
         assert c.outputs == py.outputs
-        worst = compare(c.run(case), py.run(case), py.outputs, case.rtol)
+        worst = compare(c.run(case), py.run(case), py.outputs, case)
         record_property(f"case{n}_max_rel_diff", max(worst.values()))
         print(f"{role} case {n}: max relative difference C vs Python {max(worst.values()):.3e} "
               f"({max(worst, key=worst.get)})")
@@ -248,11 +297,24 @@ def parse_host(proc, outputs) -> Dict[str, float]:
 
 
 def fmpy_held_inputs(path: Path, where: Path, case: Case, steps: int) -> Dict[str, float]:
-    """The host's call sequence through fmpy: the inputs at t = 0 held for every step."""
-    held = Case(case.parameters, lambda t: case.inputs(0.0), steps)
+    """The host's call sequence through fmpy: Real parameters and the inputs at t = 0 set
+    before initialisation, then steps with t accumulated as the host does (t += h)."""
     d = Driven(path, where)
-    row = d.run(held)[-1]
-    return dict(zip(d.outputs, row))
+    d.slave.instantiate()
+    try:
+        d.set({**case.parameters, **case.inputs(0.0)})
+        d.slave.setupExperiment(startTime=0.0)
+        d.slave.enterInitializationMode()
+        d.slave.exitInitializationMode()
+        t = 0.0
+        for _ in range(steps):
+            d.slave.doStep(t, STEP)
+            t += STEP
+        values = dict(zip(d.outputs, d.get(d.outputs)))
+        d.slave.terminate()
+        return values
+    finally:
+        d.slave.freeInstance()
 
 
 @pytest.mark.parametrize("role", TWINS)
@@ -299,8 +361,9 @@ def test_c_twin_rebuilt_from_sources(role, fmu_dir, tmp_path):
 # -- (5) the win64 binary under Wine ----------------------------------------------------------
 @pytest.mark.parametrize("role", TWINS)
 def test_c_twin_win64_under_wine(role, host_exe, fmu_dir, tmp_path):
-    """Tolerance 1e-12 relative: mingw-w64's libm may round exp/sin/cos differently from
-    glibc by an ulp; the dynamics do not amplify it (see the module docstring)."""
+    """The tolerances of the C-vs-Python comparison: mingw-w64's libm may round exp, sin,
+    cos, atan2 differently from glibc by an ulp, as numpy's kernels do (see the module
+    docstring and the roles' tolerances)."""
     path = fmu(f"{role}_c", fmu_dir)
     md = read_model_description(str(path))
     unzip = str(extract(str(path), unzipdir=str(tmp_path / "x")))
@@ -313,8 +376,11 @@ def test_c_twin_win64_under_wine(role, host_exe, fmu_dir, tmp_path):
                           capture_output=True, text=True, timeout=120, env={**os.environ, "WINEDEBUG": "-all"})
     got = parse_host(proc, outputs)
     expected = fmpy_held_inputs(path, tmp_path / "fmpy", case, steps)
+    columns = {name: np.array([value]) for name, value in expected.items()}
     for v in outputs:
-        assert got[v.name] == pytest.approx(expected[v.name], rel=RTOL, abs=ATOL), v.name
+        tol = case.tolerance(v.name, columns) if case.tolerance else None
+        tol = RTOL * abs(expected[v.name]) + ATOL if tol is None else tol
+        assert abs(got[v.name] - expected[v.name]) <= tol, (v.name, got[v.name], expected[v.name])
 
 
 # -- role-specific ----------------------------------------------------------------------------
