@@ -204,6 +204,7 @@ C_UNITS: Dict[str, str] = {
     "flow_controller_c": "c_twins",
     "extruder_c": "c_twins",
     "path_c": "c_twins",
+    "arm_c": "c_twins",
 }
 #: resource carrying the source hash (same member name as units.build.HASH_MEMBER)
 HASH_RESOURCE = "units_source.sha256"

@@ -131,11 +131,41 @@ def _path_constants():
             **_geometry_constants()}
 
 
+def _arm_constants():
+    import numpy as np
+    from units import arm_dynamics as dyn
+    from units.arm_fmu import tool_frame
+    from units.arm_kinematics import dh_table
+    from units.arm_parameters import ARM_DYNAMICS, ARM_GEOMETRY
+    rows = dh_table(ARM_GEOMETRY)
+    body = dyn.ArmRigidBody(rows, ARM_DYNAMICS, ARM_GEOMETRY.gravity, tool_frame(ARM_GEOMETRY))
+    placements = [dyn.joint_placement(*row[:4]) for row in rows]
+    inertials = dyn.link_inertials(rows, ARM_DYNAMICS)
+    tool_r, tool_p = tool_frame(ARM_GEOMETRY)
+    flat = lambda arrays: np.concatenate([np.ravel(a) for a in arrays]).tolist()  # noqa: E731
+    return {
+        "ARM_N_JOINTS": len(rows), "ARM_N_RIGID": dyn.N_RIGID, "ARM_PRISMATIC": dyn.PRISMATIC,
+        # joint placement of every D-H row (rotation row-major, translation) [1, m]
+        "ARM_PLACEMENT_R": flat(r for r, _ in placements), "ARM_PLACEMENT_P": flat(p for _, p in placements),
+        "ARM_JOINT_IS_PRISMATIC": [float(row.joint_type == "P") for row in rows],
+        # links 1..6: mass [kg], centre of mass [m], inertia about it (row-major) [kg m^2]
+        "ARM_LINK_MASS": [float(i.mass) for i in inertials], "ARM_LINK_COM": flat(i.com for i in inertials),
+        "ARM_LINK_INERTIA": flat(i.inertia for i in inertials),
+        "ARM_ARMATURE": body.armature.tolist(), "ARM_COULOMB": body.coulomb.tolist(),
+        "ARM_VISCOUS": body.viscous.tolist(), "ARM_V_SCALE": body.v_scale.tolist(),
+        "ARM_INV_V_SCALE": body.inv_v_scale.tolist(), "ARM_TAU_MAX": body.tau_max.tolist(),
+        "ARM_INV_TAU_MAX": body.inv_tau_max.tolist(), "ARM_GRAVITY_VECTOR": list(ARM_GEOMETRY.gravity),
+        # nozzle tip frame in frame 9 (rotation row-major, offset [m])
+        "ARM_TOOL_R": np.ravel(tool_r).tolist(), "ARM_TOOL_P": np.ravel(tool_p).tolist(),
+    }
+
+
 TWINS: Dict[str, Twin] = {t.identifier: t for t in (
     Twin("flow_controller", feedthrough={"Q_in": ("Q_ref", "Q_out")}, constants=_flow_controller_constants,
          input_hook=True),
     Twin("extruder", constants=_extruder_constants),  # outputs follow the states: no feedthrough
     Twin("path", constants=_path_constants),           # no inputs
+    Twin("arm", constants=_arm_constants),             # outputs at the step's end: no feedthrough
 )}
 
 

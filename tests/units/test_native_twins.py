@@ -102,6 +102,34 @@ def _path_tolerance(speed: float) -> Callable[[str, Dict[str, np.ndarray]], Opti
     return tolerance
 
 
+#: a pose near the path's start [rad, m]: theta1..theta5, d6, theta7..theta9
+ARM_POSE = (1.2569, -1.4036, 3.498, -1.5158, -2.434, 0.0913, 2.7587, 1.2653, -1.4015)
+_RIGID = ("theta1", "theta2", "theta3", "theta4", "theta5", "d6")
+_WRIST = ("theta7", "theta8", "theta9")
+
+
+def _arm_inputs(amplitude: float = 0.05, jump_at: float | None = None):
+    """Smooth commands q0 + A sin(w t + phase) with their exact rates and accelerations
+    (a different frequency per joint), wrist commands and rates, and disturbance torques
+    of the size the coupling gives; optionally a jump of 0.3 rad in theta1_cmd at jump_at
+    (the controller saturates: the step is redone by RK4 on the saturated dynamics)."""
+    def inputs(t: float) -> Dict[str, float]:
+        u = {}
+        for k, name in enumerate(_RIGID + _WRIST):
+            a = amplitude * (0.2 if name == "d6" else 1.0)
+            w = 2.0 * math.pi * (0.3 + 0.11 * k)
+            u[f"{name}_cmd"] = ARM_POSE[k] + a * math.sin(w * t + 0.3 * k)
+            u[f"{name}_dot_cmd"] = a * w * math.cos(w * t + 0.3 * k)
+            if name in _RIGID:
+                u[f"{name}_ddot_cmd"] = -a * w * w * math.sin(w * t + 0.3 * k)
+        if jump_at is not None and t >= jump_at:
+            u["theta1_cmd"] += 0.3
+        u["tau_dis8"] = -2e-3 * (1.0 + 0.3 * math.sin(3.0 * t))
+        u["tau_dis9"] = 1e-3 * math.cos(2.0 * t)
+        return u
+    return inputs
+
+
 ROLES: Dict[str, List[Case]] = {
     "flow_controller": [
         Case({}, _flow_inputs, 3000),
@@ -119,6 +147,15 @@ ROLES: Dict[str, List[Case]] = {
         # a whole coarse pulsed raster, its end and the hold after it (20 ms steps)
         Case({"pitch": 5e-3, "speed": 20e-3, "dwell": 1.0, "flow_pattern": 1, "standoff": 1e-3}, _no_inputs,
              1800, step=0.02, tolerance=_path_tolerance(20e-3)),
+    ],
+    "arm": [
+        # the paper's configuration: exact integrator, massless spring wrist, jerk estimate
+        Case({}, _arm_inputs(), 3000),
+        # saturation (RK4 fallback), dynamic wrist, no derivative estimate
+        Case({"derivative_estimate": 0, "wrist_inertia": 2e-6, "wrist_damping": 1e-3, "K8": 0.003},
+             _arm_inputs(jump_at=0.2), 600),
+        # RK4 in every step, two substeps, underdamped controller
+        Case({"integrator": "rk4", "substeps": 2, "ctrl_zeta": 0.7, "ctrl_omega": 30.0}, _arm_inputs(0.1), 600),
     ],
 }
 TWINS = [r for r in ROLES if f"{r}_c" in native_twins.TWINS]
