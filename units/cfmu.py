@@ -199,8 +199,8 @@ def build_c_fmu(model_identifier: str, c_sources: Sequence[Path], model_descript
 UNITS_DIR = Path(__file__).resolve().parent
 #: C unit name -> its folder under units/ (modelDescription.xml + *.c); FMU fmus/<name>.fmu
 C_UNITS: Dict[str, str] = {
-    "coupling_c": "c_coupling",
     # C twins of the Python units, built by units/native_twins.py (same variables, no Python)
+    "coupling_c": "c_twins",
     "flow_controller_c": "c_twins",
     "extruder_c": "c_twins",
     "path_c": "c_twins",

@@ -95,6 +95,11 @@ class Twin:
 
 
 # -- constants of each role, from the Python parameter modules -----------------------------
+def _coupling_constants():
+    from units.coupling import SERIES_THRESHOLD
+    return {"COUPLING_SERIES_THRESHOLD": float(SERIES_THRESHOLD)}
+
+
 def _flow_controller_constants():
     return {}
 
@@ -161,6 +166,7 @@ def _arm_constants():
 
 
 TWINS: Dict[str, Twin] = {t.identifier: t for t in (
+    Twin("coupling", constants=_coupling_constants),  # torque updated at doStep: no feedthrough
     Twin("flow_controller", feedthrough={"Q_in": ("Q_ref", "Q_out")}, constants=_flow_controller_constants,
          input_hook=True),
     Twin("extruder", constants=_extruder_constants),  # outputs follow the states: no feedthrough

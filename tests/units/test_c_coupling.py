@@ -1,4 +1,4 @@
-"""The coupling unit written in C (units/c_coupling) against the Python one (units/coupling.py).
+"""The coupling unit written in C (units/c_twins/coupling.c) against the Python one (units/coupling.py).
 
 Both FMUs run through fmpy over random inputs and parameters: they must agree to 1e-12
 relative. Both are also checked against the bracket's series evaluated in exact rational

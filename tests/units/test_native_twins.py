@@ -54,6 +54,13 @@ class Case:
     tolerance: Optional[Callable[[str, Dict[str, np.ndarray]], Optional[float]]] = None
 
 
+def _coupling_inputs(t: float) -> Dict[str, float]:
+    # angles sweeping +-1.5 rad through 0 (both sides of the series threshold), pressures
+    # around the operating 300 kPa
+    return {"theta8": 1.5 * math.sin(2.0 * math.pi * 0.4 * t), "theta9": 0.15 * math.cos(2.0 * math.pi * 0.9 * t),
+            "p8": 3e5 * (1.0 + 0.5 * math.sin(5.0 * t)), "p9": 2e5 * (1.0 + 0.3 * math.cos(3.0 * t))}
+
+
 def _flow_inputs(t: float) -> Dict[str, float]:
     # Q_ref steps between 0 and twice nominal, Q_out a smooth wave crossing above Q_ref
     # (so the clip at 0 is active part of the time)
@@ -131,6 +138,10 @@ def _arm_inputs(amplitude: float = 0.05, jump_at: float | None = None):
 
 
 ROLES: Dict[str, List[Case]] = {
+    "coupling": [
+        Case({}, _coupling_inputs, 3000),
+        Case({"R8": 0.5e-3, "L9": 12e-3}, _coupling_inputs, 500),
+    ],
     "flow_controller": [
         Case({}, _flow_inputs, 3000),
         Case({"gain": 2.5, "feedforward": 0.0, "allow_retraction": True}, _flow_inputs, 1000),

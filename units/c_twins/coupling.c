@@ -10,12 +10,10 @@
 #include <math.h>
 
 #include "cfmu.h"
-
-/* below this |theta| [rad] the bracket is evaluated by its Taylor series (no 0/0) */
-#define SERIES_THRESHOLD 0.1
+#include "coupling_params.h"  /* COUPLING_SERIES_THRESHOLD, from units/coupling.py */
 
 static double bend_bracket(double theta) {
-    if (fabs(theta) < SERIES_THRESHOLD) {
+    if (fabs(theta) < COUPLING_SERIES_THRESHOLD) {
         double t2 = theta * theta;
         /* sum_j (-1)^j j/(2j+2)! theta^(2j+1), j = 1..5, Horner form */
         return theta * t2 * (-1.0 / 24 + t2 * (1.0 / 360 + t2 * (-1.0 / 13440
