@@ -445,3 +445,52 @@ def test_extruder_c_refuses_the_nonlinear_model(fmu_dir, tmp_path):
             d.slave.exitInitializationMode()
     finally:
         d.slave.freeInstance()
+
+
+# -- every twin at once, in a paper case ------------------------------------------------------
+def _case4(tmp_path: Path, suffix: str, stop: float) -> Dict[str, np.ndarray]:
+    """scenarios/case4.yaml (pulsed, compliant) with the FMUs fmus/<role><suffix>.fmu, run
+    to stop [s] at its 1 ms step; the recorded columns."""
+    import csv
+
+    import yaml
+
+    from master import execution
+    from master.observers import CsvRecorder
+    from master.scenario import load
+
+    data = yaml.safe_load((build.PROJECT_DIR / "scenarios" / "case4.yaml").read_text())
+    for name, unit in data["units"].items():
+        unit["fmu"] = str(build.FMU_DIR / f"{name}{suffix}.fmu")
+    data.pop("plots", None)
+    path = tmp_path / f"case4{suffix}.yaml"
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    out = tmp_path / f"out{suffix}"
+    result = execution.run(load(path, stop=stop, output=str(tmp_path / f"o{suffix}")),
+                           observers=[CsvRecorder(out)], logging_on=False)
+    assert result.status == "ok", result.error
+    with open(out / "results.csv") as f:
+        rows = list(csv.DictReader(f))
+    return {k: np.array([float(r[k]) for r in rows]) for k in rows[0]}
+
+
+@pytest.mark.skipif(len(TWINS) < len(build.ADAPTERS), reason="needs a twin of every unit")
+def test_all_twins_swapped_into_a_paper_case(fmu_dir, tmp_path):
+    """Case IV's first 3 s (dwell, flow rising, motion starting) with every FMU swapped for
+    its C twin (only ``fmu:`` changes): the same trajectories. The path's commands keep
+    the spline-derivative tolerance of the path twin; everything the loop computes from
+    them (arm joints and tip, flows, pressures, torques) agrees to 1e-12 relative: the
+    tracking loop filters the commands' acceleration differences (~1e-10 m/s^2 at most)
+    by 1/K_p."""
+    py = _case4(tmp_path, "", 3.0)
+    c = _case4(tmp_path, "_c", 3.0)
+    assert py.keys() == c.keys() and len(py["time"]) == len(c["time"]) > 100
+    assert max(py["extruder.P_2"]) > 1e4  # the loop is live
+    commands = {name.split(".", 1)[1]: column for name, column in py.items() if name.startswith("arm.")}
+    tolerance = _path_tolerance(10e-3)
+    for name in py:
+        scale = float(np.max(np.abs(py[name])))
+        tol = tolerance(name.split(".", 1)[1], commands) if name.endswith("_cmd") else None
+        tol = RTOL * scale + ATOL if tol is None else tol
+        diff = float(np.max(np.abs(c[name] - py[name])))
+        assert diff <= tol, f"{name}: max |C - Py| = {diff:.3e} > {tol:.3e}"
