@@ -174,15 +174,34 @@ TWINS = [r for r in ROLES if f"{r}_c" in native_twins.TWINS]
 
 # -- driving an FMU through fmpy --------------------------------------------------------------
 class Driven:
-    """One FMU instance (fmpy FMU2Slave) with values set and read by name."""
+    """One FMU instance (fmpy FMU2Slave) with values set and read by name.
+
+    It logs through its own callbacks (messages in ``messages``), not fmpy's module-level
+    default ones, whose logger proxy may point at a callback another test let go."""
 
     def __init__(self, fmu: Path, where: Path, unzipdir: str | None = None):
+        from fmpy.fmi2 import fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2CallbackAllocateMemoryTYPE, \
+            fmi2CallbackFreeMemoryTYPE
+        from fmpy import calloc, free
+
+        self.messages: List[str] = []
+
+        def logger(env, name, status, category, message):
+            self.messages.append(message.decode("utf-8", "replace"))
+
+        self.callbacks = fmi2CallbackFunctions()
+        self.callbacks.logger = fmi2CallbackLoggerTYPE(logger)
+        self.callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        self.callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
         self.md = read_model_description(str(fmu))
         self.dir = unzipdir or extract(str(fmu), unzipdir=str(where))
         self.vars = {v.name: v for v in self.md.modelVariables}
         self.slave = FMU2Slave(guid=self.md.guid, unzipDirectory=self.dir,
                                modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=where.name)
         self.outputs = [v.name for v in self.md.modelVariables if v.causality == "output"]
+
+    def instantiate(self) -> None:
+        self.slave.instantiate(callbacks=self.callbacks)
 
     def set(self, values: Dict[str, object]) -> None:
         for name, value in values.items():
@@ -215,7 +234,7 @@ class Driven:
         Inputs u(t_k) are set at every communication point t_k, then the outputs are read
         (so direct feedthrough shows), then the step t_k -> t_k + h is taken.
         """
-        self.slave.instantiate()
+        self.instantiate()
         try:
             self.set(case.parameters)
             self.set(case.inputs(0.0))
@@ -348,7 +367,7 @@ def fmpy_held_inputs(path: Path, where: Path, case: Case, steps: int) -> Dict[st
     """The host's call sequence through fmpy: Real parameters and the inputs at t = 0 set
     before initialisation, then steps with t accumulated as the host does (t += h)."""
     d = Driven(path, where)
-    d.slave.instantiate()
+    d.instantiate()
     try:
         d.set({**case.parameters, **case.inputs(0.0)})
         d.slave.setupExperiment(startTime=0.0)
@@ -436,13 +455,14 @@ def test_extruder_c_refuses_the_nonlinear_model(fmu_dir, tmp_path):
     """The twin has the paper's linear resistances only: 'nonlinear' is an error at
     initialisation (not a silent switch to the linear model)."""
     d = Driven(fmu("extruder_c", fmu_dir), tmp_path / "c")
-    d.slave.instantiate()
+    d.instantiate()
     try:
         d.set({"resistance_model": "nonlinear"})
         d.slave.setupExperiment(startTime=0.0)
         d.slave.enterInitializationMode()
         with pytest.raises(Exception, match="fmi2ExitInitializationMode"):
             d.slave.exitInitializationMode()
+        assert any("'linear' model only" in m for m in d.messages), d.messages
     finally:
         d.slave.freeInstance()
 
