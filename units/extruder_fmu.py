@@ -47,7 +47,7 @@ class ExtruderUnit(UnitSlave):
     )
     #: alone with its defaults: the open-loop charge from rest, over about six of its slow
     #: time constants (9.9 s, docs/parameters-extruder.md); the linear model is exact at any step
-    default_experiment = DefaultExperiment(start_time=0.0, stop_time=60.0, step_size=0.01)
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time=60.0, step_size=1e-3)
 
     def initialize(self):
         # FMU parameter names are the ExtruderParameters field names (errors name them)

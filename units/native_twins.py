@@ -213,9 +213,11 @@ def model_description(unit: str) -> str:
     for name in source_file_names(twin):
         ET.SubElement(files, "File", name=name)
 
-    # DefaultExperiment goes after LogCategories, before ModelVariables (FMI 2.0 order)
-    position = list(root).index(variables)
-    root.insert(position, ET.Element("DefaultExperiment", startTime="0.0", stepSize=repr(DEFAULT_STEP)))
+    # the Python adapter's DefaultExperiment is the twin's too; without one, the paper's
+    # 1 ms step, after LogCategories and before ModelVariables (FMI 2.0 order)
+    if root.find("DefaultExperiment") is None:
+        position = list(root).index(variables)
+        root.insert(position, ET.Element("DefaultExperiment", startTime="0.0", stepSize=repr(DEFAULT_STEP)))
 
     index = {sv.get("name"): k for k, sv in enumerate(variables.findall("ScalarVariable"), start=1)}
     inputs = {sv.get("name") for sv in variables.findall("ScalarVariable") if sv.get("causality") == "input"}

@@ -55,7 +55,7 @@ class Path(UnitSlave):
         Port("path_duration", "output", "s", "time at which the path ends (parameter-derived)", 0.0),
         Port("path_done", "output", "1", "1 once the path has ended, else 0", 0),
     )
-    default_experiment = DefaultExperiment(start_time=0.0, stop_time=PATH_DURATION, step_size=0.01)
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time=PATH_DURATION, step_size=1e-3)
 
     # the precomputed plan derives from the (frozen) parameters, which are state; keeping it
     # out of the FMU state keeps save/restore cheap, and holding it here spares the hot path

@@ -218,7 +218,7 @@ def test_extruder_alone_charges_from_rest(fmu_dir):
     Tolerance 1e-6 Q_nominal on Q_out and Q' (and the same relative to the final pressures):
     the FMU solves each step exactly but for the reservoir capacitance, frozen at the
     step's mid volume, a second-order error (about 5e-8 Q at the 0.08 s communication step
-    fmpy picks for the 60 s experiment, 64 times less at 0.01 s)."""
+    fmpy picks for the 60 s experiment)."""
     md = read_model_description(str(build.fmu_path("extruder", fmu_dir)))
     assert float(md.defaultExperiment.stopTime) == 60.0
     result, messages = run_alone(fmu_dir, "extruder")

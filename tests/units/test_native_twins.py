@@ -475,18 +475,17 @@ def _case4(tmp_path: Path, suffix: str, stop: float) -> Dict[str, np.ndarray]:
 
     import yaml
 
-    from master import execution
-    from master.observers import CsvRecorder
-    from master.scenario import load
+    from master.engine import execution
+    from master.engine.observers import CsvRecorder
+    from master.engine.scenario import LoadOptions, load
 
-    data = yaml.safe_load((build.PROJECT_DIR / "scenarios" / "case4.yaml").read_text())
-    for name, unit in data["units"].items():
-        unit["fmu"] = str(build.FMU_DIR / f"{name}{suffix}.fmu")
-    data.pop("plots", None)
+    case = build.PROJECT_DIR / "scenarios" / "case4.yaml"
+    data = {"extends": str(case), "plots": None,   # only the FMUs change
+            "units": {u.name: {"fmu": str(build.FMU_DIR / f"{u.name}{suffix}.fmu")} for u in load(case).units}}
     path = tmp_path / f"case4{suffix}.yaml"
     path.write_text(yaml.safe_dump(data, sort_keys=False))
     out = tmp_path / f"out{suffix}"
-    result = execution.run(load(path, stop=stop, output=str(tmp_path / f"o{suffix}")),
+    result = execution.run(load(path, LoadOptions(stop=stop, output=str(tmp_path / f"o{suffix}"))),
                            observers=[CsvRecorder(out)], logging_on=False)
     assert result.status == "ok", result.error
     with open(out / "results.csv") as f:
