@@ -139,7 +139,7 @@ def _path_constants():
 def _arm_constants():
     import numpy as np
     from units import arm_dynamics as dyn
-    from units.arm_fmu import tool_frame
+    from units.arm_fmu import MAX_SATURATION_WARNINGS, tool_frame
     from units.arm_kinematics import dh_table
     from units.arm_parameters import ARM_DYNAMICS, ARM_GEOMETRY
     rows = dh_table(ARM_GEOMETRY)
@@ -162,6 +162,8 @@ def _arm_constants():
         "ARM_INV_TAU_MAX": body.inv_tau_max.tolist(), "ARM_GRAVITY_VECTOR": list(ARM_GEOMETRY.gravity),
         # nozzle tip frame in frame 9 (rotation row-major, offset [m])
         "ARM_TOOL_R": np.ravel(tool_r).tolist(), "ARM_TOOL_P": np.ravel(tool_p).tolist(),
+        # saturation onsets logged per instance
+        "ARM_MAX_SATURATION_WARNINGS": int(MAX_SATURATION_WARNINGS),
     }
 
 

@@ -22,7 +22,7 @@ import subprocess
 import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable, Dict, List, Optional
+from typing import Callable, Dict, List, Optional, Tuple
 from xml.etree import ElementTree as ET
 
 import numpy as np
@@ -177,17 +177,24 @@ class Driven:
     """One FMU instance (fmpy FMU2Slave) with values set and read by name.
 
     It logs through its own callbacks (messages in ``messages``), not fmpy's module-level
-    default ones, whose logger proxy may point at a callback another test let go."""
+    default ones, whose logger proxy may point at a callback another test let go.
+    logging_on: instantiate with loggingOn (pythonfmu passes no message on without it,
+    the C slave its warnings and errors always)."""
 
-    def __init__(self, fmu: Path, where: Path, unzipdir: str | None = None):
+    def __init__(self, fmu: Path, where: Path, unzipdir: str | None = None, logging_on: bool = False):
         from fmpy.fmi2 import fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2CallbackAllocateMemoryTYPE, \
             fmi2CallbackFreeMemoryTYPE
         from fmpy import calloc, free
 
+        self.logging_on = logging_on
         self.messages: List[str] = []
+        #: (fmi2Status, category, message) of every message, in order
+        self.records: List[Tuple[int, str, str]] = []
 
         def logger(env, name, status, category, message):
-            self.messages.append(message.decode("utf-8", "replace"))
+            text = message.decode("utf-8", "replace")
+            self.messages.append(text)
+            self.records.append((int(status), category.decode("utf-8", "replace"), text))
 
         self.callbacks = fmi2CallbackFunctions()
         self.callbacks.logger = fmi2CallbackLoggerTYPE(logger)
@@ -201,7 +208,7 @@ class Driven:
         self.outputs = [v.name for v in self.md.modelVariables if v.causality == "output"]
 
     def instantiate(self) -> None:
-        self.slave.instantiate(callbacks=self.callbacks)
+        self.slave.instantiate(callbacks=self.callbacks, loggingOn=self.logging_on)
 
     def set(self, values: Dict[str, object]) -> None:
         for name, value in values.items():
@@ -465,6 +472,76 @@ def test_extruder_c_refuses_the_nonlinear_model(fmu_dir, tmp_path):
         assert any("'linear' model only" in m for m in d.messages), d.messages
     finally:
         d.slave.freeInstance()
+
+
+def _theta1_jumps(t: float) -> Dict[str, float]:
+    """theta1_cmd 0.3 rad above the start pose for 0.4 s, back for 0.4 s, and so on (the
+    other commands at their start values, the start pose at rest): each jump saturates
+    theta1 while the arm accelerates and again while it brakes, so there are more onsets
+    than the arm logs."""
+    from units.path import START_COMMAND
+
+    return {"theta1_cmd": START_COMMAND[0] + (0.3 if math.floor(t / 0.4 + 1e-9) % 2 == 0 else 0.0)}
+
+
+def _unholdable_pose(t: float) -> Dict[str, float]:
+    """The outstretched pose theta2 cannot hold against gravity (tests/units/test_defaults.py),
+    commanded from the start."""
+    from tests.units.test_defaults import REACH_OUT
+
+    return {f"{name}_cmd": value for name, value in REACH_OUT.items()}
+
+
+def _rotation_tolerance(name: str, py: Dict[str, np.ndarray]) -> Optional[float]:
+    """Rotation entries are parts of unit vectors: RTOL absolute (at the start pose R31 is 0
+    up to cancellation, ~3e-16, and carries the rounding of the vector). Other outputs at RTOL."""
+    return RTOL if name[0] == "R" and name[1:].isdigit() else None
+
+
+FMI2_WARNING = 1  # fmi2Status
+ARM_SATURATION_CASES = {
+    "onsets, exact integrator": Case({}, _theta1_jumps, 3200, tolerance=_rotation_tolerance),
+    "onsets, rk4 integrator": Case({"integrator": "rk4"}, _theta1_jumps, 3200, tolerance=_rotation_tolerance),
+    "saturated at initialisation": Case({}, _unholdable_pose, 200, tolerance=_rotation_tolerance),
+}
+
+
+@pytest.mark.parametrize("name", ARM_SATURATION_CASES)
+def test_arm_c_reports_saturation_as_the_python_arm(name, fmu_dir, tmp_path):
+    """arm_c gives the Python arm's outputs (all of them, saturated and saturated_joints
+    exactly) from initialisation on, and logs the same warnings: one fmi2Warning (category logStatusWarning) per onset
+    (step whose flag goes 0 -> 1), naming the joints, their demand, the limit and the time,
+    at most MAX_SATURATION_WARNINGS, the last one saying so. The texts are compared
+    exactly: the demands are printed to 4 significant digits and agree to ~1e-15."""
+    from units.arm_fmu import MAX_SATURATION_WARNINGS
+
+    case = ARM_SATURATION_CASES[name]
+    py = Driven(fmu("arm", fmu_dir), tmp_path / "py", logging_on=True)
+    c = Driven(fmu("arm_c", fmu_dir), tmp_path / "c", logging_on=True)
+    out_py, out_c = py.run(case), c.run(case)
+    compare(out_c, out_py, py.outputs, case)
+    flags = {}
+    for label in ("saturated", "saturated_joints"):
+        k = py.outputs.index(label)
+        assert (out_c[:, k] == out_py[:, k]).all(), label
+        flags[label] = out_py[:, k]
+    # rows: after initialisation, then before every step and after the last one
+    per_step = flags["saturated"][2:]  # after each step
+    assert len(per_step) == case.steps
+    onsets = int(per_step[0] != 0) + int(np.count_nonzero(np.diff(per_step) > 0))
+    warnings_py = [r for r in py.records if r[0] == FMI2_WARNING]
+    warnings_c = [r for r in c.records if r[0] == FMI2_WARNING]
+    assert warnings_c == warnings_py
+    assert len(warnings_c) == min(onsets, MAX_SATURATION_WARNINGS) > 0
+    assert all(category == "logStatusWarning" for _, category, _ in warnings_c)
+    assert [r for r in c.records if r[0] > FMI2_WARNING] == []
+    if name == "saturated at initialisation":
+        assert flags["saturated"][0] == 1 and flags["saturated_joints"][0] == 2  # theta2
+        assert warnings_c[0][2].startswith("arm: torque saturation from t = 0 s ")
+    else:
+        assert onsets > MAX_SATURATION_WARNINGS
+        assert flags["saturated"][0] == 0 and set(flags["saturated_joints"][2:]) == {0, 1}  # theta1
+        assert "Further onsets are not logged" in warnings_c[-1][2]
 
 
 # -- every twin at once, in a paper case ------------------------------------------------------

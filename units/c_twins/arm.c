@@ -23,9 +23,16 @@
  * derivative_estimate) the jerk estimated from the last two qdd_cmd; otherwise the step
  * is redone by RK4 on the saturated dynamics, with auto_substeps' number of substeps.
  *
+ * Saturation report, as the Python unit: the outputs saturated and saturated_joints (bit
+ * mask, theta1 = 1 ... d6 = 32) come from the limit checks that pick the method (the
+ * start check, and for a redone step the start and the end of the RK4 step; the rk4
+ * integrator checks both ends of every step) and, at initialisation, from the check of
+ * the commanded pose at rest; each onset is logged as an fmi2Warning.
+ *
  * Units: SI (rad, m, s, N m, N, kg).
  */
 #include <math.h>
+#include <stdio.h>
 #include <string.h>
 
 #include "cfmu.h"
@@ -185,15 +192,17 @@ static void unclipped_torque(const double q[N], const double qd[N], const double
     for (i = 0; i < N; i++) tau[i] = tau[i] + f[i];
 }
 
-static int saturates(const double q[N], const double qd[N], const double a_ref[N]) {
+/* joints whose computed torque for a_ref exceeds its limit, bit i (2^i) for joint i + 1 in
+ * chain order (theta1 = 1, ..., d6 = 32); 0 = none (saturation_mask in Python) */
+static int saturation_mask(const double q[N], const double qd[N], const double a_ref[N]) {
     double tau[N], f[N];
-    int i;
+    int i, mask = 0;
     unclipped_torque(q, qd, a_ref, tau, f);
     for (i = 0; i < N; i++) {
         double ratio = tau[i] * ARM_INV_TAU_MAX[i];
-        if (ratio > 1.0 || ratio < -1.0) return 1;
+        if (ratio > 1.0 || ratio < -1.0) mask |= 1 << i;
     }
-    return 0;
+    return mask;
 }
 
 static void closed_loop_acceleration(const TwinState *s, const double q[N], const double qd[N], const double qr[N],
@@ -252,14 +261,44 @@ static void rk4_step(const TwinState *s, double x[2 * N], const double cmd[3 * N
     memcpy(x + N, qd, sizeof qd);
 }
 
-/* step_closed_loop: exact while unsaturated at both ends, else RK4 from the start */
-static void step_closed_loop(TwinState *s, const double cmd[3 * N], double h, const double jerk[N], int has_jerk) {
+/* saturation_mask at the start of a step: state x, command cmd */
+static int start_saturation_mask(const TwinState *s, const double x[2 * N], const double cmd[3 * N]) {
+    double a_ref[N];
+    int i;
+    for (i = 0; i < N; i++) a_ref[i] = cmd[2 * N + i] - (s->kp * (x[i] - cmd[i]) + s->kd * (x[N + i] - cmd[N + i]));
+    return saturation_mask(x, x + N, a_ref);
+}
+
+/* saturation_mask at the end of a step: state x1, the step start's command cmd
+ * extrapolated over h (with the jerk if has_jerk) */
+static int end_saturation_mask(const TwinState *s, const double x1[2 * N], const double cmd[3 * N], double h,
+                               const double jerk[N], int has_jerk) {
+    const double *qdd = cmd + 2 * N;
+    double a_ref[N];
+    int i;
+    for (i = 0; i < N; i++) {
+        double r = cmd[i] + h * cmd[N + i] + 0.5 * h * h * qdd[i], v = cmd[N + i] + h * qdd[i], a = qdd[i];
+        if (has_jerk) {
+            r += (h * h * h / 6.0) * jerk[i];
+            v += (0.5 * h * h) * jerk[i];
+            a = qdd[i] + h * jerk[i];
+        }
+        a_ref[i] = a - (s->kp * (x1[i] - r) + s->kd * (x1[N + i] - v));
+    }
+    return saturation_mask(x1, x1 + N, a_ref);
+}
+
+/* step_closed_loop: exact while unsaturated at both ends, else RK4 from the start.
+ * Returns the saturation mask of the start check or, for a redone step, of the start
+ * and the end of the RK4 step (0 while the exact step runs). */
+static int step_closed_loop(TwinState *s, const double cmd[3 * N], double h, const double jerk[N], int has_jerk) {
     const double *qdd = cmd + 2 * N;
     double err[2 * N], a_ref[N], x1[2 * N], qdd_end[N];
-    int i;
+    int i, mask;
     for (i = 0; i < 2 * N; i++) err[i] = s->x[i] - cmd[i];
     for (i = 0; i < N; i++) a_ref[i] = qdd[i] - (s->kp * err[i] + s->kd * err[N + i]);
-    if (!saturates(s->x, s->x + N, a_ref)) {
+    mask = saturation_mask(s->x, s->x + N, a_ref);
+    if (!mask) {
         for (i = 0; i < N; i++) {
             double e = err[i], ed = err[N + i];
             err[i] = s->phi[0] * e + s->phi[1] * ed;
@@ -278,12 +317,13 @@ static void step_closed_loop(TwinState *s, const double cmd[3 * N], double h, co
             }
         }
         for (i = 0; i < N; i++) a_ref[i] = qdd_end[i] - (s->kp * err[i] + s->kd * err[N + i]);
-        if (!saturates(x1, x1 + N, a_ref)) {
+        if (!saturation_mask(x1, x1 + N, a_ref)) {
             memcpy(s->x, x1, sizeof x1);
-            return;
+            return 0;
         }
     }
     rk4_step(s, s->x, cmd, h, s->n_sub, jerk);
+    return mask | end_saturation_mask(s, s->x, cmd, h, jerk, has_jerk);
 }
 
 /* expm([[a, b], [c, d]]) in closed form (row-major out) */
@@ -367,6 +407,42 @@ static void rigid_cmd(ModelInstance *m, double cmd[3 * N]) {
     memcpy(cmd, values, sizeof values);
 }
 
+/* ---- saturation report ----------------------------------------------------------------- */
+/* The step from t to t + h ends with mask (0 = unsaturated): set the outputs saturated,
+ * saturated_joints and log each onset (0 -> 1) as a warning naming the joints, their
+ * torque demand at the step start (state x0, command cmd) and the time, up to
+ * ARM_MAX_SATURATION_WARNINGS per instance (as units/arm_fmu.py). */
+static void report_saturation(ModelInstance *m, TwinState *s, double t, double h, int mask, const double x0[2 * N],
+                              const double cmd[3 * N]) {
+    static const char *names[N] = {"theta1", "theta2", "theta3", "theta4", "theta5", "d6"};
+    if (mask && !s->was_saturated && ++s->saturation_onsets <= ARM_MAX_SATURATION_WARNINGS) {
+        double a_ref[N], demand[N], f[N];
+        char joints[700];
+        size_t used = 0;
+        int i;
+        for (i = 0; i < N; i++)
+            a_ref[i] = cmd[2 * N + i] + s->kd * (cmd[N + i] - x0[N + i]) + s->kp * (cmd[i] - x0[i]);
+        unclipped_torque(x0, x0 + N, a_ref, demand, f);
+        joints[0] = '\0';
+        for (i = 0; i < N; i++) {
+            if (!(mask >> i & 1)) continue;
+            used += (size_t)snprintf(joints + used, sizeof joints - used,
+                                     "%s%s (demand %.4g %s at the step start, limit %.4g)", used ? ", " : "",
+                                     names[i], demand[i], i == ARM_PRISMATIC ? "N" : "N.m", ARM_TAU_MAX[i]);
+            if (used >= sizeof joints) break;
+        }
+        cfmu_log(m, fmi2Warning, "logStatusWarning",
+                 "arm: torque saturation from t = %.6g s (step to %.6g s) on %s: the controller cannot follow the "
+                 "command within the effort limits, the arm moves under the limited torque (pose it cannot hold "
+                 "against gravity, or too fast a command).%s", t, t + h, joints,
+                 s->saturation_onsets == ARM_MAX_SATURATION_WARNINGS
+                     ? " Further onsets are not logged (see the output saturated)." : "");
+    }
+    s->was_saturated = mask != 0;
+    I(saturated) = mask != 0;
+    I(saturated_joints) = mask;
+}
+
 fmi2Status cfmu_initialize(ModelInstance *m) {
     TwinState *s = &m->s.v.x;
     const char *positive[] = {"K", "ctrl_omega", "ctrl_zeta"};
@@ -375,7 +451,7 @@ fmi2Status cfmu_initialize(ModelInstance *m) {
     const double nv[] = {R(K7), R(K8), R(K9), R(wrist_inertia), R(wrist_damping)};
     const double ks[3] = {R(K7), R(K8), R(K9)}, cmds[3] = {R(theta7_cmd), R(theta8_cmd), R(theta9_cmd)};
     const double taus[3] = {0.0, R(tau_dis8), R(tau_dis9)};
-    double cmd[3 * N];
+    double cmd[3 * N], a_ref[N];
     int i;
     for (i = 0; i < 3; i++) {
         if (!(pv[i] > 0.0)) {
@@ -412,6 +488,11 @@ fmi2Status cfmu_initialize(ModelInstance *m) {
     for (i = 0; i < 3; i++) s->stiffness[i] = ks[i] != 0.0 ? ks[i] : R(K);
     rigid_cmd(m, cmd);
     for (i = 0; i < N; i++) { s->x[i] = cmd[i]; s->x[N + i] = 0.0; }
+    /* at rest at the commanded pose: can the controller hold it (and start its motion)?
+     * The first step logs a saturation present from the start. */
+    for (i = 0; i < N; i++) a_ref[i] = cmd[2 * N + i] + s->kd * cmd[N + i];
+    I(saturated_joints) = saturation_mask(s->x, s->x + N, a_ref);
+    I(saturated) = I(saturated_joints) != 0;
     for (i = 0; i < 3; i++) {
         if (!(s->stiffness[i] > 0.0)) {
             cfmu_log(m, fmi2Error, "logStatusError", "wrist spring constant K %g N m/rad must be > 0", s->stiffness[i]);
@@ -429,8 +510,8 @@ fmi2Status cfmu_do_step(ModelInstance *m, double t, double h) {
     const double cmds[3] = {R(theta7_cmd), R(theta8_cmd), R(theta9_cmd)};
     const double rates[3] = {R(theta7_dot_cmd), R(theta8_dot_cmd), R(theta9_dot_cmd)};
     const double taus[3] = {0.0, R(tau_dis8), R(tau_dis9)};
-    double cmd[3 * N], jerk[N] = {0}, wrist_acc[3] = {0.0, 0.0, 0.0};
-    int i, has_jerk = 0;
+    double cmd[3 * N], jerk[N] = {0}, wrist_acc[3] = {0.0, 0.0, 0.0}, x0[2 * N];
+    int i, has_jerk = 0, mask;
     if (h != s->h) prepare(m, s, h);
     rigid_cmd(m, cmd);
     if (I(derivative_estimate)) {
@@ -446,8 +527,15 @@ fmi2Status cfmu_do_step(ModelInstance *m, double t, double h) {
         memcpy(s->last_qdd, qdd, sizeof s->last_qdd);
         memcpy(s->last_rates, rates, sizeof s->last_rates);
     }
-    if (s->rk4_only) rk4_step(s, s->x, cmd, h, s->n_sub, jerk);
-    else step_closed_loop(s, cmd, h, jerk, has_jerk);
+    memcpy(x0, s->x, sizeof x0);
+    if (s->rk4_only) {
+        mask = start_saturation_mask(s, s->x, cmd);
+        rk4_step(s, s->x, cmd, h, s->n_sub, jerk);
+        mask |= end_saturation_mask(s, s->x, cmd, h, jerk, has_jerk);
+    } else {
+        mask = step_closed_loop(s, cmd, h, jerk, has_jerk);
+    }
+    report_saturation(m, s, t, h, mask, x0, cmd);
     for (i = 0; i < 3; i++) {
         const double k = s->stiffness[i];
         if (!s->dynamic_wrist) {

@@ -21,6 +21,9 @@ typedef struct {
     double last_t;             /* [s] */
     double last_qdd[6];        /* [rad/s^2, m/s^2] */
     double last_rates[3];      /* wrist rates [rad/s] */
+    /* saturation reporting */
+    int was_saturated;         /* the last step's mask was not 0 */
+    int saturation_onsets;     /* onsets (0 -> 1) so far, logged up to ARM_MAX_SATURATION_WARNINGS */
 } TwinState;
 
 #endif
