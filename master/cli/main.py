@@ -5,6 +5,7 @@
     master info SCENARIO|FMU
     master build [--force] [UNIT ...]
     master reference SCENARIO ...      master sweep SCENARIO --steps ...
+    master study STUDY.yaml [--workers N] [--scheduler ADDRESS] [--resume]
     master export-ssp SCENARIO -o FILE master paper-cases ...
 
 Exit codes: see :mod:`master.cli.common`.
@@ -15,10 +16,10 @@ import argparse
 import sys
 from typing import List, Optional
 
-from master.cli import build, export_ssp, info, paper_cases, reference, run, sweep
+from master.cli import build, export_ssp, info, paper_cases, reference, run, study, sweep
 from master.cli.common import EXIT_HELP, EXIT_INTERRUPTED, EXIT_OK, err
 
-COMMANDS = (run, info, build, reference, sweep, export_ssp, paper_cases)
+COMMANDS = (run, info, build, reference, sweep, study, export_ssp, paper_cases)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -1,0 +1,43 @@
+"""``master study STUDY.yaml``: a base scenario run over a grid of parameter values on
+dask.distributed, with the Endo AM metrics; the file format is in docs/study.md."""
+from __future__ import annotations
+
+from pathlib import Path
+
+from master.cli.common import EXIT_OK, EXIT_USAGE, err
+from master.endo_am.study_profile import ENDO_AM_STUDY
+from master.engine.scenario import ScenarioError
+from master.engine.study import StudyOptions, study
+from master.engine.study.table import TableHeaderError
+
+NAME = "study"
+HELP = "parameter study: a scenario over a grid of parameter values, on dask.distributed"
+
+
+def add_arguments(p) -> None:
+    p.add_argument("study", type=Path, help="study YAML file (docs/study.md)")
+    p.add_argument("--workers", type=int, help="worker processes of the local cluster (default: every core)")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="use an existing Dask scheduler (e.g. tcp://host:8786) instead of a local cluster")
+    p.add_argument("--resume", action="store_true", help="skip the runs already in the output's study.csv")
+    p.add_argument("--ship-fmus", action="store_true",
+                   help="send the FMU files with the tasks (workers that do not see this machine's files)")
+    p.add_argument("--output", type=Path, help="output folder (overrides the study file's output)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def handle(args) -> int:
+    opts = StudyOptions(workers=args.workers, scheduler=args.scheduler, resume=args.resume,
+                        ship_fmus=args.ship_fmus, progress=not args.no_progress, output=args.output)
+    if args.workers is not None and args.workers < 1:
+        err("--workers must be at least 1")
+        return EXIT_USAGE
+    try:
+        summary = study(args.study, ENDO_AM_STUDY, opts)
+    except (ScenarioError, TableHeaderError) as exc:
+        err(str(exc))
+        return EXIT_USAGE
+    print(Path(summary["markdown"]).read_text())
+    print(f"study done in {summary['wall_time']:.1f} s ({summary['ran']} runs now): {summary['csv']}, "
+          f"{summary['markdown']}, " + ", ".join(summary["plots"] + summary["maps"]))
+    return EXIT_OK

@@ -1,0 +1,162 @@
+"""The study: every point of the grid as a Dask task, one tidy table, a summary and plots.
+
+:func:`study` checks the study file (:func:`.spec.load_study`; nothing runs if it has a
+problem), copies the base scenario's FMUs into ``<output>/fmus`` (every run uses that
+snapshot, even if fmus/ is rebuilt meanwhile), submits one :func:`.runs.run_point` task
+per point (skipping, with ``resume``, the runs already in the table), appends each
+finished row to ``study.csv``, then draws the plots and the chosen workspace maps and
+writes ``study.md`` and ``study.json``.
+"""
+from __future__ import annotations
+
+import json
+import math
+import shutil
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Dict, List, Optional
+
+from master.engine.results import RESULTS, read_results
+from master.engine.study.report import fmt, plot_metrics, write_summary
+from master.engine.study.cluster import TaskRunner, ship
+from master.engine.study.profile import StudyProfile
+from master.engine.study.runs import new_row, run_point
+from master.engine.study.spec import Point, Study, _algorithm, load_study
+from master.engine.study.table import StudyTable, columns
+
+
+@dataclass(frozen=True)
+class StudyOptions:
+    """workers: LocalCluster worker processes (None: every core); scheduler: address of an
+    existing Dask scheduler (then workers is ignored); resume: skip the runs already in the
+    output folder's study.csv; ship_fmus: send the FMU files with the tasks (workers that do
+    not see the study's files); progress: a progress bar on a terminal; dashboard: serve the
+    LocalCluster's dashboard; output: replaces the study file's output folder."""
+
+    workers: Optional[int] = None
+    scheduler: Optional[str] = None
+    resume: bool = False
+    ship_fmus: bool = False
+    progress: bool = True
+    dashboard: bool = True
+    output: Optional[Path] = None
+
+
+def _snapshot(study: Study, out: Path) -> Dict[str, str]:
+    folder = out / "fmus"
+    folder.mkdir(parents=True, exist_ok=True)
+    fmus = {}
+    for spec in study.base.units:
+        target = folder / f"{spec.name}.fmu"
+        shutil.copy2(spec.fmu, target)
+        fmus[spec.name] = str(target)
+    return fmus
+
+
+def task_of(study: Study, point: Point, profile, fmus, folder: Optional[Path]) -> dict:
+    name, options = _algorithm(point.algorithm)
+    return {"id": point.id, "values": [list(kv) for kv in point.values], "sets": point.sets, "step": point.step,
+            "algorithm": point.algorithm, "algorithm_name": name, "algorithm_options": options,
+            "scenario": str(study.scenario), "stop": study.stop, "fmus": fmus, "folder": str(folder) if folder else "",
+            "metrics": list(study.metrics), "profile": profile, "timeout": study.timeout}
+
+
+def _chosen(study: Study, rows: List[dict], profile) -> List[dict]:
+    """The rows named by the study's ``maps`` (ok runs only), without repeats."""
+    ok = [r for r in rows if r["status"] == "ok"]
+    out: List[dict] = []
+    for m in study.maps:
+        if m in ("worst", "best") and profile.headline and ok:
+            name, sense = profile.headline
+            ranked = sorted((r for r in ok if not math.isnan(r.get(name, math.nan))), key=lambda r: sense * r[name])
+            if ranked:
+                out.append(ranked[-1] if m == "worst" else ranked[0])
+        elif isinstance(m, dict):
+            out += [r for r in ok if all(r.get(k) == v or (isinstance(v, (int, float)) and isinstance(r.get(k), float)
+                                                           and math.isclose(r[k], float(v), rel_tol=1e-12))
+                                         for k, v in m.items())]
+    seen, unique = set(), []
+    for r in out:
+        if r["run"] not in seen:
+            seen.add(r["run"])
+            unique.append(r)
+    return unique
+
+
+def _maps(study: Study, rows: List[dict], profile, runner: TaskRunner, fmus, out: Path, log) -> List[Path]:
+    chosen = _chosen(study, rows, profile)
+    if not chosen:
+        return []
+    points = {p.id: p for p in study.points}
+    need = [r for r in chosen if not (r.get("folder") and Path(r["folder"], RESULTS).exists())]
+    folders = {r["run"]: Path(r["folder"]) for r in chosen if r not in need}
+    if need:
+        log(f"  re-running {len(need)} run(s) for their workspace maps")
+        tasks = [task_of(study, points[r["run"]], profile, fmus, out / "maps" / r["run"]) for r in need
+                 if r["run"] in points]
+        for job, result in runner.map(run_point, tasks, label="maps", key=lambda j: f"map-{j['id']}"):
+            if result.get("status") == "ok":
+                folders[job["id"]] = Path(job["folder"])
+    paths = []
+    for r in chosen:
+        if r["run"] not in folders:
+            continue
+        table = read_results(folders[r["run"]] / RESULTS)
+        label = ", ".join(f"{k}={fmt(r.get(k))}" for k, _ in study.grid)
+        path = out / f"map_{r['run']}.png"
+        profile.workspace_map(table, path, f"{study.name}: {label}, step {r['step']:g} s, {r['algorithm']}")
+        paths.append(path)
+    return paths
+
+
+def study(path, profile: StudyProfile = StudyProfile(), opts: StudyOptions = StudyOptions(), log=print) -> dict:
+    """Run the study file ``path``; returns {'rows', 'csv', 'markdown', 'plots', 'maps',
+    'wall_time', 'ran', 'task_time'} (ran: runs done now; task_time: their summed wall
+    time). Raises :class:`.spec.StudyError` before anything runs if the file has problems."""
+    overrides = {"output": str(Path(opts.output).resolve())} if opts.output else None
+    st = load_study(path, profile, overrides)
+    out = st.output
+    out.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+    fmus = _snapshot(st, out)
+    table = StudyTable(out, columns([k for k, _ in st.grid], st.metrics), opts.resume)
+    todo = [p for p in st.points if p.id not in table.rows]
+    tasks = [task_of(st, p, profile, fmus, out / "runs" / p.id if st.keep_results else None) for p in todo]
+    if opts.ship_fmus:
+        shipped = ship(fmus)
+        for t in tasks:
+            t["fmus"], t["shipped"] = None, shipped
+    log(f"study {st.name}: {len(st.points)} runs ({len(st.points) - len(todo)} already in {table.path.name}) "
+        f"-> {out}")
+    quiet = not sys.stderr.isatty()
+    ran, task_time, maps = 0, 0.0, []
+    try:
+        with TaskRunner(opts.workers, opts.scheduler, log=log, dashboard=opts.dashboard) as runner:
+            where = opts.scheduler or f"a LocalCluster of {runner.workers} worker process(es)"
+            for job, result in runner.map(run_point, tasks, label=st.name, progress=opts.progress,
+                                          key=lambda j: f"run-{j['id']}"):
+                if "run" not in result:  # the task itself was lost (KilledWorker)
+                    result = new_row(job, reason=result.get("reason", "task lost"))
+                table.append(result)
+                ran += 1
+                task_time += result["wall_time"] if not math.isnan(result["wall_time"]) else 0.0
+                if quiet or result["status"] != "ok":
+                    log(f"  {result['run']} {', '.join(f'{k}={v}' for k, v in job['values'])} h={job['step']:g} "
+                        f"{job['algorithm']}: {result['status']} ({result['wall_time']:.1f} s)"
+                        + (f" {result['reason'][:160]}" if result["reason"] else ""))
+            rows = table.close([p.id for p in st.points])
+            if st.maps:
+                maps = _maps(st, rows, profile, runner, fmus, out, log)
+    finally:
+        if not table._file.closed:
+            table._file.close()
+    wall = time.perf_counter() - t0
+    plots = plot_metrics(out, st, [r for r in rows if r["run"] in {p.id for p in st.points}], profile)
+    md = write_summary(out, st, rows, profile, wall, plots, maps, where)
+    summary: Dict[str, Any] = {"rows": rows, "csv": str(table.path), "markdown": str(md),
+                               "plots": [str(p) for p in plots], "maps": [str(p) for p in maps], "wall_time": wall,
+                               "ran": ran, "task_time": task_time, "output": str(out)}
+    (out / "study.json").write_text(json.dumps({k: v for k, v in summary.items() if k != "rows"}, indent=2) + "\n")
+    return summary

@@ -1,0 +1,118 @@
+"""One run of a study on a worker: the base scenario with the point's values, step and
+algorithm, its metrics computed from the recorded columns; the row it reports.
+
+:func:`run_point` never raises: a scenario that fails to load, an FMU error, a timeout, a
+non-finite result are the row's status (``failed`` / ``diverged``) and ``reason``.
+"""
+from __future__ import annotations
+
+import math
+import shutil
+import tempfile
+import time
+from pathlib import Path
+from typing import Optional
+
+from master.engine import execution, observers, scenario
+from master.engine.results import RESULTS, read_results
+from master.engine.scenario import LoadOptions
+from master.engine.study.cluster import materialize, one_line
+
+STATUSES = ("ok", "diverged", "failed")
+
+
+class RunTimeout(Exception):
+    """The run exceeded the study's wall-time limit per run."""
+
+
+class Deadline(observers.Observer):
+    """Stops a run (between two steps) once ``seconds`` of wall time have passed."""
+
+    def __init__(self, seconds: float):
+        self.seconds = seconds
+        self.t0 = time.perf_counter()
+
+    def observe(self, k, t):
+        if time.perf_counter() - self.t0 > self.seconds:
+            raise RunTimeout(f"timed out after {self.seconds:g} s of wall time (t = {t:g} s)")
+
+
+def new_row(task: dict, status: str = "failed", reason: str = "") -> dict:
+    """The row of a task; metrics not (yet) known are NaN."""
+    row = {"run": task["id"], **dict(task["values"]), "step": task["step"], "algorithm": task["algorithm"],
+           "status": status, "reason": reason}
+    row.update({m: math.nan for m in task["metrics"]})
+    row.update(wall_time=math.nan, time_reached=math.nan, folder=task.get("folder") or "")
+    return row
+
+
+def _with_fmus(data: dict, fmus: Optional[dict]) -> dict:
+    for unit, path in (fmus or {}).items():
+        spec = data["units"][unit]
+        if isinstance(spec, str):
+            data["units"][unit] = {"fmu": path}
+        else:
+            spec["fmu"] = path
+    return data
+
+
+def load_point(task: dict, output: Path):
+    """The checked scenario of a task (its FMUs: the study's snapshot, or shipped copies)."""
+    fmus = materialize(task["shipped"]) if task.get("shipped") else task.get("fmus")
+    data, origins = scenario.compose.read(Path(task["scenario"]))
+    data = _with_fmus(data, fmus)
+    name, options = task["algorithm_name"], task.get("algorithm_options") or None
+    return scenario.parse(data, Path(task["scenario"]), None,
+                          LoadOptions(step=task["step"], stop=task["stop"], sets=task["sets"], algorithm=name,
+                                      algorithm_options=options, output=str(output)), origins)
+
+
+def compute_metrics(profile, names, table) -> dict:
+    out = {}
+    for name in names:
+        try:
+            out[name] = float(profile.metric(name).fn(table))
+        except Exception:  # noqa: BLE001 - e.g. no rows; the metric is unknown, not the run
+            out[name] = math.nan
+    return out
+
+
+def run_point(task: dict) -> dict:
+    """Worker: run one point of the study; returns its row (see the module doc)."""
+    row = new_row(task)
+    keep = bool(task.get("folder"))
+    folder = Path(task["folder"]) if keep else Path(tempfile.mkdtemp(prefix="study_run_"))
+    t0 = time.perf_counter()
+    try:
+        sc = load_point(task, folder)
+        recorder = observers.CsvRecorder(folder)
+        obs = [recorder]
+        if keep:
+            obs.append(observers.JsonReport(folder, recorder, extra={"study": {"run": task["id"],
+                                                                               "values": dict(task["values"])}}))
+        if task.get("timeout"):
+            obs.append(Deadline(task["timeout"]))
+        try:
+            result = execution.run(sc, obs)
+        except RunTimeout as exc:
+            row["reason"] = str(exc)
+            row["wall_time"] = time.perf_counter() - t0
+            return row
+        row["wall_time"], row["time_reached"] = result.wall_time, result.time_reached
+        if result.status != "ok":
+            row["reason"] = one_line(Exception((result.error or {}).get("message", result.status)))
+            row["reason"] = row["reason"].removeprefix("Exception: ")
+            return row
+        table = read_results(folder / RESULTS)
+        profile = task["profile"]
+        row.update(compute_metrics(profile, task["metrics"], table))
+        why = profile.diverged(table)
+        row["status"], row["reason"] = ("diverged", why) if why else ("ok", "")
+    except Exception as exc:  # noqa: BLE001 - a failing run must not stop the study
+        row["reason"] = one_line(exc)
+        if math.isnan(row["wall_time"]):
+            row["wall_time"] = time.perf_counter() - t0
+    finally:
+        if not keep:
+            shutil.rmtree(folder, ignore_errors=True)
+    return row
