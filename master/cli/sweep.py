@@ -19,7 +19,8 @@ def add_arguments(p) -> None:
     p.add_argument("--algorithms", nargs="+", default=["jacobi", "gauss-seidel"],
                    help="presets (jacobi, gauss-seidel, jacobi-x1, jacobi-x2, jacobi-x1-loop, strong, strong-fp), "
                         "registered names, or name:key=value;key=value")
-    p.add_argument("--jobs", type=int, default=None, help="worker processes (default: every core)")
+    p.add_argument("--jobs", type=int, default=None, help="worker processes of the local Dask cluster (default: every core)")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="use an existing Dask scheduler (e.g. tcp://host:8786)")
     p.add_argument("--stop", type=float, help="stop time [s] (overrides the scenario)")
     p.add_argument("--set", action="append", metavar="UNIT.VAR=VALUE", help="parameter override (repeatable)")
     p.add_argument("--out", type=Path, help="output folder (default: the scenario's output + '_sweep')")
@@ -50,7 +51,8 @@ def handle(args) -> int:
         opts = SweepOptions(steps=args.steps, algorithms=args.algorithms, jobs=args.jobs, stop=args.stop,
                             sets=args.set or (), out=args.out, compare_interval=args.compare_interval,
                             compare=args.compare, use_reference=not args.no_reference, timeout=args.timeout,
-                            min_step=_min_steps(args.min_step), resume=args.resume)
+                            min_step=_min_steps(args.min_step), resume=args.resume,
+                            scheduler=args.scheduler)
         summary = sweep(args.scenario, opts, ENDO_AM)
     except (ScenarioError, ValueError) as exc:
         err(str(exc))

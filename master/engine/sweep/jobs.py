@@ -1,4 +1,5 @@
-"""The runs of a sweep: one (algorithm variant, step) scenario each, in worker processes.
+"""The runs of a sweep: one (algorithm variant, step) scenario each, as tasks on
+dask.distributed (:class:`master.engine.study.cluster.TaskRunner`).
 
 A row (:func:`new_row`) is what a run reports: algorithm label, step, folder, status
 (ok / unstable / failed), reason, wall time, real-time factor, iterations per step; the
@@ -9,16 +10,15 @@ from __future__ import annotations
 import copy
 import json
 import math
-import multiprocessing
 import time
 from dataclasses import dataclass, field
-from multiprocessing.connection import wait
 from pathlib import Path
-from typing import Dict, Iterable, List, Optional, Sequence
-
+from typing import Dict, Iterable, List, Optional
 
 from master.engine import execution, observers, scenario
 from master.engine.scenario import STEP_RTOL, LoadOptions
+from master.engine.study.cluster import one_line
+from master.engine.study.runs import Deadline, RunTimeout
 
 
 @dataclass(frozen=True)
@@ -59,14 +59,6 @@ def with_fmus(data: dict, fmus: Optional[Dict[str, str]]) -> dict:
     return data
 
 
-def one_line(exc: Exception, limit: int = 300) -> str:
-    """The exception as one table cell: every line of its message (a ScenarioError lists
-    its problems on the following lines), joined with '; ', at most limit characters."""
-    lines = [ln.strip() for ln in f"{type(exc).__name__}: {exc}".splitlines() if ln.strip()]
-    text = "; ".join(lines)
-    return text if len(text) <= limit else text[:limit - 3] + "..."
-
-
 def load_variant(path: Path, variant: Variant, step: float, output: Path, compare_interval: float,
                  overrides: LoadOptions = LoadOptions(), fmus: Optional[Dict[str, str]] = None):
     """The scenario with the variant's algorithm (replacing the file's), the step, and a
@@ -95,7 +87,12 @@ def run_one(job: dict) -> dict:
         recorder = observers.CsvRecorder(sc.output)
         report = observers.JsonReport(sc.output, recorder, extra={"sweep": {"algorithm": variant.label,
                                                                               "options": variant.options}})
-        result = execution.run(sc, [recorder, report])
+        obs = [recorder, report] + ([Deadline(job["timeout"])] if job.get("timeout") else [])
+        try:
+            result = execution.run(sc, obs)
+        except RunTimeout as exc:
+            row["wall_time"], row["reason"] = time.perf_counter() - t0, str(exc)
+            return row
         row["wall_time"] = result.wall_time
         stepping = result.stepping_time or result.wall_time
         row["rtf"] = (result.time_reached - sc.start) / stepping if stepping > 0 else math.nan
@@ -131,55 +128,6 @@ def previous_row(job: dict) -> Optional[dict]:
                    iterations=stats.get("iterations_per_step_mean", math.nan))
 
 
-def _child(fn, job, conn):
-    try:
-        conn.send(fn(job))
-    except BaseException as exc:  # noqa: BLE001 - reported to the parent, never lost
-        conn.send({"reason": f"{type(exc).__name__}: {exc}"})
-    finally:
-        conn.close()
-
-
-def run_parallel(tasks, jobs: int, timeout: Optional[float] = None):
-    """Run (kind, fn, job) tasks, each in its own process, at most ``jobs`` at a time;
-    yields (kind, job, result) as they finish. A worker that crashes (no result) or
-    exceeds ``timeout`` [s] yields {'reason': ...} instead, and the others go on.
-    Processes are forked where possible (the parent has read model descriptions only,
-    no FMU is loaded), else spawned."""
-    methods = multiprocessing.get_all_start_methods()
-    ctx = multiprocessing.get_context("fork" if "fork" in methods else "spawn")
-    queue = list(tasks)
-    running = []  # (process, conn, kind, job, started)
-    while queue or running:
-        while queue and len(running) < jobs:
-            kind, fn, job = queue.pop(0)
-            parent, child = ctx.Pipe(duplex=False)
-            proc = ctx.Process(target=_child, args=(fn, job, child), daemon=True)
-            proc.start()
-            child.close()
-            running.append((proc, parent, kind, job, time.monotonic()))
-        ready = wait([r[1] for r in running] + [r[0].sentinel for r in running], timeout=1.0)
-        still = []
-        for proc, conn, kind, job, started in running:
-            result = None
-            if conn in ready or proc.sentinel in ready:
-                try:
-                    result = conn.recv() if conn.poll() else None
-                except (EOFError, OSError):
-                    result = None
-                if result is None and proc.is_alive():
-                    still.append((proc, conn, kind, job, started))
-                    continue
-                proc.join(5)
-                if result is None:
-                    result = {"reason": f"worker died (exit code {proc.exitcode})"}
-            elif timeout is not None and time.monotonic() - started > timeout:
-                proc.kill()
-                proc.join(5)
-                result = {"reason": f"timed out after {timeout:g} s"}
-            else:
-                still.append((proc, conn, kind, job, started))
-                continue
-            conn.close()
-            yield kind, job, result
-        running = still
+def call(task: dict) -> dict:
+    """Worker: task['fn'](task['job']) (the sweep's runs and the profile's reference job)."""
+    return task["fn"](task["job"])

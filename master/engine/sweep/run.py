@@ -1,7 +1,7 @@
 """The sweep: one scenario, several communication steps and algorithms, compared.
 
-Every (step, algorithm) pair runs in its own worker process (``jobs``, default: every
-core), with the standard CSV recorder, on a common comparison grid (every
+Every (step, algorithm) pair is a task on dask.distributed (a LocalCluster of ``jobs``
+worker processes, default every core, or an existing ``scheduler``), with the standard CSV recorder, on a common comparison grid (every
 ``compare_interval`` seconds, default the largest step, which every step must divide).
 Each run is compared with the profile's reference solution when it has one, otherwise with
 the finest step of the same algorithm (whose own error is then estimated by Richardson
@@ -17,7 +17,6 @@ uses, and every run's own folder (results.csv, report.json).
 from __future__ import annotations
 
 import json
-import os
 import shutil
 import time
 from dataclasses import dataclass, field
@@ -29,18 +28,20 @@ from master.engine.results import RESULTS, read_results
 from master.engine.scenario import STEP_RTOL, LoadOptions
 from master.engine.sweep.compare import against_finest, classify, errors_against, observed_orders, richardson
 from master.engine.sweep.report import write_plots, write_tables
-from master.engine.sweep.jobs import Variant, new_row, previous_row, run_one, run_parallel
+from master.engine.sweep.jobs import Variant, call, new_row, previous_row, run_one
+from master.engine.study.cluster import TaskRunner
 from master.engine.sweep.profile import Profile
 
 
 @dataclass(frozen=True)
 class SweepOptions:
     """steps [s]; algorithms: preset labels, registered names or 'name:key=value;...';
-    jobs: worker processes (None: every core); stop [s] and sets (``unit.var=value``)
+    jobs: worker processes of the local Dask cluster (None: every core); scheduler: address
+    of an existing Dask scheduler instead (jobs is then ignored); stop [s] and sets (``unit.var=value``)
     override the scenario; out: output folder (default: the scenario's output + '_sweep');
     compare_interval [s]: comparison grid (default the largest step); compare: compared
     outputs (None: the profile's); use_reference: compare with the profile's reference;
-    timeout [s] per run; min_step: algorithm label -> smallest step run; resume: keep the
+    timeout [s] of wall time per co-simulation run; min_step: algorithm label -> smallest step run; resume: keep the
     finished runs (and the reference) of an earlier sweep into the same folder."""
 
     steps: Sequence[float]
@@ -55,6 +56,7 @@ class SweepOptions:
     timeout: Optional[float] = None
     min_step: Mapping[str, float] = field(default_factory=dict)
     resume: bool = False
+    scheduler: Optional[str] = None
 
 
 def _checked_steps(opts: SweepOptions) -> List[float]:
@@ -92,7 +94,7 @@ def _job_list(scenario_path, opts: SweepOptions, variants: List[Variant], steps,
     if unknown:
         raise ValueError(f"--min-step names algorithms not in the sweep: {unknown}")
     common = {"scenario": str(Path(scenario_path).resolve()), "stop": opts.stop, "sets": list(opts.sets),
-              "compare_interval": interval, "fmus": fmus}
+              "compare_interval": interval, "fmus": fmus, "timeout": opts.timeout}
     jobs = [{**common, "variant": vars(v), "step": h, "output": str(out / f"{v.label}_h{h * 1e3:g}ms")}
             for v in variants for h in steps if h >= opts.min_step.get(v.label, 0.0) * (1 - STEP_RTOL)]
     return common, jobs
@@ -112,16 +114,21 @@ def _reusable_reference(out: Path, base, interval: float) -> Optional[dict]:
 
 
 def _execute(tasks, opts: SweepOptions, rows: List[dict], ref_info: dict, log) -> dict:
-    for kind, job, result in run_parallel(tasks, opts.jobs or os.cpu_count() or 1, opts.timeout):
-        if kind == "reference":
-            ref_info = result if "ok" in result else {"ok": False, "reason": result.get("reason")}
-            continue
-        if "algorithm" not in result:  # the worker died or timed out
-            result = new_row(job["variant"]["label"], job["step"], job["output"],
-                             reason=result.get("reason", "worker failed"))
-        rows.append(result)
-        log(f"  {result['algorithm']:<14} h = {result['step'] * 1e3:g} ms: {result['status']}"
-            f" ({result['wall_time']:.1f} s){' ' + result['reason'][:100] if result['reason'] else ''}")
+    """Run the (kind, fn, job) tasks on Dask; rows get the runs, the reference its info."""
+    wrapped = [{"kind": kind, "fn": fn, "job": job} for kind, fn, job in tasks]
+    key = lambda t: f"sweep-{t['kind']}-{Path(t['job']['output']).name}"  # noqa: E731
+    with TaskRunner(opts.jobs, opts.scheduler, log=log) as runner:
+        for task, result in runner.map(call, wrapped, label="sweep", key=key):
+            job = task["job"]
+            if task["kind"] == "reference":
+                ref_info = result if "ok" in result else {"ok": False, "reason": result.get("reason")}
+                continue
+            if "algorithm" not in result:  # the task was lost (its workers kept dying)
+                result = new_row(job["variant"]["label"], job["step"], job["output"],
+                                 reason=result.get("reason", "worker failed"))
+            rows.append(result)
+            log(f"  {result['algorithm']:<14} h = {result['step'] * 1e3:g} ms: {result['status']}"
+                f" ({result['wall_time']:.1f} s){' ' + result['reason'][:100] if result['reason'] else ''}")
     return ref_info
 
 
@@ -159,13 +166,12 @@ def sweep(scenario_path: Path, opts: SweepOptions, profile: Profile = Profile(),
     if len(set(labels)) != len(labels):
         raise ValueError(f"--algorithms lists the same algorithm twice: {labels}")
     names = list(opts.compare if opts.compare is not None else profile.compare)
-    out = Path(opts.out) if opts.out else base.output.parent / f"{base.output.name}_sweep"
+    out = Path(opts.out).resolve() if opts.out else base.output.parent / f"{base.output.name}_sweep"
     out.mkdir(parents=True, exist_ok=True)
     common, job_list = _job_list(scenario_path, opts, variants, steps, interval,
                                  _snapshot(base, out, opts.resume), out)
     t0 = time.perf_counter()
-    log(f"sweep {base.name}: {len(steps)} steps x {len(variants)} algorithms, "
-        f"{opts.jobs or os.cpu_count() or 1} workers -> {out}")
+    log(f"sweep {base.name}: {len(steps)} steps x {len(variants)} algorithms -> {out}")
     rows: List[dict] = []
     use_reference = opts.use_reference and profile.reference_job is not None
     ref_info = {"ok": False, "reason": "--no-reference" if profile.reference_job else "the study has none"}
