@@ -1,4 +1,6 @@
-"""master sweep on the two-mass system (no monolithic counterpart: Richardson fallback)."""
+"""master sweep on the two-mass system (no monolithic counterpart: Richardson fallback);
+runs on the module's LocalCluster (tests/study/conftest.py) or, for the relative-folder
+test, on a LocalCluster of its own."""
 from __future__ import annotations
 
 import csv
@@ -35,11 +37,11 @@ def scenario_file(tmp_path_factory, study_fmus):
     return path
 
 
-def test_sweep_orders_failures_and_files(scenario_file, tmp_path):
+def test_sweep_orders_failures_and_files(scenario_file, tmp_path, dask_cluster):
     steps = [0.0005, 0.001, 0.002, 0.004, 0.032]  # 32 ms: 3x Jacobi's limit (10.8 ms)
     algorithms = ["jacobi", "jacobi-x1", "strong:method=fixed_point;relaxation=0.05;max_iter=2"]
-    summary = run_sweep(scenario_file, steps, algorithms, jobs=2, out=tmp_path, compare_interval=0.032,
-                        compare=["m1.x"])
+    summary = run_sweep(scenario_file, steps, algorithms, out=tmp_path, compare_interval=0.032,
+                        compare=["m1.x"], scheduler=dask_cluster.scheduler_address)
     rows = {(r["algorithm"], r["step"]): r for r in summary["rows"]}
     md = (tmp_path / "sweep.md").read_text()
     assert "Richardson" in md  # no monolithic reference here
@@ -76,10 +78,10 @@ def test_algorithm_specifications(scenario_file):
         ENDO_AM.variant("jacobbi", sc)
 
 
-def test_resume_keeps_finished_runs_and_min_step_skips(scenario_file, tmp_path):
-    kwargs = dict(out=tmp_path, compare_interval=0.004, compare=["m1.x"])
-    first = run_sweep(scenario_file, [0.002, 0.004], ["jacobi"], jobs=2, **kwargs)
-    again = run_sweep(scenario_file, [0.001, 0.002, 0.004], ["jacobi"], jobs=2, resume=True,
+def test_resume_keeps_finished_runs_and_min_step_skips(scenario_file, tmp_path, dask_cluster):
+    kwargs = dict(out=tmp_path, compare_interval=0.004, compare=["m1.x"], scheduler=dask_cluster.scheduler_address)
+    first = run_sweep(scenario_file, [0.002, 0.004], ["jacobi"], **kwargs)
+    again = run_sweep(scenario_file, [0.001, 0.002, 0.004], ["jacobi"], resume=True,
                       min_step={"jacobi": 0.002}, **kwargs)
     walls = lambda s: {r["step"]: r["wall_time"] for r in s["rows"]}  # noqa: E731
     assert walls(again) == walls(first)  # nothing re-run, 1 ms skipped

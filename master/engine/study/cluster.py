@@ -74,9 +74,9 @@ class TaskRunner:
             self.log(f"dask: scheduler {self.scheduler}, {n} worker(s)")
             return self
         with dask.config.set({"distributed.scheduler.allowed-failures": ALLOWED_FAILURES}):
+            # ":0": a free port (the HTTP server also runs without bokeh, for health checks)
             self.cluster = LocalCluster(n_workers=self.workers, threads_per_worker=1, processes=True,
-                                        dashboard_address=":0" if self._has_dashboard() else None,
-                                        memory_limit=0, silence_logs=40)
+                                        dashboard_address=":0", memory_limit=0, silence_logs=40)
             self.client = Client(self.cluster)
         link = self.cluster.dashboard_link if self._has_dashboard() else "off (pip install bokeh to get it)"
         self.log(f"dask: LocalCluster, {self.workers} worker process(es); dashboard: {link}")

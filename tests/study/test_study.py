@@ -1,0 +1,204 @@
+"""master study on a real LocalCluster of 2 worker processes: the check of the study file,
+metrics against single runs, failures as rows, a killed worker, resume, the files."""
+from __future__ import annotations
+
+import copy
+import csv
+import math
+import os
+import signal
+import threading
+import time
+from pathlib import Path
+
+import pytest
+import yaml
+
+from master.cli.main import main
+from master.endo_am.study_profile import ENDO_AM_STUDY
+from master.engine import execution, observers, scenario
+from master.engine.results import RESULTS, read_results
+from master.engine.study import StudyError, StudyOptions, StudyProfile, load_study, study
+from master.engine.study.runs import compute_metrics
+from master.engine.study.table import TableHeaderError
+from tests.helpers.fmus.two_mass import TwoMassParameters
+from tests.helpers.two_mass_harness import CONNECTIONS
+
+PROJECT = Path(__file__).resolve().parents[2]
+QUICK = PROJECT / "scenarios" / "quick.yaml"
+P = TwoMassParameters()
+
+
+def write(path: Path, data: dict) -> Path:
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    return path
+
+
+@pytest.fixture(scope="module")
+def two_mass(tmp_path_factory, study_fmus):
+    """The two-mass scenario of the sweep tests (Jacobi, 1 ms, 3.2 s)."""
+    folder = tmp_path_factory.mktemp("two_mass")
+    fmu = study_fmus["mass"]
+    unit = lambda m, k, x0: {"fmu": str(fmu), "parameters": {  # noqa: E731
+        "m": m, "k": k, "c": P.c1, "kc": P.kc, "dc": P.dc, "x0": x0}}
+    data = {"name": "two_mass", "units": {"m1": unit(P.m1, P.k1, P.x1_0), "m2": unit(P.m2, P.k2, P.x2_0)},
+            "connections": CONNECTIONS, "algorithm": "jacobi", "start": 0.0, "stop": 3.2, "step": 0.001,
+            "recording": {"variables": ["m1.x", "m2.x"]}, "output": str(folder / "out")}
+    return write(folder / "two_mass.yaml", data)
+
+
+def test_study_file_problems_are_reported_together_before_anything_runs(tmp_path, fmu_dir, capsys):
+    bad = write(tmp_path / "bad.yaml", {
+        "scenario": str(QUICK), "grid": {"arm.KK": [0.1], "armm.K": [0.1], "arm.theta8": [0.1],
+                                         "extruder.radius2": [0.0002, "wide"]},
+        "steps": [0.001, -1], "algorithms": ["jacobbi"], "metrics": ["standoff_min", "standof_rms"],
+        "colour": "red"})
+    with pytest.raises(StudyError) as info:
+        load_study(bad, ENDO_AM_STUDY)
+    keys = {p.key for p in info.value.problems}
+    assert {"grid.arm.KK", "grid.armm.K", "grid.arm.theta8", "grid.extruder.radius2[1]", "steps[1]",
+            "algorithms[0]", "metrics[1]", "colour"} <= keys, keys
+    text = str(info.value)
+    assert "did you mean 'K'?" in text and "not a parameter" in text and "did you mean 'standoff_rms'" in text
+    assert all(p.source == str(bad) for p in info.value.problems)
+    # every key is fine, but no combination is a valid scenario (0.7 ms does not divide 1 s): one problem
+    combo = write(tmp_path / "combo.yaml", {"scenario": str(QUICK), "grid": {"arm.K": [0.1, 0.2]},
+                                           "steps": [0.0007], "stop": 1.0})
+    with pytest.raises(StudyError) as info:
+        load_study(combo, ENDO_AM_STUDY)
+    assert len(info.value.problems) == 1 and "run (arm.K=0.1, step 0.0007" in str(info.value)
+    assert main(["study", str(bad)]) == 2
+    assert "problem(s) in study" in capsys.readouterr().err
+
+
+def single_run_metrics(path: Path, sets, stop: float, folder: Path, names, profile=ENDO_AM_STUDY) -> dict:
+    sc = scenario.load(path, scenario.LoadOptions(stop=stop, sets=sets, output=str(folder)))
+    result = execution.run(sc, [observers.CsvRecorder(sc.output)])
+    assert result.status == "ok"
+    return compute_metrics(profile, names, read_results(folder / RESULTS))
+
+
+def test_endo_am_metrics_equal_single_runs_and_files(tmp_path, fmu_dir, dask_cluster):
+    metrics = ["standoff_min", "standoff_rms", "orientation_max", "P_2_max", "tau_dis8_max"]
+    spec = write(tmp_path / "k_r2.yaml", {
+        "scenario": str(QUICK), "grid": {"arm.K": [0.003, 0.249], "extruder.radius2": [0.000205, 0.000305]},
+        "metrics": metrics, "stop": 1.0, "output": "out", "maps": ["worst"]})
+    summary = study(spec, ENDO_AM_STUDY, StudyOptions(scheduler=dask_cluster.scheduler_address, progress=False),
+                    log=lambda *_: None)
+    out = tmp_path / "out"
+    rows = summary["rows"]
+    assert [(r["arm.K"], r["extruder.radius2"]) for r in rows] == [
+        (0.003, 0.000205), (0.003, 0.000305), (0.249, 0.000205), (0.249, 0.000305)]
+    assert all(r["status"] == "ok" for r in rows), [r["reason"] for r in rows]
+    for r in rows[:: 3]:  # the two corners of the grid, through master.engine.execution.run
+        expected = single_run_metrics(QUICK, [f"arm.K={r['arm.K']!r}", f"extruder.radius2={r['extruder.radius2']!r}"],
+                                      1.0, tmp_path / f"single_{r['run']}", metrics)
+        assert {m: r[m] for m in metrics} == expected  # exactly: same runs, same recorded rows
+    # the table on disk holds the same numbers (repr round-trips)
+    with open(out / "study.csv") as f:
+        table = list(csv.DictReader(f))
+    assert [float(t["standoff_min"]) for t in table] == [r["standoff_min"] for r in rows]
+    assert list(table[0])[:7] == ["run", "arm.K", "extruder.radius2", "step", "algorithm", "status", "reason"]
+    md = (out / "study.md").read_text()
+    assert "| clear |" in md and "standoff_min [mm] (arm.K down, extruder.radius2 across)" in md
+    for name in [*(f"metric_{m}.png" for m in metrics), *(f"heatmap_{m}.png" for m in metrics)]:
+        assert (out / name).stat().st_size > 1000, name
+    worst = min(rows, key=lambda r: r["standoff_min"])
+    assert summary["maps"] == [str(out / f"map_{worst['run']}.png")] and Path(summary["maps"][0]).stat().st_size > 1000
+
+
+def test_failed_and_diverged_runs_are_rows(tmp_path, two_mass, dask_cluster):
+    spec = write(tmp_path / "fail.yaml", {
+        "scenario": str(two_mass), "grid": {"m1.k": [P.k1, -4.0e6]},
+        "algorithms": ["jacobi", "strong:method=fixed_point;relaxation=0.05;max_iter=2"],
+        "metrics": ["absmax:m1.x", "final:m2.x"], "stop": 1.0, "output": "out", "keep_results": True})
+    summary = study(spec, StudyProfile(), StudyOptions(scheduler=dask_cluster.scheduler_address, progress=False),
+                    log=lambda *_: None)
+    rows = {(r["m1.k"], r["algorithm"].split(":")[0]): r for r in summary["rows"]}
+    assert rows[(P.k1, "jacobi")]["status"] == "ok" and rows[(P.k1, "jacobi")]["absmax:m1.x"] == pytest.approx(
+        P.x1_0, rel=0.05)
+    assert rows[(-4.0e6, "jacobi")]["status"] == "diverged"
+    assert "not finite" in rows[(-4.0e6, "jacobi")]["reason"]
+    for k in (P.k1, -4.0e6):
+        r = rows[(k, "strong")]
+        assert r["status"] == "failed" and "NotConverged" in r["reason"] and math.isnan(r["absmax:m1.x"])
+    kept = Path(rows[(P.k1, "jacobi")]["folder"])
+    assert (kept / RESULTS).exists() and (kept / "report.json").exists()
+    md = (tmp_path / "out" / "study.md").read_text()
+    assert "2 ok" not in md and "1 ok, 1 diverged, 2 failed" in md
+
+
+def test_killed_worker_costs_one_retry_and_nothing_else(tmp_path, two_mass, dask_cluster):
+    from distributed import Client
+
+    spec = write(tmp_path / "kill.yaml", {"scenario": str(two_mass), "grid": {"m1.k": [P.k1, 1.1 * P.k1, 1.2 * P.k1]},
+                                          "metrics": ["max:m1.x", "min:m2.x"], "stop": 16.0, "output": "out"})
+    result = {}
+    runner = threading.Thread(target=lambda: result.update(study(
+        spec, StudyProfile(), StudyOptions(scheduler=dask_cluster.scheduler_address, progress=False),
+        log=lambda *_: None)))
+    with Client(dask_cluster) as client:
+        pids = client.run(os.getpid)
+        runner.start()
+        victim = None
+        deadline = time.monotonic() + 60
+        while victim is None and time.monotonic() < deadline:
+            busy = {w: keys for w, keys in client.processing().items() if keys}
+            if busy:
+                time.sleep(1.0)  # well inside a run of ~3.5 s
+                busy = {w: keys for w, keys in client.processing().items() if keys}
+                victim = next(iter(busy)) if busy else None
+            else:
+                time.sleep(0.1)
+        assert victim is not None, "no task started"
+        executing = client.run(lambda dask_worker: len(dask_worker.state.executing), workers=[victim])
+        assert executing[victim] == 1  # mid-task
+        os.kill(pids[victim], signal.SIGKILL)
+        runner.join(120)
+        assert not runner.is_alive()
+        client.wait_for_workers(2, timeout=60)  # the nanny restarted it
+        assert pids[victim] not in client.run(os.getpid).values()
+    rows = result["rows"]
+    assert len(rows) == 3 and all(r["status"] == "ok" for r in rows), [r["reason"] for r in rows]
+    assert result["ran"] == 3
+    with open(tmp_path / "out" / "study.csv") as f:
+        assert len(list(csv.DictReader(f))) == 3  # nothing lost, nothing twice
+    single = single_run_metrics(two_mass, [f"m1.k={P.k1!r}"], 16.0, tmp_path / "single", ["max:m1.x", "min:m2.x"],
+                                StudyProfile())
+    assert {m: rows[0][m] for m in single} == single
+
+
+def test_resume_skips_finished_rows_and_checks_the_header(tmp_path, two_mass, dask_cluster):
+    opts = StudyOptions(scheduler=dask_cluster.scheduler_address, progress=False)
+    data = {"scenario": str(two_mass), "grid": {"m1.k": [P.k1, 2 * P.k1]}, "steps": [0.001, 0.002],
+            "metrics": ["max:m1.x"], "stop": 0.5, "output": "out"}
+    first = study(write(tmp_path / "s.yaml", data), StudyProfile(), opts, log=lambda *_: None)
+    assert first["ran"] == 4
+    # an interrupted study: the table keeps the rows it finished (here: the first two)
+    table = tmp_path / "out" / "study.csv"
+    lines = table.read_text().splitlines()
+    table.write_text("\n".join(lines[:3]) + "\n")
+    bigger = copy.deepcopy(data)
+    bigger["grid"]["m1.k"].append(3 * P.k1)
+    again = study(write(tmp_path / "s.yaml", bigger), StudyProfile(),
+                  StudyOptions(scheduler=dask_cluster.scheduler_address, progress=False, resume=True),
+                  log=lambda *_: None)
+    assert again["ran"] == 4 and len(again["rows"]) == 6  # 2 kept, 2 lost ones and 2 new ones run
+    kept = {r["run"]: r["wall_time"] for r in first["rows"][:2]}
+    assert {r["run"]: r["wall_time"] for r in again["rows"] if r["run"] in kept} == kept
+    assert [r["m1.k"] for r in again["rows"]] == [P.k1, P.k1, 2 * P.k1, 2 * P.k1, 3 * P.k1, 3 * P.k1]
+    other = copy.deepcopy(data)
+    other["metrics"] = ["min:m1.x"]
+    with pytest.raises(TableHeaderError, match="other columns"):
+        study(write(tmp_path / "s.yaml", other), StudyProfile(),
+              StudyOptions(scheduler=dask_cluster.scheduler_address, progress=False, resume=True),
+              log=lambda *_: None)
+
+
+def test_cli_study_on_its_own_local_cluster(tmp_path, two_mass, capsys):
+    spec = write(tmp_path / "cli.yaml", {"scenario": str(two_mass), "grid": {"m2.k": [P.k2, 2 * P.k2]},
+                                         "metrics": ["absmax:m2.x"], "stop": 0.5})
+    assert main(["study", str(spec), "--workers", "2", "--output", str(tmp_path / "o"), "--no-progress"]) == 0
+    captured = capsys.readouterr()
+    assert "LocalCluster, 2 worker process(es); dashboard:" in captured.out
+    assert "| run | m2.k |" in captured.out and (tmp_path / "o" / "study.csv").exists()
