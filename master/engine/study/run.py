@@ -113,8 +113,8 @@ def _maps(study: Study, rows: List[dict], profile, runner: TaskRunner, fmus, out
 
 def study(path, profile: StudyProfile = StudyProfile(), opts: StudyOptions = StudyOptions(), log=print) -> dict:
     """Run the study file ``path``; returns {'rows', 'csv', 'markdown', 'plots', 'maps',
-    'wall_time', 'ran', 'task_time'} (ran: runs done now; task_time: their summed wall
-    time). Raises :class:`.spec.StudyError` before anything runs if the file has problems."""
+    'wall_time', 'runs_wall', 'ran', 'task_time'} (ran: runs done now; task_time: their
+    summed wall time; runs_wall: from the first submission to the last row). Raises :class:`.spec.StudyError` before anything runs if the file has problems."""
     overrides = {"output": str(Path(opts.output).resolve())} if opts.output else None
     st = load_study(path, profile, overrides)
     out = st.output
@@ -135,6 +135,7 @@ def study(path, profile: StudyProfile = StudyProfile(), opts: StudyOptions = Stu
     try:
         with TaskRunner(opts.workers, opts.scheduler, log=log, dashboard=opts.dashboard) as runner:
             where = opts.scheduler or f"a LocalCluster of {runner.workers} worker process(es)"
+            t_runs = time.perf_counter()
             for job, result in runner.map(run_point, tasks, label=st.name, progress=opts.progress,
                                           key=lambda j: f"run-{j['id']}"):
                 if "run" not in result:  # the task itself was lost (KilledWorker)
@@ -146,6 +147,7 @@ def study(path, profile: StudyProfile = StudyProfile(), opts: StudyOptions = Stu
                     log(f"  {result['run']} {', '.join(f'{k}={v}' for k, v in job['values'])} h={job['step']:g} "
                         f"{job['algorithm']}: {result['status']} ({result['wall_time']:.1f} s)"
                         + (f" {result['reason'][:160]}" if result["reason"] else ""))
+            runs_wall = time.perf_counter() - t_runs
             rows = table.close([p.id for p in st.points])
             if st.maps:
                 maps = _maps(st, rows, profile, runner, fmus, out, log)
@@ -157,6 +159,6 @@ def study(path, profile: StudyProfile = StudyProfile(), opts: StudyOptions = Stu
     md = write_summary(out, st, rows, profile, wall, plots, maps, where)
     summary: Dict[str, Any] = {"rows": rows, "csv": str(table.path), "markdown": str(md),
                                "plots": [str(p) for p in plots], "maps": [str(p) for p in maps], "wall_time": wall,
-                               "ran": ran, "task_time": task_time, "output": str(out)}
+                               "ran": ran, "task_time": task_time, "runs_wall": runs_wall, "output": str(out)}
     (out / "study.json").write_text(json.dumps({k: v for k, v in summary.items() if k != "rows"}, indent=2) + "\n")
     return summary
