@@ -195,10 +195,12 @@ def test_resume_skips_finished_rows_and_checks_the_header(tmp_path, two_mass, da
               log=lambda *_: None)
 
 
-def test_cli_study_on_its_own_local_cluster(tmp_path, two_mass, capsys):
+def test_cli_study_on_its_own_local_cluster_with_shipped_fmus(tmp_path, two_mass, capsys):
     spec = write(tmp_path / "cli.yaml", {"scenario": str(two_mass), "grid": {"m2.k": [P.k2, 2 * P.k2]},
                                          "metrics": ["absmax:m2.x"], "stop": 0.5})
-    assert main(["study", str(spec), "--workers", "2", "--output", str(tmp_path / "o"), "--no-progress"]) == 0
+    assert main(["study", str(spec), "--workers", "2", "--output", str(tmp_path / "o"), "--no-progress",
+                 "--ship-fmus"]) == 0
     captured = capsys.readouterr()
     assert "LocalCluster, 2 worker process(es); dashboard:" in captured.out
-    assert "| run | m2.k |" in captured.out and (tmp_path / "o" / "study.csv").exists()
+    assert "| run | m2.k |" in captured.out and "2 runs: 2 ok" in captured.out
+    assert (tmp_path / "o" / "study.csv").exists()
