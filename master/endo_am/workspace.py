@@ -17,7 +17,7 @@ MAP_COLUMNS = ("path.y_des", "path.z_des", "path.x_des", "arm.x_tip", "arm.theta
 
 def workspace_map(c: Dict[str, np.ndarray], path: Path, title: str) -> Path:
     """PNG at path: (left) the raster coloured by the stand-off error [mm], the points where
-    the nozzle is in the surface (error below -0.4 mm) ringed in black; (right) the error
+    the nozzle is in the surface (error below -0.4 mm) outlined in black; (right) the error
     against theta8. Only printing points (Q_ref > 0) when the flow reference is recorded."""
     from matplotlib.colors import TwoSlopeNorm
 
@@ -29,12 +29,11 @@ def workspace_map(c: Dict[str, np.ndarray], path: Path, title: str) -> Path:
     y, z, e, th = c["path.y_des"][keep] * 1e3, c["path.z_des"][keep] * 1e3, e[keep], c["arm.theta8"][keep]
     lim = max(float(np.nanmax(np.abs(e))), STANDOFF * 1e3, 1e-9)
     fig, (ax, bx) = plt.subplots(1, 2, figsize=(12, 5), gridspec_kw={"width_ratios": [1.2, 1]})
-    sc = ax.scatter(y, z, c=e, s=6, cmap="RdBu", norm=TwoSlopeNorm(0.0, -lim, lim))
     hit = e < -STANDOFF * 1e3
-    if hit.any():
-        ax.scatter(y[hit], z[hit], s=14, facecolors="none", edgecolors="k", linewidths=0.4,
-                   label=f"in the surface ({hit.sum()} of {len(e)} points)")
+    if hit.any():  # a black halo under the points in the surface
+        ax.scatter(y[hit], z[hit], s=40, color="k", label=f"in the surface ({hit.sum()} of {len(e)} points)")
         ax.legend(loc="upper right", fontsize=8)
+    sc = ax.scatter(y, z, c=e, s=6, cmap="RdBu", norm=TwoSlopeNorm(0.0, -lim, lim))
     ax.set_aspect("equal")
     ax.set_xlabel("Y0 desired [mm]")
     ax.set_ylabel("Z0 desired [mm]")

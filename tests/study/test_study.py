@@ -99,6 +99,13 @@ def test_endo_am_metrics_equal_single_runs_and_files(tmp_path, fmu_dir, dask_clu
         table = list(csv.DictReader(f))
     assert [float(t["standoff_min"]) for t in table] == [r["standoff_min"] for r in rows]
     assert list(table[0])[:7] == ["run", "arm.K", "extruder.radius2", "step", "algorithm", "status", "reason"]
+    try:
+        import pyarrow.parquet as pq
+    except ImportError:
+        assert not (out / "study.parquet").exists()
+    else:
+        assert pq.read_table(out / "study.parquet").column("standoff_min").to_pylist() == [
+            r["standoff_min"] for r in rows]
     md = (out / "study.md").read_text()
     assert "| clear |" in md and "standoff_min [mm] (arm.K down, extruder.radius2 across)" in md
     for name in [*(f"metric_{m}.png" for m in metrics), *(f"heatmap_{m}.png" for m in metrics)]:

@@ -32,11 +32,16 @@ from typing import Callable, Dict, Iterable, Iterator, Optional, Tuple
 ALLOWED_FAILURES = 3
 
 
-def one_line(exc: BaseException, limit: int = 300) -> str:
-    """The exception as one table cell: every line of its message joined with '; '."""
-    lines = [ln.strip() for ln in f"{type(exc).__name__}: {exc}".splitlines() if ln.strip()]
-    text = "; ".join(lines)
+def flat(text: str, limit: int = 300) -> str:
+    """Text as one table cell: its lines joined with '; ', at most limit characters."""
+    text = "; ".join(ln.strip() for ln in str(text).splitlines() if ln.strip())
     return text if len(text) <= limit else text[:limit - 3] + "..."
+
+
+def one_line(exc: BaseException, limit: int = 300) -> str:
+    """The exception as one table cell (a ScenarioError lists its problems on the
+    following lines): 'Type: message; line; line'."""
+    return flat(f"{type(exc).__name__}: {exc}", limit)
 
 
 def _progress(total: int, label: str, enabled: bool):

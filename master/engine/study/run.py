@@ -152,8 +152,7 @@ def study(path, profile: StudyProfile = StudyProfile(), opts: StudyOptions = Stu
             if st.maps:
                 maps = _maps(st, rows, profile, runner, fmus, out, log)
     finally:
-        if not table._file.closed:
-            table._file.close()
+        table.release()
     wall = time.perf_counter() - t0
     plots = plot_metrics(out, st, [r for r in rows if r["run"] in {p.id for p in st.points}], profile)
     md = write_summary(out, st, rows, profile, wall, plots, maps, where)

@@ -16,7 +16,7 @@ from typing import Optional
 from master.engine import execution, observers, scenario
 from master.engine.results import RESULTS, read_results
 from master.engine.scenario import LoadOptions
-from master.engine.study.cluster import materialize, one_line
+from master.engine.study.cluster import flat, materialize, one_line
 
 STATUSES = ("ok", "diverged", "failed")
 
@@ -100,8 +100,7 @@ def run_point(task: dict) -> dict:
             return row
         row["wall_time"], row["time_reached"] = result.wall_time, result.time_reached
         if result.status != "ok":
-            row["reason"] = one_line(Exception((result.error or {}).get("message", result.status)))
-            row["reason"] = row["reason"].removeprefix("Exception: ")
+            row["reason"] = flat((result.error or {}).get("message", result.status))
             return row
         table = read_results(folder / RESULTS)
         profile = task["profile"]

@@ -89,6 +89,11 @@ class StudyTable:
         self._writer.writerow([_cell(row.get(c)) for c in self.header])
         self._sync()
 
+    def release(self) -> None:
+        """Close the file without rewriting it (an interrupted study: the rows stay)."""
+        if not self._file.closed:
+            self._file.close()
+
     def close(self, order: Sequence[str]) -> List[dict]:
         """Rewrite the table in the order of the run ids ``order`` (rows of other runs,
         from an earlier study into the same folder, last); returns the rows."""
