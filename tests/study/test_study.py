@@ -211,3 +211,13 @@ def test_cli_study_on_its_own_local_cluster_with_shipped_fmus(tmp_path, two_mass
     assert "LocalCluster, 2 worker process(es); dashboard:" in captured.out
     assert "| run | m2.k |" in captured.out and "2 runs: 2 ok" in captured.out
     assert (tmp_path / "o" / "study.csv").exists()
+
+
+def test_timeout_stops_a_run_between_steps(tmp_path, two_mass, dask_cluster):
+    spec = write(tmp_path / "slow.yaml", {"scenario": str(two_mass), "grid": {"m1.k": [P.k1]}, "stop": 30.0,
+                                          "metrics": ["max:m1.x"], "timeout": 0.3})
+    summary = study(spec, StudyProfile(), StudyOptions(scheduler=dask_cluster.scheduler_address, progress=False,
+                                                       output=tmp_path / "out"), log=lambda *_: None)
+    (row,) = summary["rows"]
+    assert row["status"] == "failed" and "timed out after 0.3 s" in row["reason"]
+    assert row["wall_time"] < 10
