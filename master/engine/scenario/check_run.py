@@ -1,6 +1,7 @@
 """Checking time, algorithm, recording, output folder and plots of a scenario."""
 from __future__ import annotations
 
+import os
 import re
 from pathlib import Path
 from types import MappingProxyType
@@ -140,14 +141,36 @@ def check_recording(ck, raw, units, n_steps) -> Recording:
 
 
 def check_output(ck, raw, override) -> Path:
+    """The output folder (absolute); it must be a folder or creatable as one."""
     if override is not None:
-        return Path(override).resolve()
-    if raw is None:
-        return (Path.cwd() / "results" / ck.source.stem).resolve()
-    if not isinstance(raw, str):
+        folder, key = Path(override).resolve(), "--out"
+    elif raw is None:
+        folder, key = (Path.cwd() / "results" / ck.source.stem).resolve(), "output"
+    elif not isinstance(raw, str):
         ck.error("output", f"must be a folder path, got {raw!r}")
         return Path("results")
-    return (ck.base / raw).resolve()
+    else:
+        folder, key = (ck.base / raw).resolve(), "output"
+    problem = output_problem(folder)
+    if problem:
+        ck.error(key, problem)
+    return folder
+
+
+def output_problem(folder: Path) -> str:
+    """Why results cannot be written into folder ('' when they can)."""
+    if folder.exists():
+        if not folder.is_dir():
+            return f"output folder {folder} is an existing file, not a folder"
+        return "" if os.access(folder, os.W_OK | os.X_OK) else f"output folder {folder} is not writable"
+    ancestor = folder.parent
+    while not ancestor.exists():
+        ancestor = ancestor.parent
+    if not ancestor.is_dir():
+        return f"output folder {folder} cannot be created: {ancestor} is a file"
+    if not os.access(ancestor, os.W_OK | os.X_OK):
+        return f"output folder {folder} cannot be created: {ancestor} is not writable"
+    return ""
 
 
 def check_plots(ck, raw, figures) -> Tuple[str, ...]:
@@ -165,3 +188,26 @@ def check_plots(ck, raw, figures) -> Tuple[str, ...]:
         if figures is not None and name not in figures:
             ck.error(f"plots[{i}]", f"unknown figure '{name}'{_hint(str(name), figures)} (known: {known})")
     return tuple(str(x) for x in raw)
+
+
+ON_DISCARD = ("stop", "retry")
+
+
+def check_on_discard(ck, raw, algorithm: AlgorithmSpec) -> str:
+    """``on_discard: retry`` needs every unit to save and restore its state and to take a
+    smaller step, and an algorithm that can be called with any step."""
+    if raw not in ON_DISCARD:
+        ck.error("on_discard", f"must be one of {', '.join(ON_DISCARD)}, got {raw!r}")
+        return "stop"
+    if raw == "retry":
+        for name, info in ck.infos.items():
+            if not info.can_get_set_state:
+                ck.error("on_discard", f"retry repeats a step from a saved state, but unit '{name}' "
+                                       f"({info.path.name}) declares canGetAndSetFMUstate=false")
+            if not info.variable_step:
+                ck.error("on_discard", f"retry takes smaller steps, but unit '{name}' ({info.path.name}) "
+                                       "declares canHandleVariableCommunicationStepSize=false")
+        if algorithm.cls is not None and not algorithm.cls.ANY_STEP:
+            ck.error("on_discard", f"retry needs an algorithm that can take any step (jacobi, gauss-seidel); "
+                                   f"'{algorithm.name}' keeps a history of equal steps")
+    return raw
