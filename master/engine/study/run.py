@@ -55,12 +55,14 @@ def _snapshot(study: Study, out: Path) -> Dict[str, str]:
     return fmus
 
 
-def task_of(study: Study, point: Point, profile, fmus, folder: Optional[Path]) -> dict:
+def task_of(study: Study, point: Point, profile, fmus, folder: Optional[Path], shipped=None) -> dict:
+    """The task of one point; fmus: unit -> FMU path, or shipped: unit -> (name, bytes)."""
     name, options = _algorithm(point.algorithm)
     return {"id": point.id, "values": [list(kv) for kv in point.values], "sets": point.sets, "step": point.step,
             "algorithm": point.algorithm, "algorithm_name": name, "algorithm_options": options,
-            "scenario": str(study.scenario), "stop": study.stop, "fmus": fmus, "folder": str(folder) if folder else "",
-            "metrics": list(study.metrics), "profile": profile, "timeout": study.timeout}
+            "scenario": str(study.scenario), "stop": study.stop, "fmus": None if shipped else fmus,
+            "shipped": shipped, "folder": str(folder) if folder else "", "metrics": list(study.metrics),
+            "profile": profile, "timeout": study.timeout}
 
 
 def _chosen(study: Study, rows: List[dict], profile) -> List[dict]:
@@ -85,7 +87,8 @@ def _chosen(study: Study, rows: List[dict], profile) -> List[dict]:
     return unique
 
 
-def _maps(study: Study, rows: List[dict], profile, runner: TaskRunner, fmus, out: Path, log) -> List[Path]:
+def _maps(study: Study, rows: List[dict], profile, runner: TaskRunner, fmus, shipped, out: Path,
+          log) -> List[Path]:
     chosen = _chosen(study, rows, profile)
     if not chosen:
         return []
@@ -94,7 +97,7 @@ def _maps(study: Study, rows: List[dict], profile, runner: TaskRunner, fmus, out
     folders = {r["run"]: Path(r["folder"]) for r in chosen if r not in need}
     if need:
         log(f"  re-running {len(need)} run(s) for their workspace maps")
-        tasks = [task_of(study, points[r["run"]], profile, fmus, out / "maps" / r["run"]) for r in need
+        tasks = [task_of(study, points[r["run"]], profile, fmus, out / "maps" / r["run"], shipped) for r in need
                  if r["run"] in points]
         for job, result in runner.map(run_point, tasks, label="maps", key=lambda j: f"map-{j['id']}"):
             if result.get("status") == "ok":
@@ -113,8 +116,10 @@ def _maps(study: Study, rows: List[dict], profile, runner: TaskRunner, fmus, out
 
 def study(path, profile: StudyProfile = StudyProfile(), opts: StudyOptions = StudyOptions(), log=print) -> dict:
     """Run the study file ``path``; returns {'rows', 'csv', 'markdown', 'plots', 'maps',
-    'wall_time', 'runs_wall', 'ran', 'task_time'} (ran: runs done now; task_time: their
-    summed wall time; runs_wall: from the first submission to the last row). Raises :class:`.spec.StudyError` before anything runs if the file has problems."""
+    'wall_time', 'runs_wall', 'ran', 'task_time'} (rows: every row of the table; ran: runs
+    done now; task_time: their summed wall time; runs_wall: from the first submission to
+    the last row). Raises :class:`.spec.StudyError` before anything runs if the file has
+    problems, :class:`.table.TableHeaderError` if ``resume`` finds a table of another study."""
     overrides = {"output": str(Path(opts.output).resolve())} if opts.output else None
     st = load_study(path, profile, overrides)
     out = st.output
@@ -123,11 +128,9 @@ def study(path, profile: StudyProfile = StudyProfile(), opts: StudyOptions = Stu
     fmus = _snapshot(st, out)
     table = StudyTable(out, columns([k for k, _ in st.grid], st.metrics), opts.resume)
     todo = [p for p in st.points if p.id not in table.rows]
-    tasks = [task_of(st, p, profile, fmus, out / "runs" / p.id if st.keep_results else None) for p in todo]
-    if opts.ship_fmus:
-        shipped = ship(fmus)
-        for t in tasks:
-            t["fmus"], t["shipped"] = None, shipped
+    shipped = ship(fmus) if opts.ship_fmus else None
+    tasks = [task_of(st, p, profile, fmus, out / "runs" / p.id if st.keep_results else None, shipped)
+             for p in todo]
     log(f"study {st.name}: {len(st.points)} runs ({len(st.points) - len(todo)} already in {table.path.name}) "
         f"-> {out}")
     quiet = not sys.stderr.isatty()
@@ -150,12 +153,14 @@ def study(path, profile: StudyProfile = StudyProfile(), opts: StudyOptions = Stu
             runs_wall = time.perf_counter() - t_runs
             rows = table.close([p.id for p in st.points])
             if st.maps:
-                maps = _maps(st, rows, profile, runner, fmus, out, log)
+                maps = _maps(st, rows, profile, runner, fmus, shipped, out, log)
     finally:
         table.release()
     wall = time.perf_counter() - t0
-    plots = plot_metrics(out, st, [r for r in rows if r["run"] in {p.id for p in st.points}], profile)
-    md = write_summary(out, st, rows, profile, wall, plots, maps, where)
+    ids = {p.id for p in st.points}
+    mine = [r for r in rows if r["run"] in ids]  # not the rows of other grids in the same table
+    plots = plot_metrics(out, st, mine, profile)
+    md = write_summary(out, st, mine, profile, wall, plots, maps, where)
     summary: Dict[str, Any] = {"rows": rows, "csv": str(table.path), "markdown": str(md),
                                "plots": [str(p) for p in plots], "maps": [str(p) for p in maps], "wall_time": wall,
                                "ran": ran, "task_time": task_time, "runs_wall": runs_wall, "output": str(out)}
