@@ -124,8 +124,9 @@ def test_failed_and_diverged_runs_are_rows(tmp_path, two_mass, dask_cluster):
     rows = {(r["m1.k"], r["algorithm"].split(":")[0]): r for r in summary["rows"]}
     assert rows[(P.k1, "jacobi")]["status"] == "ok" and rows[(P.k1, "jacobi")]["absmax:m1.x"] == pytest.approx(
         P.x1_0, rel=0.05)
-    assert rows[(-4.0e6, "jacobi")]["status"] == "diverged"
-    assert "not finite" in rows[(-4.0e6, "jacobi")]["reason"]
+    diverged = rows[(-4.0e6, "jacobi")]
+    assert diverged["status"] == "diverged" and "unit 'm1': output" in diverged["reason"], diverged["reason"]
+    assert diverged["time_reached"] < 1.0 and math.isfinite(diverged["absmax:m1.x"])
     for k in (P.k1, -4.0e6):
         r = rows[(k, "strong")]
         assert r["status"] == "failed" and "NotConverged" in r["reason"] and math.isnan(r["absmax:m1.x"])

@@ -1,8 +1,10 @@
 """One run of a study on a worker: the base scenario with the point's values, step and
 algorithm, its metrics computed from the recorded columns; the row it reports.
 
-:func:`run_point` never raises: a scenario that fails to load, an FMU error, a timeout, a
-non-finite result are the row's status (``failed`` / ``diverged``) and ``reason``.
+:func:`run_point` never raises: a scenario that fails to load, an FMU or algorithm error,
+a timeout are ``failed`` rows; a non-finite exchanged output (the engine stops the run
+there) or the profile's divergence rule make a ``diverged`` row, whose metrics cover the
+rows recorded up to that point. The reason is in the row.
 """
 from __future__ import annotations
 
@@ -99,13 +101,15 @@ def run_point(task: dict) -> dict:
             row["wall_time"] = time.perf_counter() - t0
             return row
         row["wall_time"], row["time_reached"] = result.wall_time, result.time_reached
-        if result.status != "ok":
-            row["reason"] = flat((result.error or {}).get("message", result.status))
+        error = result.error or {}
+        non_finite = result.status == "error" and "non_finite" in error  # the engine's screening
+        if result.status != "ok" and not non_finite:
+            row["reason"] = flat(error.get("message", result.status))
             return row
         table = read_results(folder / RESULTS)
         profile = task["profile"]
-        row.update(compute_metrics(profile, task["metrics"], table))
-        why = profile.diverged(table)
+        row.update(compute_metrics(profile, task["metrics"], table))  # diverged: up to the last finite row
+        why = flat(error["message"]) if non_finite else profile.diverged(table)
         row["status"], row["reason"] = ("diverged", why) if why else ("ok", "")
     except Exception as exc:  # noqa: BLE001 - a failing run must not stop the study
         row["reason"] = one_line(exc)
