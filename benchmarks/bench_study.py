@@ -4,12 +4,14 @@ overhead per task.
     python benchmarks/bench_study.py [--stop T]
 
 The grid: arm.K (4 values) x extruder.radius2 (2 values) of scenarios/quick.yaml, stopped
-at ``--stop`` (default 4 s), the Endo AM default metrics. For each worker count a fresh
+at ``--stop`` (default 8 s, the whole of quick.yaml), the Endo AM default metrics. For each worker count a fresh
 LocalCluster is started first (not timed); the study is then timed from submission to the
 last row written (plots and summary included), so the first run on each worker pays the
 FMU loading, as in any study. Reported:
 
-* the wall time of each study and the speed-up, wall(1 worker) / wall(2 workers);
+* the wall time of each study and the speed-up, wall(1 worker) / wall(2 workers), the
+  headline; and the speed-up of the runs alone (the plots and the summary are drawn by
+  the client after the runs, in series);
 * Dask's overhead per task in the study: (R x workers - sum of the runs' own wall times)
   / runs, R the time from the first submission to the last row, i.e. the time a worker
   was not inside a run (scheduling, transfer, reading the scenario, computing the metrics
@@ -40,7 +42,7 @@ def noop(x):
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--stop", type=float, default=4.0, help="stop time of each run [s] (default 4)")
+    p.add_argument("--stop", type=float, default=8.0, help="stop time of each run [s] (default 8)")
     args = p.parse_args(argv)
 
     from distributed import Client, LocalCluster
@@ -50,7 +52,7 @@ def main(argv=None) -> int:
     from units import build
 
     build.build(log=lambda *_: None)
-    walls = {}
+    walls, runs_walls = {}, {}
     with tempfile.TemporaryDirectory(prefix="bench_study_") as tmp:
         spec = Path(tmp) / "bench.yaml"
         spec.write_text(yaml.safe_dump({
@@ -70,7 +72,7 @@ def main(argv=None) -> int:
                     print(f"runs failed: {[r['reason'] for r in bad]}")
                     return 1
                 runs = sum(r["wall_time"] for r in summary["rows"])
-                walls[workers] = wall
+                walls[workers], runs_walls[workers] = wall, summary["runs_wall"]
                 print(f"{workers} worker(s): study {wall:.2f} s, of which runs {summary['runs_wall']:.2f} s "
                       f"(the runs' own wall time {runs:.2f} s); Dask overhead per task "
                       f"{(summary['runs_wall'] * workers - runs) / 8:.3f} s")
@@ -86,6 +88,7 @@ def main(argv=None) -> int:
                         batch = (time.perf_counter() - t) / 200
                     print(f"empty task round trip: {serial * 1e3:.2f} ms one at a time, "
                           f"{batch * 1e3:.2f} ms per task in a batch of 200")
+    print(f"speed-up of the runs alone: {runs_walls[1] / runs_walls[2]:.2f}")
     print(f"cores: {os.cpu_count()}, load average (1 min) at the end: {os.getloadavg()[0]:.2f} "
           f"(other processes on the cores lower the speed-up)")
     print(f"study_parallel_speedup = {walls[1] / walls[2]:.2f}")
