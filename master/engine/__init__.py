@@ -10,5 +10,6 @@ Layers, each importing only those below it:
 * :mod:`.results` (the results files: the one reader and writer), :mod:`.observers`
   (everything a run writes or shows), :mod:`.plotting` (figure helpers);
 * :mod:`.loading` (scenario files by format), :mod:`.ssp` (SSP 1.0 import and export),
-  :mod:`.sweep` (step-size and algorithm studies).
+  :mod:`.sweep` (step-size and algorithm studies), :mod:`.study` (parameter grids on
+  dask.distributed; its task runner also runs the sweeps).
 """
