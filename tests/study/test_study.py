@@ -222,3 +222,29 @@ def test_timeout_stops_a_run_between_steps(tmp_path, two_mass, dask_cluster):
     (row,) = summary["rows"]
     assert row["status"] == "failed" and "timed out after 0.3 s" in row["reason"]
     assert row["wall_time"] < 10
+
+
+def test_ctrl_c_keeps_the_finished_rows_and_resume_finishes(tmp_path, two_mass, dask_cluster):
+    import subprocess
+    import sys
+
+    grid = {"m1.k": [P.k1 * (1 + i / 10) for i in range(6)]}
+    spec = write(tmp_path / "int.yaml", {"scenario": str(two_mass), "grid": grid, "metrics": ["max:m1.x"],
+                                         "stop": 6.0, "output": "out"})
+    table = tmp_path / "out" / "study.csv"
+    proc = subprocess.Popen([sys.executable, "-m", "master", "study", str(spec), "--workers", "1", "--no-progress"],
+                            cwd=PROJECT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    deadline = time.monotonic() + 90
+    while time.monotonic() < deadline and not (table.exists() and len(table.read_text().splitlines()) >= 2):
+        time.sleep(0.1)
+    proc.send_signal(signal.SIGINT)
+    out, _ = proc.communicate(timeout=90)
+    assert proc.returncode == 130, out
+    kept = table.read_text().splitlines()[1:]
+    assert 1 <= len(kept) < 6, out  # the finished rows are on disk, the rest was not run
+    assert main(["study", str(spec), "--resume", "--scheduler", dask_cluster.scheduler_address, "--no-progress"]) == 0
+    with open(table) as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) == 6 and all(r["status"] == "ok" for r in rows)
+    final = {ln.split(",")[0]: ln for ln in table.read_text().splitlines()[1:]}
+    assert all(final[ln.split(",")[0]] == ln for ln in kept)  # kept as they were, not re-run
