@@ -7,7 +7,7 @@ from pathlib import Path
 from master.cli.common import EXIT_OK, EXIT_USAGE, err
 from master.endo_am.study_profile import ENDO_AM_STUDY
 from master.engine.scenario import ScenarioError
-from master.engine.study import StudyOptions, study
+from master.engine.study import StudyOptions, load_study, study
 from master.engine.study.table import TableHeaderError
 
 NAME = "study"
@@ -24,6 +24,7 @@ def add_arguments(p) -> None:
                    help="send the FMU files with the tasks (workers that do not see this machine's files)")
     p.add_argument("--output", type=Path, help="output folder (overrides the study file's output)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--check", action="store_true", help="check the study file and list its runs; run nothing")
 
 
 def handle(args) -> int:
@@ -33,6 +34,8 @@ def handle(args) -> int:
         err("--workers must be at least 1")
         return EXIT_USAGE
     try:
+        if args.check:
+            return _check(args)
         summary = study(args.study, ENDO_AM_STUDY, opts)
     except (ScenarioError, TableHeaderError) as exc:
         err(str(exc))
@@ -40,4 +43,13 @@ def handle(args) -> int:
     print(Path(summary["markdown"]).read_text())
     print(f"study done in {summary['wall_time']:.1f} s ({summary['ran']} runs now): {summary['csv']}, "
           f"{summary['markdown']}, " + ", ".join(summary["plots"] + summary["maps"]))
+    return EXIT_OK
+
+
+def _check(args) -> int:
+    st = load_study(args.study, ENDO_AM_STUDY, {"output": str(args.output.resolve())} if args.output else None)
+    print(f"study {st.name}: {len(st.points)} runs of {st.scenario} -> {st.output}")
+    print(f"  metrics: {', '.join(st.metrics)}")
+    for p in st.points:
+        print(f"  {p.id}  {p.label()}  step {p.step:g} s  {p.algorithm}")
     return EXIT_OK

@@ -69,6 +69,10 @@ def test_study_file_problems_are_reported_together_before_anything_runs(tmp_path
     assert len(info.value.problems) == 1 and "run (arm.K=0.1, step 0.0007" in str(info.value)
     assert main(["study", str(bad)]) == 2
     assert "problem(s) in study" in capsys.readouterr().err
+    good = write(tmp_path / "good.yaml", {"scenario": str(QUICK), "grid": {"arm.K": [0.1, 0.2]}, "stop": 1.0,
+                                         "algorithms": ["jacobi", "gauss-seidel"]})
+    assert main(["study", str(good), "--check"]) == 0
+    assert "4 runs of" in capsys.readouterr().out and not (PROJECT / "results" / "study_good").exists()
 
 
 def single_run_metrics(path: Path, sets, stop: float, folder: Path, names, profile=ENDO_AM_STUDY) -> dict:
