@@ -107,6 +107,31 @@ def test_unit_conversion_applied_in_the_run(tmp_path, test_fmus):
     assert "x 1000 + 0" in report["connections"][0]
 
 
+def test_offset_unit_conversion_applied_in_the_run(tmp_path, test_fmus):
+    """warm.x in degC feeds heat.u in K: K = degC + 273.15 (scale 1, offset 273.15).
+    warm: x(t_n) = T0 + r t_n (u = r held); Gauss-Seidel warm first: heat.u over the step
+    to t_n is warm.x(t_n) + 273.15, so heat.x(t_n) = k_h (T0 + 273.15) t_n + k_h r t_n (t_n + h) / 2."""
+    T0, RATE, KH = 20.0, 0.5, 2.0
+    data = {"units": {"warm": {"fmu": str(test_fmus / "integrator_degC.fmu"), "parameters": {"x0": T0},
+                               "start": {"u": RATE}},
+                      "heat": {"fmu": str(test_fmus / "integrator_K.fmu"), "parameters": {"k": KH}}},
+            "connections": ["warm.x -> heat.u"], "algorithm": {"name": "gauss-seidel", "order": ["warm", "heat"]},
+            "stop": 1.0, "step": H, "recording": {"variables": ["warm.x", "heat.u", "heat.x"]}, "output": "out"}
+    path = tmp_path / "temperature.yaml"
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    sc, result, report, col = run_api(path)
+    assert result.status == "ok"
+    conn = sc.connections[0]
+    assert (conn.scale, conn.offset) == (1.0, 273.15)
+    assert report["connections"] == ["warm.x -> heat.u (x 1 + 273.15)"]
+    t = col["time"]
+    assert np.allclose(col["warm.x"], T0 + RATE * t, rtol=1e-13)
+    # the conversion itself, to the last bit: 1.0 * x + 273.15 in double precision
+    assert np.array_equal(col["heat.u"], col["warm.x"] + 273.15)
+    assert col["heat.u"][0] == T0 + 273.15 and col["heat.u"][-1] == pytest.approx(T0 + RATE + 273.15, rel=1e-14)
+    assert np.allclose(col["heat.x"], KH * ((T0 + 273.15) * t + RATE * t * (t + H) / 2), rtol=1e-12)
+
+
 def test_results_and_report_contents(tmp_path, test_fmus):
     path = make_scenario(tmp_path, test_fmus, recording={"variables": ["ramp.*", "integ.x"], "interval": 10})
     sc, result, report, col = run_api(path)
@@ -180,7 +205,14 @@ def test_cli_exit_codes_overrides_and_info(tmp_path, test_fmus, capsys):
     assert "ramp.y -> integ.u" in text and "unit integ:" in text
     assert main(["info", str(test_fmus / "integrator.fmu")]) == 0
     text = capsys.readouterr().out
-    assert "u" in text and "input" in text and "m/s" in text
+    # one row per variable of tests/helpers/c/integrator.xml: name, causality, type, unit,
+    # variability, start; parameters first, then inputs, then outputs
+    rows = [line.split() for line in text.splitlines()[3:]]
+    assert rows == [["k", "parameter", "Real", "1", "tunable", "start=1"],
+                    ["x0", "parameter", "Real", "m", "fixed", "start=0"],
+                    ["u", "input", "Real", "m/s", "continuous", "start=0"],
+                    ["x", "output", "Real", "m", "continuous", "start="]]
+    assert "FMI 2.0 co-simulation, 4 variables" in text.splitlines()[1]
     assert main(["info", str(tmp_path / "nope.fmu")]) == 2
 
 
@@ -212,6 +244,14 @@ def test_ctrl_c_exits_130_and_keeps_results(tmp_path, test_fmus):
     assert report["status"] == "interrupted"
     header, data = read_csv(results)
     assert report["results"]["rows"] == data.shape[0] > 1
+    # nothing buffered is lost: every step up to the interruption has its row (interval 1,
+    # rows at t0 and after each of the steps taken), the last one at the time reached
+    assert report["results"]["interval_steps"] == 1
+    n = report["steps_taken"]
+    assert 0 < n < report["steps_planned"]
+    assert data.shape[0] == n // 1 + 1
+    assert data[-1, 0] == report["time_reached"] == pytest.approx(n * H, rel=1e-12)
+    assert np.allclose(data[:, 0], np.arange(n + 1) * H, rtol=1e-12, atol=0)
     assert np.allclose(data[:, header.index("integ.x")], jacobi_x(data[:, 0]), rtol=1e-9)
 
 

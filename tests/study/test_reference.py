@@ -61,31 +61,38 @@ def _run(sc):
 
 def test_cosimulation_converges_to_the_reference(fmu_dir, tmp_path):
     stop, grid = 4.0, 0.008  # dwell and the first second of motion, compared every 8 ms
+    steps = (0.002, 0.004, 0.008)
     sc = quick(tmp_path / "ref", grid, stop)
     ref = read_results(Path(reference.reference(sc, tmp_path / "ref", log=lambda *_: None)["results"]))
     errors = {}
     for label in ("gauss-seidel", "jacobi-x1", "strong"):
         variant = ENDO_AM.variant(label, sc)
-        for h in (0.002, 0.004):
+        for h in steps:
             run_sc = sweep.load_variant(QUICK, variant, h, tmp_path / f"{label}{h}", grid, scenario.LoadOptions(stop=stop))
             errors[label, h] = errors_against(_run(run_sc), ref, ["standoff", "arm.theta8", "extruder.P_2"], ENDO_AM)
 
     def order(label, name):
-        return np.log2(errors[label, 0.004][name][0] / errors[label, 0.002][name][0])
+        """Least-squares slope of log(max error) against log(h) over the three steps; the
+        points must lie on that line (asymptotic range: residuals below 0.05 in log2)."""
+        log_h = np.log2(steps)
+        log_e = np.log2([errors[label, h][name][0] for h in steps])
+        slope, intercept = np.polyfit(log_h, log_e, 1)
+        assert np.max(np.abs(log_e - (slope * log_h + intercept))) < 0.05, (label, name, log_e)
+        return slope
     # zero-order hold, and the wrist loop one step behind: first order
-    assert order("gauss-seidel", "arm.theta8") == pytest.approx(1.0, abs=0.25)
-    assert order("gauss-seidel", "extruder.P_2") == pytest.approx(1.0, abs=0.25)
+    assert order("gauss-seidel", "arm.theta8") == pytest.approx(1.0, abs=0.1)
+    assert order("gauss-seidel", "extruder.P_2") == pytest.approx(1.0, abs=0.1)
     # extrapolated flow loop: second order; its wrist loop (order 0, delayed) stays first order
-    assert order("jacobi-x1", "extruder.P_2") == pytest.approx(2.0, abs=0.3)
-    assert order("jacobi-x1", "arm.theta8") == pytest.approx(1.0, abs=0.25)
+    assert order("jacobi-x1", "extruder.P_2") == pytest.approx(2.0, abs=0.1)
+    assert order("jacobi-x1", "arm.theta8") == pytest.approx(1.0, abs=0.1)
     # strong coupling solves the wrist loop at every point: second order everywhere
     # (theta8 at least second order: here ~3, the wrist command being extrapolated to third
     # order and the stiff loop nearly decoupled)
-    assert order("strong", "arm.theta8") > 1.7
-    assert order("strong", "extruder.P_2") == pytest.approx(2.0, abs=0.3)
+    assert order("strong", "arm.theta8") > 1.9
+    assert order("strong", "extruder.P_2") == pytest.approx(2.0, abs=0.1)
     # ... and in the nozzle stand-off, which also needs the arm to track its commands to
     # second order inside a step (jerk estimate; holding qdd_cmd made it first order)
-    assert order("strong", "standoff") == pytest.approx(2.0, abs=0.3)
+    assert order("strong", "standoff") == pytest.approx(2.0, abs=0.15)
     assert errors["strong", 0.002]["extruder.P_2"][0] < 1.0  # Pa, on ~2e5 Pa
 
 
@@ -95,3 +102,37 @@ def test_reference_refuses_a_scenario_without_the_endo_am_units(tmp_path, study_
     sc = two_mass_scenario(fmu, tmp_path, "jacobi", 0.01, 0.1)
     with pytest.raises(reference.MonolithicReferenceError, match="no monolithic counterpart"):
         reference.reference(sc, tmp_path / "ref")
+
+
+def test_reference_command_line(fmu_dir, study_fmus, tmp_path, capsys):
+    """`master reference` through main: --stop, --every, --rtol, --method reach the
+    integration; exit 2 for a bad scenario or option, 3 for units without a reference."""
+    import json
+
+    from master.cli.main import main
+
+    out = tmp_path / "ref"
+    assert main(["reference", str(QUICK), "--stop", "0.5", "--every", "5", "--rtol", "1e-8",
+                 "--method", "Radau", "--out", str(out)]) == 0
+    # quick.yaml: step 1 ms, recorded every 10 steps; every 5th of those: a 50 ms grid
+    c = read_results(out / "results.csv")
+    assert len(c["time"]) == 11
+    assert np.allclose(c["time"], np.arange(11) * 0.05, rtol=0, atol=1e-12)
+    info = json.loads((out / "reference.json").read_text())
+    assert (info["stop"], info["rows"], info["rtol"], info["method"]) == (0.5, 11, 1e-8, "Radau")
+    assert info["grid"] == pytest.approx(0.05, rel=1e-12)
+    assert "reference of quick: 11 rows" in capsys.readouterr().out
+    # inside the 3 s dwell the commands hold the start pose: the wrist command is constant
+    assert np.ptp(c["arm.theta8_cmd"]) == 0.0
+    bad = tmp_path / "bad"
+    assert main(["reference", str(tmp_path / "missing.yaml"), "--out", str(bad)]) == 2
+    assert main(["reference", str(QUICK), "--stop", "0.5", "--method", "Euler", "--out", str(bad)]) == 2
+    assert "reference method must be" in capsys.readouterr().err
+    assert main(["reference", str(QUICK), "--stop", "0.5", "--rtol", "0.1", "--out", str(bad)]) == 2
+    assert main(["reference", str(QUICK), "--set", "arm.KK=1", "--out", str(bad)]) == 2
+    assert main(["reference", str(QUICK), "--every", "x"]) == 2  # argparse
+    assert not bad.exists()
+    other = tmp_path / "other.yaml"
+    other.write_text(yaml.safe_dump({"units": {"m1": {"fmu": str(study_fmus["mass"])}}, "stop": 0.1, "step": 0.01}))
+    assert main(["reference", str(other), "--out", str(bad)]) == 3
+    assert "no monolithic counterpart" in capsys.readouterr().err
