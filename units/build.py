@@ -21,7 +21,6 @@ from __future__ import annotations
 import argparse
 import ast
 import hashlib
-import importlib
 import io
 import shutil
 import sys
@@ -29,30 +28,19 @@ import tempfile
 import zipfile
 from pathlib import Path
 from typing import Dict, Iterable, List, Sequence
-from xml.etree import ElementTree as ET
 
 import pythonfmu
 from pythonfmu.builder import FmuBuilder
 
-from units import cfmu, native
-from units.fmu_base import UnitSlave
+from units import native, native_twins
+from units.adapters import ADAPTERS, adapter_class, fix_model_description
 
 UNITS_DIR = Path(__file__).resolve().parent
 PROJECT_DIR = UNITS_DIR.parent
 FMU_DIR = PROJECT_DIR / "fmus"
 HASH_MEMBER = "resources/units_source.sha256"
 #: files of units/ that build FMUs and are never packed into one
-BUILD_TOOLING = ("build.py", "cfmu.py", "native.py")
-
-#: unit name -> adapter module in units/ (one FMU each)
-ADAPTERS: Dict[str, str] = {
-    "coupling": "coupling_fmu",
-    "path": "path_fmu",
-    "extruder": "extruder_fmu",
-    "flow_controller": "flow_controller_fmu",
-    "arm": "arm_fmu",
-}
-
+BUILD_TOOLING = ("build.py", "cfmu.py", "native.py", "native_twins.py", "adapters.py")
 
 def _imported_units_modules(source: Path, units_dir: Path) -> List[str]:
     """Names of the ``units`` modules a Python file imports (absolute or relative)."""
@@ -139,57 +127,9 @@ def stale_units(dest: Path = FMU_DIR, units: Iterable[str] | None = None,
                 units_dir: Path = UNITS_DIR) -> List[str]:
     """Units (default all) whose FMU in dest is missing or was built from other sources;
     units_dir: where the Python units' sources are (the C units' are always units/)."""
-    names = list(units) if units is not None else [*ADAPTERS, *cfmu.C_UNITS]
-    current = {u: unit_hash(u, units_dir) if u in ADAPTERS else cfmu.c_unit_hash(u) for u in names}
+    names = list(units) if units is not None else [*ADAPTERS, *native_twins.TWINS]
+    current = {u: unit_hash(u, units_dir) if u in ADAPTERS else native_twins.twin_hash(u) for u in names}
     return [u for u in names if built_hash(fmu_path(u, dest)) != current[u]]
-
-
-def adapter_class(unit: str) -> type:
-    module = importlib.import_module(f"units.{ADAPTERS[unit]}")
-    classes = [c for c in vars(module).values()
-               if isinstance(c, type) and issubclass(c, UnitSlave) and c is not UnitSlave
-               and c.__module__ == module.__name__]
-    if len(classes) != 1:
-        raise RuntimeError(f"units/{ADAPTERS[unit]}.py must define exactly one UnitSlave, found {classes}")
-    return classes[0]
-
-
-def _fix_model_description(xml: bytes, ports_by_name: dict) -> bytes:
-    root = ET.fromstring(xml)
-    variables = root.find("ModelVariables")
-    used_units: Dict[str, Dict[str, int]] = {}  # unit -> base exponents, in order of use
-    outputs = []
-    for index, sv in enumerate(variables.findall("ScalarVariable"), start=1):
-        port = ports_by_name[sv.get("name")]
-        real = sv.find("Real")
-        if real is not None:
-            real.set("unit", port.unit)
-            base = used_units.setdefault(port.unit, port.base_exponents)
-            if base != port.base_exponents:
-                raise ValueError(f"port {port.name!r}: unit {port.unit!r} has base exponents "
-                                 f"{port.base_exponents}, another port declares {base}")
-        if sv.get("causality") == "output":
-            outputs.append(index)
-
-    # FMI 2.0 order: UnitDefinitions comes before LogCategories/DefaultExperiment/ModelVariables
-    unit_defs = ET.Element("UnitDefinitions")
-    for unit, base in used_units.items():
-        node = ET.SubElement(unit_defs, "Unit", name=unit)
-        ET.SubElement(node, "BaseUnit", {k: str(v) for k, v in base.items()})
-    position = list(root).index(root.find("CoSimulation")) + 1
-    root.insert(position, unit_defs)
-
-    old = root.find("ModelStructure")
-    root.remove(old)
-    structure = ET.SubElement(root, "ModelStructure")
-    if outputs:
-        out_node = ET.SubElement(structure, "Outputs")
-        init_node = ET.SubElement(structure, "InitialUnknowns")
-        for index in outputs:
-            ET.SubElement(out_node, "Unknown", index=str(index))
-            ET.SubElement(init_node, "Unknown", index=str(index))
-    ET.indent(root)
-    return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
 
 
 def _stage_units(files: Sequence[Path], units_dir: Path, stage: Path) -> Path:
@@ -236,7 +176,7 @@ def package_fmu(script: Path, ports, target: Path, project_files: Sequence[Path]
             for item in src.infolist():
                 data = src.read(item.filename)
                 if item.filename == "modelDescription.xml":
-                    data = _fix_model_description(data, by_name)
+                    data = fix_model_description(data, by_name)
                 dst.writestr(item.filename, data)
             for name, text in (extra_members or {}).items():
                 dst.writestr(name, text)
@@ -261,7 +201,7 @@ def build_unit(unit: str, dest: Path = FMU_DIR, units_dir: Path = UNITS_DIR) -> 
 def build(units: Iterable[str] | None = None, dest: Path = FMU_DIR, force: bool = False,
           log=print) -> List[Path]:
     """Build the given units (default all); unless force, only the stale ones."""
-    known = [*ADAPTERS, *cfmu.C_UNITS]  # Python adapters, then units written in C
+    known = [*ADAPTERS, *native_twins.TWINS]  # Python adapters, then units written in C
     names = list(units) if units else known
     unknown = [u for u in names if u not in known]
     if unknown:
@@ -271,7 +211,7 @@ def build(units: Iterable[str] | None = None, dest: Path = FMU_DIR, force: bool 
     for unit in names:
         if force or unit in stale:
             built.append(build_unit(unit, dest) if unit in ADAPTERS
-                         else cfmu.build_c_unit(unit, fmu_path(unit, dest)))
+                         else native_twins.build_twin(unit, fmu_path(unit, dest)))
             log(f"built {built[-1]}")
         else:
             log(f"up to date {fmu_path(unit, dest)}")

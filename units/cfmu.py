@@ -12,7 +12,6 @@ and zips ``modelDescription.xml``, ``binaries/linux64/<id>.so`` and the resource
 """
 from __future__ import annotations
 
-import hashlib
 import math
 import os
 import re
@@ -195,47 +194,7 @@ def build_c_fmu(model_identifier: str, c_sources: Sequence[Path], model_descript
     return dest
 
 
-# -- C units of the project (built by ``python -m units.build`` beside the Python ones) ------
+# -- the project's C units (units/native_twins.py builds them beside the Python ones) --------
 UNITS_DIR = Path(__file__).resolve().parent
-#: C unit name -> its folder under units/ (modelDescription.xml + *.c); FMU fmus/<name>.fmu
-C_UNITS: Dict[str, str] = {
-    # C twins of the Python units, built by units/native_twins.py (same variables, no Python)
-    "coupling_c": "c_twins",
-    "flow_controller_c": "c_twins",
-    "extruder_c": "c_twins",
-    "path_c": "c_twins",
-    "arm_c": "c_twins",
-}
 #: resource carrying the source hash (same member name as units.build.HASH_MEMBER)
 HASH_RESOURCE = "units_source.sha256"
-
-
-def c_unit_sources(unit: str) -> List[Path]:
-    """Every file a C unit's FMU is built from: its folder, the shared slave, this module."""
-    folder = UNITS_DIR / C_UNITS[unit]
-    own = sorted(p for p in folder.iterdir() if p.suffix in (".c", ".h", ".xml"))
-    return [*own, *slave_sources(), Path(__file__).resolve()]
-
-
-def c_unit_hash(unit: str) -> str:
-    """sha256 over the C unit's sources (stored in the FMU for the stale check)."""
-    if C_UNITS[unit] == "c_twins":
-        from units import native_twins
-        return native_twins.twin_hash(unit)
-    digest = hashlib.sha256()
-    for path in c_unit_sources(unit):
-        digest.update(path.relative_to(UNITS_DIR).as_posix().encode())
-        digest.update(path.read_bytes())
-    return digest.hexdigest()
-
-
-def build_c_unit(unit: str, dest: Path) -> Path:
-    """Build the C unit ``unit`` (a key of :data:`C_UNITS`) into the FMU file dest."""
-    if C_UNITS[unit] == "c_twins":
-        from units import native_twins
-        return native_twins.build_twin(unit, dest)
-    folder = UNITS_DIR / C_UNITS[unit]
-    description = folder / "modelDescription.xml"
-    identifier = ET.parse(description).getroot().find("CoSimulation").get("modelIdentifier")
-    return build_c_fmu(identifier, sorted(folder.glob("*.c")), description, dest,
-                       resources={HASH_RESOURCE: c_unit_hash(unit) + "\n"})

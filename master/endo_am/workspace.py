@@ -19,7 +19,7 @@ def workspace_map(c: Dict[str, np.ndarray], path: Path, title: str) -> Path:
     """PNG at path: (left) the raster coloured by the stand-off error [mm], the points where
     the nozzle is in the surface (error below -0.4 mm) outlined in black; (right) the error
     against theta8. Only printing points (Q_ref > 0) when the flow reference is recorded."""
-    from matplotlib.colors import TwoSlopeNorm
+    from matplotlib.colors import TwoSlopeNorm  # matplotlib loads only when a map is drawn
 
     plt = headless_pyplot()
     e = standoff_error(c) * 1e3

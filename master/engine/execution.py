@@ -232,6 +232,7 @@ class _Run:
         """Steps 1-8 of the call order."""
         sc, result = self.scenario, self.result
         self.system = System(sc, logging_on=self.logging_on)
+        self.system.stop_flag = self.stop_flag
         result.init_sweeps = initialize(self.system, sc)
         self.algorithm = sc.algorithm.cls(self.system, sc.algorithm.options)
         self.algorithm.initialize(sc.start, sc.step)

@@ -95,6 +95,8 @@ class System:
         self._layout(scenario.connections)
         #: a step may be repeated from a saved state: fmi2DoStep is told so
         self.may_roll_back = scenario.on_discard == "retry"
+        #: signals received during the run (set by the execution): long steps may stop early
+        self.stop_flag: list = []
 
     def unit(self, name: str) -> UnitRuntime:
         return self._by_name[name]

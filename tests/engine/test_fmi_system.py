@@ -3,7 +3,6 @@ over the step): model description by name, a checked life cycle, typed errors, a
 exchange banks with a unit conversion (m/s -> mm/s) applied on gather."""
 from __future__ import annotations
 
-import ctypes
 
 import pytest
 

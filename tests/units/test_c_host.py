@@ -18,7 +18,7 @@ from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 
 from tests.helpers import HOST_SOURCE
-from units import build, cfmu, native
+from units import build, cfmu, native, native_twins
 from units.coupling import COUPLING, disturbance_torque
 
 STEP, N_STEPS = 1e-3, 3
@@ -90,7 +90,7 @@ HOST_INPUTS = {unit: {"theta8": 0.5, "theta9": -0.04, "p8": 3.1e5, "p9": 2.2e5,
                for unit in ("coupling", "coupling_c")}
 
 
-@pytest.mark.parametrize("unit", [*build.ADAPTERS, *cfmu.C_UNITS])
+@pytest.mark.parametrize("unit", [*build.ADAPTERS, *native_twins.TWINS])
 def test_every_fmu_runs_in_c_host(unit, host, fmu_dir, tmp_path):
     ex = Extracted(build.fmu_path(unit, fmu_dir), tmp_path / unit)
     assert ex.outputs, f"{unit} has no Real outputs to read"

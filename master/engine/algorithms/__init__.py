@@ -8,8 +8,8 @@ the pure maths beside it):
   (polynomial input extrapolation, maths in :mod:`.polynomial`);
 * :mod:`.strong_coupling`: ``strong`` (iteration with rollback, solvers in
   :mod:`.interface_solvers`);
-* :mod:`.adaptive`: ``adaptive`` (Jacobi with an error-controlled communication step,
-  step doubling with rollback).
+* :mod:`.adaptive`: ``adaptive`` (an error-controlled communication step on Jacobi or
+  Gauss-Seidel stepping, step doubling with rollback).
 
 :data:`REGISTRY` maps every name and alias to its class. A scenario can be checked against
 another registry (``LoadOptions.algorithms``), e.g. one with an algorithm of a user's own.
@@ -19,7 +19,7 @@ from __future__ import annotations
 from types import MappingProxyType
 from typing import Dict, Iterable, List, Mapping
 
-from master.engine.algorithms.adaptive import AdaptiveJacobi
+from master.engine.algorithms.adaptive import AdaptiveStep
 from master.engine.algorithms.base import Algorithm, Option
 from master.engine.algorithms.extrapolation import ExtrapolatedGaussSeidel, ExtrapolatedJacobi
 from master.engine.algorithms.fixed_step import GaussSeidel, Jacobi
@@ -40,7 +40,7 @@ def registry(classes: Iterable[type]) -> Mapping[str, type]:
 
 
 REGISTRY = registry([Jacobi, GaussSeidel, ExtrapolatedJacobi, ExtrapolatedGaussSeidel, StrongCoupling,
-                     AdaptiveJacobi])
+                     AdaptiveStep])
 
 
 def canonical_names(table: Mapping[str, type] = REGISTRY) -> List[str]:

@@ -28,6 +28,8 @@ import time
 from pathlib import Path
 from typing import Callable, Dict, Iterable, Iterator, Optional, Tuple
 
+from tqdm import tqdm
+
 #: how many times a worker may die under one task before the task is given up
 ALLOWED_FAILURES = 3
 
@@ -47,7 +49,6 @@ def one_line(exc: BaseException, limit: int = 300) -> str:
 def _progress(total: int, label: str, enabled: bool):
     if not enabled:
         return None
-    from tqdm import tqdm
     return tqdm(total=total, desc=label, unit="run", file=sys.stderr, dynamic_ncols=True,
                 disable=None if sys.stderr.isatty() else True)
 
@@ -70,6 +71,7 @@ class TaskRunner:
         self.client = None
 
     def __enter__(self) -> "TaskRunner":
+        # dask.distributed costs seconds to import: only when tasks are run
         import dask
         from distributed import Client, LocalCluster
 
@@ -91,7 +93,7 @@ class TaskRunner:
         if not self.dashboard:
             return False
         try:
-            import bokeh  # noqa: F401
+            import bokeh  # noqa: F401  (optional: serves the dashboard)
         except ImportError:
             return False
         return True
@@ -110,7 +112,7 @@ class TaskRunner:
     def map(self, fn: Callable[[dict], dict], jobs: Iterable[dict], label: str = "runs",
             progress: bool = True, key: Optional[Callable[[dict], str]] = None) -> Iterator[Tuple[dict, dict]]:
         """Submit fn(job) for every job; yield (job, result) in the order they finish."""
-        from distributed import as_completed
+        from distributed import as_completed  # see __enter__
 
         jobs = list(jobs)
         if not jobs:

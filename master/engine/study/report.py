@@ -14,9 +14,11 @@ import itertools
 import math
 import re
 from pathlib import Path
-from typing import Dict, List, Sequence
+from typing import List, Sequence
 
 import numpy as np
+
+from master.engine.plotting import headless_pyplot
 
 SUMMARY = "study.md"
 
@@ -58,8 +60,6 @@ def _metric_value(row, name, factor):
 
 def plot_metrics(folder: Path, study, rows: List[dict], profile) -> List[Path]:
     """metric_<name>.png and, for two axes, heatmap_<name>.png (see the module doc)."""
-    from master.engine.plotting import headless_pyplot
-
     plt = headless_pyplot()
     axes = [a for a in study.axes if len(axis_values(study, a)) > 1] or study.axes[:1]
     ok = [r for r in rows if r.get("status") == "ok"]
@@ -140,7 +140,7 @@ def write_summary(folder: Path, study, rows: List[dict], profile, wall_time: flo
     if study.description:
         lines += [study.description, ""]
     lines += [f"Base scenario: `{study.scenario}`" + (f", stop {study.stop:g} s" if study.stop else ""),
-              f"Grid: " + "; ".join(f"`{k}` = {', '.join(fmt(v) for v in vs)}" for k, vs in study.grid),
+              "Grid: " + "; ".join(f"`{k}` = {', '.join(fmt(v) for v in vs)}" for k, vs in study.grid),
               f"Steps: {', '.join(f'{h:g}' for h in study.steps)} s; algorithms: {', '.join(study.algorithms)}",
               f"{len(rows)} runs: {counts['ok']} ok, {counts['diverged']} diverged, {counts['failed']} failed; "
               f"{wall_time:.1f} s of wall time on {workers}.",

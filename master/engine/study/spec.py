@@ -222,13 +222,9 @@ def _check_points(ck: _Checker, data, origins, path: Path, points: List[Point], 
                 ck.error(f"{where}: {q.key}", q.message, source=q.source)
 
 
-def load_study(path, profile, overrides: Optional[Dict[str, Any]] = None) -> Study:
-    """Read and check a study file; ``overrides``: top-level keys replacing the file's
-    (the command line's ``--output``, tests). Raises :class:`StudyError`."""
-    path = Path(path).resolve()
-    ck = _Checker(path)
+def _read_raw(path: Path, ck, overrides) -> dict:
     try:
-        raw = yaml.safe_load(path.read_text())
+        raw = scenario.compose.load_yaml(path.read_text())
     except (OSError, yaml.YAMLError) as exc:
         raise StudyError([Problem(str(path), "", f"cannot read the study file: {exc}")])
     if not isinstance(raw, dict):
@@ -240,29 +236,27 @@ def load_study(path, profile, overrides: Optional[Dict[str, Any]] = None) -> Stu
     if not isinstance(raw.get("scenario"), str):
         ck.error("scenario", "missing: the base scenario file (relative to the study file)")
         raise StudyError(ck.problems)
-    scenario_path = (path.parent / raw["scenario"]).resolve()
-    stop = raw.get("stop")
-    if stop is not None:
-        stop = as_number(stop)
-        if not is_number(stop) or stop <= 0:
-            ck.error("stop", f"must be a number > 0 [s], got {stop!r}")
-            stop = None
-    try:
-        data, origins = scenario.compose.read(scenario_path)
-        base = scenario.parse(copy.deepcopy(data), scenario_path, None, LoadOptions(stop=stop), origins)
-    except FileNotFoundError:
-        ck.error("scenario", f"no such file: {scenario_path}")
-        raise StudyError(ck.problems)
-    except ScenarioError as exc:
-        raise StudyError(ck.problems + exc.problems)
-    grid = _check_grid(ck, raw.get("grid"), base)
-    steps = _positive_list(ck, raw["steps"], "steps") if raw.get("steps") is not None else [base.step]
+    return raw
+
+
+def _positive_number(ck, raw: dict, key: str, what: str):
+    value = raw.get(key)
+    if value is None:
+        return None
+    value = as_number(value)
+    if not is_number(value) or value <= 0:
+        ck.error(key, f"must be a number > 0 [s]{what}, got {value!r}")
+        return None
+    return value
+
+
+def _check_algorithms(ck, raw: dict, base) -> List[str]:
     algorithms = raw.get("algorithms")
     if algorithms is None:
-        algorithms = [base.algorithm.name]
-    elif not isinstance(algorithms, list) or not algorithms:
+        return [base.algorithm.name]
+    if not isinstance(algorithms, list) or not algorithms:
         ck.error("algorithms", "must be a non-empty list of algorithm names")
-        algorithms = []
+        return []
     for i, a in enumerate(algorithms):
         try:
             name, _ = _algorithm(a)
@@ -275,20 +269,14 @@ def load_study(path, profile, overrides: Optional[Dict[str, Any]] = None) -> Stu
     algorithms = [str(a) for a in algorithms]
     if len(set(algorithms)) != len(algorithms):
         ck.error("algorithms", "lists the same algorithm twice")
-    metrics = _check_metrics(ck, raw.get("metrics"), profile, base)
-    for key in ("keep_results",):
-        if not isinstance(raw.get(key, False), bool):
-            ck.error(key, f"must be true or false, got {raw[key]!r}")
-    timeout = raw.get("timeout")
-    if timeout is not None:
-        timeout = as_number(timeout)
-        if not is_number(timeout) or timeout <= 0:
-            ck.error("timeout", f"must be a number > 0 [s] (wall time per run), got {timeout!r}")
-            timeout = None
+    return algorithms
+
+
+def _check_maps(ck, raw: dict, grid, profile, base) -> list:
     maps = raw.get("maps") or []
     if not isinstance(maps, list):
         ck.error("maps", "must be a list of runs: 'worst', 'best', or a mapping of grid values")
-        maps = []
+        return []
     grid_keys = [k for k, _ in grid]
     for i, m in enumerate(maps):
         if isinstance(m, str) and m in ("worst", "best"):
@@ -305,6 +293,33 @@ def load_study(path, profile, overrides: Optional[Dict[str, Any]] = None) -> Stu
         if missing:
             ck.error("maps", f"a workspace map needs the column(s) {', '.join(missing)}, which the scenario "
                              f"does not record (add them to recording.variables)")
+    return maps
+
+
+def load_study(path, profile, overrides: Optional[Dict[str, Any]] = None) -> Study:
+    """Read and check a study file; ``overrides``: top-level keys replacing the file's
+    (the command line's ``--output``, tests). Raises :class:`StudyError`."""
+    path = Path(path).resolve()
+    ck = _Checker(path)
+    raw = _read_raw(path, ck, overrides)
+    scenario_path = (path.parent / raw["scenario"]).resolve()
+    stop = _positive_number(ck, raw, "stop", "")
+    try:
+        data, origins = scenario.compose.read(scenario_path)
+        base = scenario.parse(copy.deepcopy(data), scenario_path, None, LoadOptions(stop=stop), origins)
+    except FileNotFoundError:
+        ck.error("scenario", f"no such file: {scenario_path}")
+        raise StudyError(ck.problems)
+    except ScenarioError as exc:
+        raise StudyError(ck.problems + exc.problems)
+    grid = _check_grid(ck, raw.get("grid"), base)
+    steps = _positive_list(ck, raw["steps"], "steps") if raw.get("steps") is not None else [base.step]
+    algorithms = _check_algorithms(ck, raw, base)
+    metrics = _check_metrics(ck, raw.get("metrics"), profile, base)
+    if not isinstance(raw.get("keep_results", False), bool):
+        ck.error("keep_results", f"must be true or false, got {raw['keep_results']!r}")
+    timeout = _positive_number(ck, raw, "timeout", " (wall time per run)")
+    maps = _check_maps(ck, raw, grid, profile, base)
     output = raw.get("output")
     if output is not None and not isinstance(output, str):
         ck.error("output", f"must be a folder path (relative to the study file), got {output!r}")
@@ -321,4 +336,3 @@ def load_study(path, profile, overrides: Optional[Dict[str, Any]] = None) -> Stu
                  scenario=scenario_path, grid=tuple(grid), steps=tuple(steps), algorithms=tuple(algorithms),
                  metrics=tuple(metrics), stop=stop, output=out, keep_results=bool(raw.get("keep_results", False)),
                  maps=tuple(maps), timeout=timeout, points=tuple(points), base=base)
-

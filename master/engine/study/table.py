@@ -113,7 +113,7 @@ class StudyTable:
 
 def write_parquet(path: Path, header: Sequence[str], rows: List[dict]) -> bool:
     """study.parquet beside the CSV when pyarrow is installed (False otherwise)."""
-    try:
+    try:  # pyarrow is optional
         import pyarrow as pa
         import pyarrow.parquet as pq
     except ImportError:

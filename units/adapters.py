@@ -1,0 +1,77 @@
+"""Our units' FMU adapters (one pythonfmu slave each) and what every build of one writes
+into its modelDescription.xml beyond what pythonfmu 0.7.0 does.
+
+pythonfmu writes no units and an empty ModelStructure/InitialUnknowns (which ``fmpy
+validate`` rejects), so :func:`fix_model_description` adds:
+
+* ``UnitDefinitions`` with SI base units and a ``unit`` attribute on every Real;
+* ``ModelStructure`` with every output in ``Outputs`` and in ``InitialUnknowns``.
+
+Shared by the Python FMUs' build (:mod:`units.build`) and their C twins'
+(:mod:`units.native_twins`), so both declare the same variables.
+"""
+from __future__ import annotations
+
+import importlib
+from typing import Dict
+from xml.etree import ElementTree as ET
+
+from units.fmu_base import UnitSlave
+
+#: unit name -> adapter module in units/ (one FMU each)
+ADAPTERS: Dict[str, str] = {
+    "coupling": "coupling_fmu",
+    "path": "path_fmu",
+    "extruder": "extruder_fmu",
+    "flow_controller": "flow_controller_fmu",
+    "arm": "arm_fmu",
+}
+
+
+def adapter_class(unit: str) -> type:
+    module = importlib.import_module(f"units.{ADAPTERS[unit]}")
+    classes = [c for c in vars(module).values()
+               if isinstance(c, type) and issubclass(c, UnitSlave) and c is not UnitSlave
+               and c.__module__ == module.__name__]
+    if len(classes) != 1:
+        raise RuntimeError(f"units/{ADAPTERS[unit]}.py must define exactly one UnitSlave, found {classes}")
+    return classes[0]
+
+
+def fix_model_description(xml: bytes, ports_by_name: dict) -> bytes:
+    """The modelDescription.xml pythonfmu wrote, with units and ModelStructure (module doc)."""
+    root = ET.fromstring(xml)
+    variables = root.find("ModelVariables")
+    used_units: Dict[str, Dict[str, int]] = {}  # unit -> base exponents, in order of use
+    outputs = []
+    for index, sv in enumerate(variables.findall("ScalarVariable"), start=1):
+        port = ports_by_name[sv.get("name")]
+        real = sv.find("Real")
+        if real is not None:
+            real.set("unit", port.unit)
+            base = used_units.setdefault(port.unit, port.base_exponents)
+            if base != port.base_exponents:
+                raise ValueError(f"port {port.name!r}: unit {port.unit!r} has base exponents "
+                                 f"{port.base_exponents}, another port declares {base}")
+        if sv.get("causality") == "output":
+            outputs.append(index)
+
+    # FMI 2.0 order: UnitDefinitions comes before LogCategories/DefaultExperiment/ModelVariables
+    unit_defs = ET.Element("UnitDefinitions")
+    for unit, base in used_units.items():
+        node = ET.SubElement(unit_defs, "Unit", name=unit)
+        ET.SubElement(node, "BaseUnit", {k: str(v) for k, v in base.items()})
+    position = list(root).index(root.find("CoSimulation")) + 1
+    root.insert(position, unit_defs)
+
+    old = root.find("ModelStructure")
+    root.remove(old)
+    structure = ET.SubElement(root, "ModelStructure")
+    if outputs:
+        out_node = ET.SubElement(structure, "Outputs")
+        init_node = ET.SubElement(structure, "InitialUnknowns")
+        for index in outputs:
+            ET.SubElement(out_node, "Unknown", index=str(index))
+            ET.SubElement(init_node, "Unknown", index=str(index))
+    ET.indent(root)
+    return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
