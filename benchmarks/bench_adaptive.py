@@ -34,11 +34,16 @@ ORDER = ["arm", "path", "flow_controller", "extruder", "coupling"]
 ATOL = {"coupling.tau_dis*": 1e-7, "arm.*": 1e-7, "extruder.*": 1.0}
 
 
-def run(folder: Path, stop: float, step: float, algorithm: dict) -> dict:
+def case(folder: Path, stop: float, step: float, algorithm: dict):
+    """Case II at this step and algorithm, recorded on the GRID."""
     data, origins = scenario.compose.read(CASE)
     data.update(algorithm=algorithm, step=step, recording={**data["recording"], "interval": round(GRID / step)})
     data.pop("plots", None)
-    sc = scenario.parse(data, CASE, None, scenario.LoadOptions(stop=stop, output=str(folder)), origins)
+    return scenario.parse(data, CASE, None, scenario.LoadOptions(stop=stop, output=str(folder)), origins)
+
+
+def run(folder: Path, stop: float, step: float, algorithm: dict) -> dict:
+    sc = case(folder, stop, step, algorithm)
     rec = observers.CsvRecorder(sc.output)
     result = execution.run(sc, [rec])
     assert result.status == "ok", result.error
@@ -52,9 +57,10 @@ def main() -> int:
     parser.add_argument("--stop", type=float, default=20.0, help="simulated time [s]")
     args = parser.parse_args()
     tmp = Path(tempfile.mkdtemp(prefix="bench_adaptive_"))
-    ref_sc = scenario.load(CASE, scenario.LoadOptions(stop=args.stop, step=GRID, output=str(tmp / "ref")))
+    ref_sc = case(tmp / "ref", args.stop, GRID, {"name": "jacobi"})  # the algorithm is not used
     ref = read_results(Path(reference(ref_sc, tmp / "ref", log=lambda *_: None)["results"]))
     e_ref = standoff_error(ref)
+    assert np.allclose(np.diff(ref["time"]), GRID)
     runs = {}
     for h in (0.001, 0.002, 0.005):
         runs[f"gauss-seidel {h * 1e3:g} ms"] = run(tmp / f"gs{h}", args.stop, h, {"name": "gauss-seidel", "order": ORDER})

@@ -24,7 +24,8 @@ from master.endo_am.reference import MonolithicReferenceError, find_roles, refer
 from master.engine import scenario
 from master.engine.scenario import LoadOptions
 from master.engine.sweep import Profile, Variant
-from master.engine.sweep.jobs import one_line, with_fmus
+from master.engine.scenario.compose import with_fmus
+from master.engine.sweep.jobs import one_line
 
 
 def endo_am_holds(sc, loop_order: Optional[int] = 0) -> Tuple[dict, dict]:

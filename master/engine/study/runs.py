@@ -13,11 +13,11 @@ import shutil
 import tempfile
 import time
 from pathlib import Path
-from typing import Optional
+
 
 from master.engine import execution, observers, scenario
 from master.engine.results import RESULTS, read_results
-from master.engine.scenario import LoadOptions
+from master.engine.scenario import LoadOptions, compose
 from master.engine.study.cluster import flat, materialize, one_line
 
 STATUSES = ("ok", "diverged", "failed")
@@ -48,21 +48,11 @@ def new_row(task: dict, status: str = "failed", reason: str = "") -> dict:
     return row
 
 
-def _with_fmus(data: dict, fmus: Optional[dict]) -> dict:
-    for unit, path in (fmus or {}).items():
-        spec = data["units"][unit]
-        if isinstance(spec, str):
-            data["units"][unit] = {"fmu": path}
-        else:
-            spec["fmu"] = path
-    return data
-
-
 def load_point(task: dict, output: Path):
     """The checked scenario of a task (its FMUs: the study's snapshot, or shipped copies)."""
     fmus = materialize(task["shipped"]) if task.get("shipped") else task.get("fmus")
     data, origins = scenario.compose.read(Path(task["scenario"]))
-    data = _with_fmus(data, fmus)
+    data = compose.with_fmus(data, fmus)
     name, options = task["algorithm_name"], task.get("algorithm_options") or None
     return scenario.parse(data, Path(task["scenario"]), None,
                           LoadOptions(step=task["step"], stop=task["stop"], sets=task["sets"], algorithm=name,

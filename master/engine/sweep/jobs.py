@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Dict, Iterable, List, Optional
 
 from master.engine import execution, observers, scenario
+from master.engine.scenario import compose
 from master.engine.scenario import STEP_RTOL, LoadOptions
 from master.engine.study.cluster import one_line
 from master.engine.study.runs import Deadline, RunTimeout
@@ -48,23 +49,12 @@ def by_algorithm(rows: Iterable[dict]) -> Dict[str, List[dict]]:
     return groups
 
 
-def with_fmus(data: dict, fmus: Optional[Dict[str, str]]) -> dict:
-    """The scenario mapping with the units' FMU files replaced by the sweep's snapshot."""
-    for unit, path in (fmus or {}).items():
-        spec = data["units"][unit]
-        if isinstance(spec, str):
-            data["units"][unit] = {"fmu": path}
-        else:
-            spec["fmu"] = path
-    return data
-
-
 def load_variant(path: Path, variant: Variant, step: float, output: Path, compare_interval: float,
                  overrides: LoadOptions = LoadOptions(), fmus: Optional[Dict[str, str]] = None):
     """The scenario with the variant's algorithm (replacing the file's), the step, and a
     recording interval that lands on the comparison grid; overrides: stop and sets."""
     data, origins = scenario.compose.read(Path(path))
-    data = with_fmus(data, fmus)
+    data = compose.with_fmus(data, fmus)
     data["algorithm"] = {"name": variant.name, **copy.deepcopy(variant.options)}
     interval = compare_interval / step
     if abs(interval - round(interval)) > 1e-6 * interval or round(interval) < 1:
