@@ -13,11 +13,13 @@ Exit codes: see :mod:`master.cli.common`.
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
+import threading
 from typing import List, Optional
 
 from master.cli import build, export_ssp, info, paper_cases, reference, run, study, sweep
-from master.cli.common import EXIT_HELP, EXIT_INTERRUPTED, EXIT_OK, err
+from master.cli.common import EXIT_HELP, EXIT_INTERRUPTED, EXIT_OK, EXIT_TERMINATED, err
 
 COMMANDS = (run, info, build, reference, sweep, study, export_ssp, paper_cases)
 
@@ -33,20 +35,36 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _interruptible(received: List[int]) -> dict:
+    """Ctrl-C and SIGTERM raise KeyboardInterrupt (the signal noted in ``received``), even
+    when the process was started with them ignored (a shell's background job ignores
+    SIGINT), so every command keeps what it finished; a run installs its own handlers on
+    top. Returns the previous handlers."""
+    def handler(signum, _frame):
+        received.append(signum)
+        raise KeyboardInterrupt
+    return {s: signal.signal(s, handler) for s in (signal.SIGINT, signal.SIGTERM)}
+
+
 def main(argv: Optional[List[str]] = None) -> int:
     parser = build_parser()
     try:
         args = parser.parse_args(argv)
     except SystemExit as exc:  # argparse: 2 on bad usage, 0 for --help
         return int(exc.code or 0)
+    received: List[int] = []
+    previous = _interruptible(received) if threading.current_thread() is threading.main_thread() else {}
     try:
         return args.handler(args)
     except KeyboardInterrupt:
         err("interrupted")
-        return EXIT_INTERRUPTED
+        return EXIT_TERMINATED if received and received[-1] == signal.SIGTERM else EXIT_INTERRUPTED
     except BrokenPipeError:  # output piped into head & co.
         sys.stderr.close()
         return EXIT_OK
+    finally:
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
 
 
 if __name__ == "__main__":
