@@ -22,7 +22,6 @@ from master.engine.study import StudyError, StudyOptions, StudyProfile, load_stu
 from master.engine.study.runs import compute_metrics
 from master.engine.study.table import TableHeaderError
 from tests.helpers.fmus.two_mass import TwoMassParameters
-from tests.helpers.two_mass_harness import CONNECTIONS
 
 PROJECT = Path(__file__).resolve().parents[2]
 QUICK = PROJECT / "scenarios" / "quick.yaml"
@@ -32,19 +31,6 @@ P = TwoMassParameters()
 def write(path: Path, data: dict) -> Path:
     path.write_text(yaml.safe_dump(data, sort_keys=False))
     return path
-
-
-@pytest.fixture(scope="module")
-def two_mass(tmp_path_factory, study_fmus):
-    """The two-mass scenario of the sweep tests (Jacobi, 1 ms, 3.2 s)."""
-    folder = tmp_path_factory.mktemp("two_mass")
-    fmu = study_fmus["mass"]
-    unit = lambda m, k, x0: {"fmu": str(fmu), "parameters": {  # noqa: E731
-        "m": m, "k": k, "c": P.c1, "kc": P.kc, "dc": P.dc, "x0": x0}}
-    data = {"name": "two_mass", "units": {"m1": unit(P.m1, P.k1, P.x1_0), "m2": unit(P.m2, P.k2, P.x2_0)},
-            "connections": CONNECTIONS, "algorithm": "jacobi", "start": 0.0, "stop": 3.2, "step": 0.001,
-            "recording": {"variables": ["m1.x", "m2.x"]}, "output": str(folder / "out")}
-    return write(folder / "two_mass.yaml", data)
 
 
 def test_study_file_problems_are_reported_together_before_anything_runs(tmp_path, fmu_dir, capsys):

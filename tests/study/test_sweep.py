@@ -8,12 +8,10 @@ import math
 from pathlib import Path
 
 import pytest
-import yaml
 
 from master.endo_am.sweep_profile import ENDO_AM
 from master.engine import sweep
 from tests.helpers.fmus.two_mass import TwoMassParameters
-from tests.helpers.two_mass_harness import CONNECTIONS
 
 P = TwoMassParameters()
 
@@ -25,17 +23,8 @@ def run_sweep(path, steps, algorithms, **options):
 
 
 @pytest.fixture(scope="module")
-def scenario_file(tmp_path_factory, study_fmus):
-    folder = tmp_path_factory.mktemp("sweep")
-    fmu = study_fmus["mass"]
-    unit = lambda m, k, x0: {"fmu": str(fmu), "parameters": {  # noqa: E731
-        "m": m, "k": k, "c": P.c1, "kc": P.kc, "dc": P.dc, "x0": x0}}
-    data = {"name": "two_mass", "units": {"m1": unit(P.m1, P.k1, P.x1_0), "m2": unit(P.m2, P.k2, P.x2_0)},
-            "connections": CONNECTIONS, "algorithm": "jacobi", "start": 0.0, "stop": 3.2, "step": 0.001,
-            "recording": {"variables": ["m1.x", "m2.x"]}, "output": str(folder / "out")}
-    path = folder / "two_mass.yaml"
-    path.write_text(yaml.safe_dump(data))
-    return path
+def scenario_file(two_mass):
+    return two_mass
 
 
 def test_sweep_orders_failures_and_files(scenario_file, tmp_path, dask_cluster):
