@@ -188,3 +188,23 @@ def test_on_discard_retry_needs_state_and_any_step(tmp_path, test_fmus):
     path.write_text(yaml.safe_dump(data))
     with pytest.raises(scenario.ScenarioError, match="keeps a history of equal steps"):
         scenario.load(path)
+
+
+def test_recorded_rows_reach_the_disk_on_a_wall_clock_interval(tmp_path, test_fmus):
+    """With a recording interval longer than the run (only t0 and the stop time recorded)
+    the row of t0 must still be on disk during the run, after flush_seconds of wall time,
+    not only when the next row comes."""
+    sc = scenario.load(write_scenario(tmp_path, test_fmus, stop=200.0, recording={"variables": ["integ.x"],
+                                                                                   "interval": 100000}))
+    rec = observers.CsvRecorder(sc.output, flush_seconds=0.05)
+
+    class Peek(observers.Observer):
+        lines = None
+
+        def observe(self, k, t):
+            if k == 15000:
+                Peek.lines = len((sc.output / ".results.csv.part").read_text().splitlines())
+
+    assert execution.run(sc, [rec, Peek()]).status == "ok"
+    assert Peek.lines == 2  # the header and the row of t0
+    assert len(np.loadtxt(rec.path, delimiter=",", skiprows=1)) == 2  # t0 and the stop time
