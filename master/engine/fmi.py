@@ -37,6 +37,8 @@ import fmpy
 from fmpy import fmi2
 from fmpy.logging import addLoggerProxy
 
+from master.engine.processes import pid_alive
+
 STATUS_NAMES = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
 
 #: FMI type name -> (ctypes element type, Get function, Set function)
@@ -227,23 +229,13 @@ _TMP_ROOT: List[Tuple[int, str]] = []   # (pid, folder) of this process
 TMP_PREFIX = "master_fmus_"
 
 
-def _pid_alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    return True
-
-
 def remove_stale_folders(tmp: Optional[Path] = None) -> List[Path]:
     """Remove the unpack folders of master processes that no longer exist (killed runs,
     killed workers); returns what was removed."""
     removed = []
     for folder in Path(tmp or tempfile.gettempdir()).glob(f"{TMP_PREFIX}*_*"):
         pid = folder.name[len(TMP_PREFIX):].split("_", 1)[0]
-        if pid.isdigit() and int(pid) != os.getpid() and not _pid_alive(int(pid)):
+        if pid.isdigit() and int(pid) != os.getpid() and not pid_alive(int(pid)):
             shutil.rmtree(folder, ignore_errors=True)
             removed.append(folder)
     return removed

@@ -17,6 +17,8 @@ from typing import Dict, Iterable, Sequence, Tuple
 
 import numpy as np
 
+from master.engine.processes import pid_alive
+
 RESULTS = "results.csv"
 UNITS = "results_units.csv"
 REPORT = "report.json"
@@ -80,14 +82,8 @@ def _lock_owner(lock: Path):
         pid = int(lock.read_text().strip() or 0)
     except (OSError, ValueError):
         return None
-    if pid <= 0 or pid == os.getpid():
+    if pid <= 0 or pid == os.getpid() or not pid_alive(pid):
         return None
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return None
-    except PermissionError:  # alive, another user's
-        return pid
     return pid
 
 

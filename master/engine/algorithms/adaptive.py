@@ -108,6 +108,7 @@ class AdaptiveStep(Algorithm):
         self.snapshot = Snapshot(system)
         bank = system.out_real
         self.y1, self.diff, self.scale = np.zeros_like(bank), np.zeros_like(bank), np.zeros_like(bank)
+        self.bound = np.zeros_like(bank)  # atol + rtol * scale, per entry
         self.atol = self._absolute_tolerances(system, self.options["atol"])
         self.ordered = ([system.unit(n) for n in self.options["order"]] if self.options["base"] == "gauss-seidel"
                         else None)
@@ -154,7 +155,10 @@ class AdaptiveStep(Algorithm):
         np.maximum(self.scale, np.abs(bank), out=self.scale)
         np.subtract(bank, self.y1, out=self.diff)
         np.abs(self.diff, out=self.diff)
-        np.divide(self.diff, self.atol + self.rtol * self.scale + 1e-300, out=self.diff)
+        np.multiply(self.scale, self.rtol, out=self.bound)
+        np.add(self.bound, self.atol, out=self.bound)
+        np.add(self.bound, 1e-300, out=self.bound)
+        np.divide(self.diff, self.bound, out=self.diff)
         return float(self.diff.max())
 
     def _attempt(self, s: float, h: float) -> float:
