@@ -1,12 +1,14 @@
-"""The run: the FMI 2.0 call order, the stepping loop, and what happens on failure.
+"""The run: the FMI call order, the stepping loop, and what happens on failure.
 
 Call order (every status checked; an error names unit, function, time, FMU log):
 
 1. load every FMU (extract, dlopen) and build the exchange banks (:class:`System`);
 2. ``fmi2Instantiate`` every unit;
-3. ``fmi2SetupExperiment(startTime=t0, stopTime=stop)``;
+3. ``fmi2SetupExperiment(tolerance, startTime=t0, stopTime=stop)`` (FMI 3.0: these go to
+   ``fmi3EnterInitializationMode``); the tolerance is the unit's (:class:`UnitSpec`:
+   the scenario's, else the FMU's DefaultExperiment tolerance, else none);
 4. set parameters, then start values (scenario overrides, FMU units);
-5. ``fmi2EnterInitializationMode``;
+5. ``fmi2EnterInitializationMode`` / ``fmi3EnterInitializationMode``;
 6. propagate outputs to inputs in dependency order (strongly connected components in
    topological order; a component with a loop is swept until its outputs stop changing,
    relative change below ``INIT_RTOL``, at most ``INIT_MAX_SWEEPS`` sweeps);
@@ -18,7 +20,11 @@ Call order (every status checked; an error names unit, function, time, FMU log):
 9. for k = 0 .. n-1: ``algorithm.step(k, t0 + k h, h)`` then each observer's
    ``observe(k + 1, t0 + (k + 1) h)``;
 10. ``fmi2Terminate`` (units that have not failed), ``fmi2FreeInstance`` (all, except
-    instances of an FMU that returned fmi2Fatal: FMI 2.0 forbids any further call).
+    instances of an FMU that returned fmi2Fatal: FMI 2.0 forbids any further call); the
+    fmi3 functions for FMI 3.0 units.
+
+The FMI 2.0 names stand for both versions (phases in the report keep them); each error
+names the version's own function.
 
 Failures of several units in one phase (instantiate, setup, initialisation, terminate)
 are gathered and raised once as :class:`RunError`. Observers always get ``finish``
@@ -36,7 +42,7 @@ from typing import Any, Dict, List, Optional, Sequence
 import numpy as np
 
 from master.engine.algorithms.base import AlgorithmError
-from master.engine.fmi import FmiCallError, FmiError
+from master.engine.fmi import DO_STEP_FUNCTIONS, FmiCallError, FmiError
 from master.engine.scenario import Scenario, dependency_order
 from master.engine.snapshot import Snapshot
 from master.engine.system import System
@@ -54,6 +60,10 @@ class NonFiniteOutput(Exception):
     def __init__(self, record: dict):
         self.record = record
         super().__init__(record["message"])
+
+
+class UnitEnded(Exception):
+    """A unit completed a step asking to end the run (FMI 3.0 terminateSimulation)."""
 
 
 class RunError(Exception):
@@ -119,14 +129,15 @@ def initialize(system: System, scenario: Scenario) -> Dict[str, int]:
     units = system.units
     _each(units, "fmi2Instantiate", lambda u: u.inst.instantiate())
     system.bind()
-    _each(units, "fmi2SetupExperiment", lambda u: u.inst.setup_experiment(scenario.start, scenario.stop))
+    _each(units, "fmi2SetupExperiment",
+          lambda u: u.inst.setup_experiment(scenario.start, scenario.stop, scenario.unit(u.name).tolerance))
 
     def set_values(u):
         spec = scenario.unit(u.name)
         for section in (spec.parameters, spec.start):
             for var, value in section.items():
                 v = u.info.variables[var]
-                u.inst.set(v.type, [v.vr], [value])
+                u.inst.set(v.fmi_type, [v.vr], [value])
     _each(units, "setting parameters and start values", set_values)
     _each(units, "fmi2EnterInitializationMode", lambda u: u.inst.enter_initialization_mode())
 
@@ -252,6 +263,7 @@ class _Run:
         bank = self.system.out_real
         zeros, dot, isfinite = np.zeros_like(bank), np.dot, math.isfinite
         screen = not sc.allow_non_finite
+        ending = self.system.ending
         for u in self.system.units:  # the timers cover the stepping loop only
             u.step_ns = u.io_ns = 0
         self.loop0 = time.perf_counter()
@@ -267,6 +279,9 @@ class _Run:
                 result.steps_taken = k + 1
                 for fn in observe:
                     fn(k + 1, t)
+                if ending:
+                    self.between_steps = True  # the units hold t_{k+1}: the recorder keeps it
+                    raise UnitEnded
         result.stepping_time = time.perf_counter() - self.loop0
 
     def _retrying_step(self):
@@ -287,7 +302,7 @@ class _Run:
         return retrying
 
     def _may_retry(self, exc: FmiCallError) -> bool:
-        return (exc.status == 2 and exc.function == "fmi2DoStep"
+        return (exc.status == 2 and exc.function in DO_STEP_FUNCTIONS
                 and self.system.unit(exc.unit).inst.asks_to_terminate() is False)
 
     def _halves(self, k: int, t: float, h: float, exc: FmiCallError, depth: int) -> None:
@@ -322,12 +337,23 @@ class _Run:
                 "phase": "stepping", "unit": unit, "variable": var, "time": t,
                 "non_finite": [f"{a}.{b}" for a, b, _ in bad]}
 
+    def ended(self) -> None:
+        """A unit completed the step to t asking to end the run (FMI 3.0 terminateSimulation
+        with the step done): status 'terminated', results up to and including t."""
+        t = self.scenario.time(self.result.steps_taken)
+        unit = self.system.ending[0]
+        self.result.status = "terminated"
+        self.result.error = {"message": f"unit '{unit}' asked to terminate at t = {t:.9g} s (terminateSimulation "
+                                        f"after a completed step); results end there",
+                             "phase": "stepping", "unit": unit, "function": self.system.unit(unit).inst.DO_STEP,
+                             "time": t, "last_successful_time": t}
+
     def discarded(self, exc: Exception) -> None:
         """After fmi2Discard from fmi2DoStep (FMI 2.0 sec. 4.2.3): ask the unit whether it
         wants to terminate. If so the run ends cleanly (status 'terminated') at the last
         communication point every unit completed; otherwise it stays an error, with the
         unit's last successful time in the report."""
-        if not (isinstance(exc, FmiCallError) and exc.status == 2 and exc.function == "fmi2DoStep"):
+        if not (isinstance(exc, FmiCallError) and exc.status == 2 and exc.function in DO_STEP_FUNCTIONS):
             return
         inst = self.system.unit(exc.unit).inst
         ends, last = inst.asks_to_terminate(), inst.last_successful_time()
@@ -335,8 +361,10 @@ class _Run:
         error["last_successful_time"] = last
         if ends:
             self.result.status = "terminated"
-            error["message"] = (f"unit '{exc.unit}' asked to terminate at t = {last:.9g} s (fmi2Discard with "
-                                f"fmi2Terminated); results end at the last communication point, "
+            how = ("fmi2Discard with fmi2Terminated" if exc.function == "fmi2DoStep"
+                   else "fmi3DoStep with terminateSimulation")
+            error["message"] = (f"unit '{exc.unit}' asked to terminate at t = {last:.9g} s ({how}); "
+                                f"results end at the last communication point, "
                                 f"t = {self.scenario.time(self.result.steps_taken):.9g} s")
         else:
             why = "it did not ask to terminate" if ends is False else "it cannot say whether it asks to terminate"
@@ -391,6 +419,8 @@ def run(scenario: Scenario, observers: Sequence = (), logging_on: bool = True) -
     try:
         state.prepare()
         state.loop()
+    except UnitEnded:
+        state.ended()
     except KeyboardInterrupt:
         name = signal.Signals(state.stop_flag[0]).name if state.stop_flag else "SIGINT"
         state.result.status = "interrupted"

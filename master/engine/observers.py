@@ -32,7 +32,6 @@ import numpy as np
 from tqdm import tqdm
 
 from master.engine import plotting
-from master.engine.fmi import CTYPES, vr_array
 from master.engine.results import REPORT, RESULTS, UNITS, ResultsFile, variable_unit, write_units
 
 
@@ -79,7 +78,7 @@ class CsvRecorder(Observer):
                 bank_src.append((col, kind, i))
             else:
                 v = u.info.variables[var]
-                extra.setdefault((uname, v.type), []).append((col, v.vr))
+                extra.setdefault((uname, v.fmi_type), []).append((col, v))
         self._bank = []
         for kind in ("real", "int", "bool"):
             items = [(c, i) for c, k, i in bank_src if k == kind]
@@ -87,12 +86,12 @@ class CsvRecorder(Observer):
                 self._bank.append((system.out_bank[kind], np.array([i for _, i in items], dtype=np.intp),
                                    np.array([c + 1 for c, _ in items], dtype=np.intp)))
         self._extra = []
-        for (uname, vtype), items in extra.items():
-            u = system.unit(uname)
-            ctype, getter, _ = CTYPES[vtype]
-            n = len(items)
-            self._extra.append((u, u.inst.c_function(getter), vr_array([vr for _, vr in items]), n, (ctype * n)(),
-                                np.array([c + 1 for c, _ in items], dtype=np.intp), getter))
+        for (uname, ftype), items in extra.items():
+            buf = np.zeros(len(items))
+            tr = system.unit(uname).inst.transfer(ftype, [v.vr for _, v in items], buf, False,
+                                                  [v.name for _, v in items])
+            tr.bind()
+            self._extra.append((tr.get, buf, np.array([c + 1 for c, _ in items], dtype=np.intp)))
         self._block = np.zeros((self.block_rows, len(columns) + 1))
         self._rows = 0
         self._last_flush = time.monotonic()
@@ -108,10 +107,8 @@ class CsvRecorder(Observer):
         row[0] = t
         for bank, idx, cols in self._bank:
             row[cols] = bank[idx]
-        for u, fn, vr, n, buf, cols, getter in self._extra:
-            st = fn(u.inst.component, vr, n, buf)
-            if st:
-                u.inst.check(getter, st, t)
+        for get, buf, cols in self._extra:
+            get(t)
             row[cols] = buf
         self._rows += 1
         if self._rows == self.block_rows or time.monotonic() - self._last_flush > self.flush_seconds:
@@ -226,7 +223,8 @@ class JsonReport(Observer):
             "terminated_units": result.terminated,
             "discarded_steps": result.discarded_steps,
             "warnings": result.warnings + ([self.plotter.error] if self.plotter and self.plotter.error else []),
-            "units": {u.name: {"fmu": str(u.fmu), "parameters": dict(u.parameters), "start": dict(u.start)}
+            "units": {u.name: {"fmu": str(u.fmu), "parameters": dict(u.parameters), "start": dict(u.start),
+                               "tolerance": u.tolerance, "tolerance_from": u.tolerance_from}
                       for u in sc.units},
             "connections": [str(c) + (f" (x {c.scale:g} + {c.offset:g})" if c.converts else "")
                             for c in sc.connections],

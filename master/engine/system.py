@@ -11,10 +11,12 @@ Layout (built once, before the run; nothing here allocates during stepping):
 * A connection is an index pair: ``in_bank[dst] = scale * out_bank[src] + offset``.
   :meth:`System.gather` does all of them with one ``numpy.take`` per kind;
   :meth:`System.gather_unit` does one unit's inputs (Gauss-Seidel).
-* ``UnitRuntime.set_calls`` / ``get_calls``: tuples ``(cfunc, component, vr_array, n,
-  buffer, fmi_name)`` ready to be called as ``cfunc(component, vr_array, n, buffer)``.
-* ``UnitRuntime.step_ns`` accumulates nanoseconds spent inside fmi2DoStep, ``io_ns``
-  inside the exchange's fmi2Get*/fmi2Set* calls (for pythonfmu units that is Python code
+* ``UnitRuntime.set_calls`` / ``get_calls``: prepared :class:`master.engine.fmi.Transfer`
+  objects, one per unit, bank kind and FMI type (FMI 3.0 Float32, Int8, Boolean ... go
+  through a staging buffer; Float64, Int32 and all FMI 2.0 types straight into the bank).
+  Within a unit's slice of a bank the variables are grouped by FMI type.
+* ``UnitRuntime.step_ns`` accumulates nanoseconds spent inside doStep, ``io_ns``
+  inside the exchange's get/set calls (for pythonfmu units that is Python code
   of the FMU, not of the master).
 
 For algorithms that need more (extrapolation, rollback), :attr:`System.connections`
@@ -29,13 +31,12 @@ from typing import Dict, List, Tuple
 
 import numpy as np
 
-from master.engine.fmi import CTYPES, FmuInfo, Instance, vr_array
+from master.engine.fmi import FmuInfo, Instance
 from master.engine.scenario import Connection, Scenario
 
 #: value kind of each FMI type in the banks
 KIND = {"Real": "real", "Integer": "int", "Enumeration": "int", "Boolean": "bool"}
 _DTYPE = {"real": np.float64, "int": np.int32, "bool": np.int32}
-_FMI_TYPE = {"real": "Real", "int": "Integer", "bool": "Boolean"}
 
 
 @dataclass(frozen=True)
@@ -56,9 +57,9 @@ class UnitRuntime:
         self.index = index
         self.inst = inst
         self.info: FmuInfo = inst.info
-        self.do_step_c = inst.do_step_c
-        self.step_ns = 0      # time inside fmi2DoStep [ns]
-        self.io_ns = 0        # time inside the exchange's fmi2Get*/fmi2Set* calls [ns]
+        self.do_step = inst.do_step
+        self.step_ns = 0      # time inside doStep [ns]
+        self.io_ns = 0        # time inside the exchange's get/set calls [ns]
         self.outputs: Dict[str, Tuple[str, int]] = {}   # variable -> (kind, bank index)
         self.inputs: Dict[str, Tuple[str, int]] = {}
         self.out_range: Dict[str, Tuple[int, int]] = {}  # kind -> [a, b) in the output bank
@@ -71,12 +72,6 @@ class UnitRuntime:
     @property
     def component(self):
         return self.inst.component
-
-
-def _view(array: np.ndarray, a: int, b: int, kind: str):
-    """A ctypes array sharing memory with array[a:b]."""
-    ctype = CTYPES[_FMI_TYPE[kind]][0]
-    return (ctype * (b - a)).from_buffer(array, a * array.itemsize)
 
 
 class System:
@@ -92,6 +87,10 @@ class System:
             u = UnitRuntime(spec.name, i, inst)
             self.units.append(u)
             self._by_name[spec.name] = u
+        #: units that finished a step asking to end the run (FMI 3.0 terminateSimulation)
+        self.ending: List[str] = []
+        for u in self.units:
+            u.inst.ending = self.ending
         self._layout(scenario.connections)
         #: a step may be repeated from a saved state: fmi2DoStep is told so
         self.may_roll_back = scenario.on_discard == "retry"
@@ -112,15 +111,14 @@ class System:
         sizes_out = {k: 0 for k in _DTYPE}
         sizes_in = {k: 0 for k in _DTYPE}
         for u in self.units:
+            by_type = lambda var: u.info.variables[var].fmi_type  # noqa: E731 - one group per FMI type
             for kind in _DTYPE:
-                for var in src_vars[u.name]:
-                    if KIND[u.info.variables[var].type] == kind:
-                        u.outputs[var] = (kind, sizes_out[kind])
-                        sizes_out[kind] += 1
-                for var in dst_vars[u.name]:
-                    if KIND[u.info.variables[var].type] == kind:
-                        u.inputs[var] = (kind, sizes_in[kind])
-                        sizes_in[kind] += 1
+                for var in sorted((v for v in src_vars[u.name] if KIND[u.info.variables[v].type] == kind), key=by_type):
+                    u.outputs[var] = (kind, sizes_out[kind])
+                    sizes_out[kind] += 1
+                for var in sorted((v for v in dst_vars[u.name] if KIND[u.info.variables[v].type] == kind), key=by_type):
+                    u.inputs[var] = (kind, sizes_in[kind])
+                    sizes_in[kind] += 1
         # +1: a zero-length bank still gets a buffer for from_buffer
         self.out_bank = {k: np.zeros(max(n, 1), _DTYPE[k]) for k, n in sizes_out.items()}
         self.in_bank = {k: np.zeros(max(n, 1), _DTYPE[k]) for k, n in sizes_in.items()}
@@ -149,33 +147,42 @@ class System:
         self._unit_calls(slots)
 
     def _unit_calls(self, slots) -> None:
-        """Per unit: the prepared fmi2Get*/fmi2Set* calls on its slices of the banks, and
-        the gather plan of its inputs (Gauss-Seidel)."""
+        """Per unit: the prepared get/set transfers on its slices of the banks, and the
+        gather plan of its inputs (Gauss-Seidel)."""
         for u in self.units:
             get_calls, set_calls, plan = [], [], []
             for kind in _DTYPE:
-                fmi_type = _FMI_TYPE[kind]
-                getter, setter = CTYPES[fmi_type][1], CTYPES[fmi_type][2]
                 outs = [(v, i) for v, (k, i) in u.outputs.items() if k == kind]
                 if outs:
-                    a, b = outs[0][1], outs[-1][1] + 1
-                    u.out_range[kind] = (a, b)
-                    vrs = vr_array([u.info.variables[v].vr for v, _ in outs])
-                    get_calls.append((u.inst.c_function(getter), None, vrs, b - a,
-                                      _view(self.out_bank[kind], a, b, kind), getter))
+                    u.out_range[kind] = (outs[0][1], outs[-1][1] + 1)
+                    get_calls += self._transfers(u, outs, self.out_bank[kind], write=False)
                 ins = [(v, i) for v, (k, i) in u.inputs.items() if k == kind]
                 if ins:
                     a, b = ins[0][1], ins[-1][1] + 1
                     u.in_range[kind] = (a, b)
-                    vrs = vr_array([u.info.variables[v].vr for v, _ in ins])
-                    set_calls.append((u.inst.c_function(setter), None, vrs, b - a,
-                                      _view(self.in_bank[kind], a, b, kind), setter))
+                    set_calls += self._transfers(u, ins, self.in_bank[kind], write=True)
                     mine = sorted((s for s in slots if s.kind == kind and a <= s.dst < b), key=lambda s: s.dst)
                     conv = [(s.dst - a, s.scale, s.offset) for s in mine if s.scale != 1.0 or s.offset != 0.0]
                     plan.append((self.out_bank[kind].take, np.array([s.src for s in mine], dtype=np.intp),
                                  self.in_bank[kind][a:b], self._conversion(conv)))
-            u._get_proto, u._set_proto = get_calls, set_calls
+            u.get_calls, u.set_calls = tuple(get_calls), tuple(set_calls)
             u.gather_plan = tuple(plan)
+
+    @staticmethod
+    def _transfers(u: UnitRuntime, items, bank: np.ndarray, write: bool) -> list:
+        """One transfer per run of equal FMI types in the unit's slice items [(var, index)]."""
+        out, run = [], []
+        for var, i in items + [(None, None)]:
+            ftype = u.info.variables[var].fmi_type if var is not None else None
+            if run and (var is None or ftype != u.info.variables[run[0][0]].fmi_type):
+                a, b = run[0][1], run[-1][1] + 1
+                names = [v for v, _ in run]
+                out.append(u.inst.transfer(u.info.variables[names[0]].fmi_type,
+                                           [u.info.variables[v].vr for v in names], bank[a:b], write, names))
+                run = []
+            if var is not None:
+                run.append((var, i))
+        return out
 
     @staticmethod
     def _conversion(conv):
@@ -185,11 +192,10 @@ class System:
                 np.array([c[2] for c in conv]))
 
     def bind(self) -> None:
-        """Fill the component pointers into the prepared calls (after fmi2Instantiate)."""
+        """Fill the instance pointers into the prepared transfers (after instantiation)."""
         for u in self.units:
-            c = u.inst.component
-            u.get_calls = tuple((f, c, vr, n, buf, name) for f, _, vr, n, buf, name in u._get_proto)
-            u.set_calls = tuple((f, c, vr, n, buf, name) for f, _, vr, n, buf, name in u._set_proto)
+            for tr in u.get_calls + u.set_calls:
+                tr.bind()
 
     # ---------------------------------------------------------------- exchange
     def gather(self) -> None:
@@ -209,30 +215,26 @@ class System:
                 dst[at] = dst[at] * scale + offset
 
     def set_inputs(self, u: UnitRuntime, t=None) -> None:
-        """fmi2Set* of the unit's connected inputs from the input bank (timed: io_ns)."""
+        """Set the unit's connected inputs from the input bank (timed: io_ns)."""
         t_ns = time.perf_counter_ns()
-        for fn, c, vr, n, buf, fname in u.set_calls:
-            st = fn(c, vr, n, buf)
-            if st:
-                u.inst.check(fname, st, t)
+        for tr in u.set_calls:
+            tr.put(t)
         u.io_ns += time.perf_counter_ns() - t_ns
 
     def get_outputs(self, u: UnitRuntime, t=None) -> None:
-        """fmi2Get* of the unit's connected outputs into the output bank (timed: io_ns)."""
+        """Get the unit's connected outputs into the output bank (timed: io_ns)."""
         t_ns = time.perf_counter_ns()
-        for fn, c, vr, n, buf, fname in u.get_calls:
-            st = fn(c, vr, n, buf)
-            if st:
-                u.inst.check(fname, st, t)
+        for tr in u.get_calls:
+            tr.get(t)
         u.io_ns += time.perf_counter_ns() - t_ns
 
     def step_unit(self, u: UnitRuntime, t: float, h: float, no_prior_state: bool = True) -> None:
-        """Timed fmi2DoStep of one unit (no input/output exchange)."""
+        """Timed doStep of one unit (no input/output exchange)."""
         t_ns = time.perf_counter_ns()
-        st = u.do_step_c(u.inst.component, t, h, 1 if no_prior_state and not self.may_roll_back else 0)
+        st = u.do_step(t, h, no_prior_state and not self.may_roll_back)
         u.step_ns += time.perf_counter_ns() - t_ns
         if st:
-            u.inst.check("fmi2DoStep", st, t)
+            u.inst.check(u.inst.DO_STEP, st, t)
 
     def step_all_in_parallel(self, t: float, h: float) -> None:
         """Every unit: inputs set from the input bank, stepped t -> t + h; then every

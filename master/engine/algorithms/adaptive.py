@@ -38,7 +38,7 @@ from typing import List
 import numpy as np
 
 from master.engine.algorithms.base import Algorithm, AlgorithmError, Option, check_order
-from master.engine.fmi import FmiCallError
+from master.engine.fmi import DO_STEP_FUNCTIONS, FmiCallError
 from master.engine.snapshot import Snapshot
 
 SAFETY, GROW, SHRINK = 0.9, 2.0, 0.2
@@ -170,7 +170,7 @@ class AdaptiveStep(Algorithm):
             self._advance(s, 0.5 * h)
             self._advance(s + 0.5 * h, 0.5 * h)
         except FmiCallError as exc:
-            if exc.status != 2 or exc.function != "fmi2DoStep":
+            if exc.status != 2 or exc.function not in DO_STEP_FUNCTIONS:
                 raise
             return math.inf
         return self._error()

@@ -15,13 +15,13 @@ from master.engine.fmi import FmuInfo
 from master.engine.scenario.check_connections import check_connections, check_unconnected
 from master.engine.scenario.check_run import (check_algorithm, check_on_discard, check_output, check_plots,
                                               check_recording, check_time)
-from master.engine.scenario.check_units import apply_sets, check_units
+from master.engine.scenario.check_units import apply_sets, check_tolerance, check_units, resolve_tolerance
 from master.engine.scenario.graph import dependency_order
 from master.engine.scenario.model import CheckContext, LoadOptions, Problem, Scenario, ScenarioError, UnitSpec
 from master.engine.scenario.names import hint
 
 TOP_KEYS = ("name", "description", "extends", "units", "connections", "algorithm", "start", "stop", "step",
-            "recording", "output", "plots", "allow_non_finite", "on_discard")
+            "recording", "output", "plots", "allow_non_finite", "on_discard", "tolerance")
 
 
 class Checker:
@@ -67,6 +67,7 @@ def parse(data: Any, source: Path, base_dir: Optional[Path] = None, options: Loa
     for key in data:
         if key not in TOP_KEYS:
             ck.error(str(key), f"unknown key{hint(str(key), TOP_KEYS)} (known: {', '.join(TOP_KEYS)})")
+    tolerance = check_tolerance(ck, "tolerance", data.get("tolerance"))
     units = check_units(ck, data.get("units"))
     apply_sets(ck, units, options.sets)
     connections = check_connections(ck, data.get("connections") or [], units)
@@ -91,7 +92,8 @@ def parse(data: Any, source: Path, base_dir: Optional[Path] = None, options: Loa
     if ck.problems:
         raise ScenarioError(ck.problems, ck.warnings)
     specs = tuple(UnitSpec(u["name"], u["fmu"], MappingProxyType(u["parameters"]),
-                           MappingProxyType(u["start"])) for u in units)
+                           MappingProxyType(u["start"]), *resolve_tolerance(u, ck.infos.get(u["name"]), tolerance))
+                  for u in units)
     return Scenario(ck.source, str(name), str(data.get("description", "") or ""), specs,
                     tuple(connections), algo, t0, t1, h, n, recording, out, plots,
                     tuple(str(w) for w in ck.warnings), MappingProxyType(dict(ck.infos)), allow_non_finite is True,

@@ -66,7 +66,7 @@ def expand(ck, key, su, sv, du, dv) -> List[Tuple[str, str]]:
         if m:
             pairs.append((name, _substitute(dv, m.groups())))
     if not pairs:
-        ck.error(key, f"pattern '{su}.{sv}' matches no output of unit '{su}'")
+        ck.error(key, f"pattern '{su}.{sv}' matches no output of unit '{su}'{ck.infos[su].why_missing(sv)}")
     return pairs
 
 
@@ -82,7 +82,8 @@ def check_pair(ck, where, src, dst, result, fed, unitless_ok: bool = False):
     for unit, var, info, found, causality, end in ((su, sv, si, s, "output", "start at an output"),
                                                    (du, dv, di, d, "input", "end at an input")):
         if found is None:
-            ck.error(where, f"unit '{unit}' has no variable '{var}'{_hint(var, info.variables)}")
+            ck.error(where, f"unit '{unit}' has no variable '{var}'"
+                            f"{info.why_missing(var) or _hint(var, info.variables)}")
             ok = False
         elif found.causality != causality:
             ck.error(where, f"'{unit}.{var}' has causality {found.causality}; a connection must {end}")

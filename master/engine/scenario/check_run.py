@@ -44,6 +44,10 @@ def check_time(ck, data, step, stop, start):
         ck.error("step", f"(stop - start) / step = {(t1 - t0) / h:.12g} is not a whole number of steps "
                            f"(start {t0} s, stop {t1} s, step {h} s)")
     for name, info in ck.infos.items():
+        fixed = info.fixed_internal_step
+        if fixed and abs(h / fixed - round(h / fixed)) > 1e-9 * max(1.0, h / fixed):
+            ck.warn("step", f"unit '{name}' integrates with a fixed internal step of {fixed} s "
+                            f"(fixedInternalStepSize); the communication step {h} s is not a multiple of it")
         d = info.default_step
         if not info.variable_step and d is not None and abs(d - h) > 1e-12 * max(d, h):
             ck.error("step", f"unit '{name}' cannot handle a variable communication step "
@@ -133,8 +137,9 @@ def check_recording(ck, raw, units, n_steps) -> Recording:
             if _wildcards(upat) == 0 and upat not in names:
                 ck.error(key, f"unknown unit '{upat}'{_hint(upat, names)}")
             elif _wildcards(vpat) == 0 and _wildcards(upat) == 0:
+                info = ck.infos[upat]
                 ck.error(key, f"unit '{upat}' has no variable '{vpat}'"
-                                f"{_hint(vpat, ck.infos[upat].variables)}")
+                                f"{info.why_missing(vpat) or _hint(vpat, info.variables)}")
             else:
                 ck.error(key, f"pattern '{pat}' matches no variable")
     return Recording(tuple(chosen), interval)

@@ -8,9 +8,31 @@ from typing import List, Sequence
 import yaml
 
 from master.engine.fmi import FmiLoadError, FmuInfo
-from master.engine.scenario.names import coerce_value, hint as _hint, split_ref
+from master.engine.scenario.names import as_number, coerce_value, hint as _hint, is_number, split_ref
 
-UNIT_KEYS = ("fmu", "parameters", "start", "description")
+UNIT_KEYS = ("fmu", "parameters", "start", "description", "tolerance")
+
+
+def check_tolerance(ck, key: str, raw):
+    """A solver tolerance (``tolerance:`` top level or per unit): a positive number, or None
+    when not given."""
+    if raw is None:
+        return None
+    value = as_number(raw)
+    if not is_number(value) or value <= 0:
+        ck.error(key, f"must be a positive number (the relative tolerance given to the FMU's solver), got {raw!r}")
+        return None
+    return float(value)
+
+
+def resolve_tolerance(unit: dict, info, scenario_tolerance):
+    """(tolerance, where from) of one unit: its own, else the scenario's, else the FMU's
+    DefaultExperiment tolerance, else (None, None): the FMU is given none."""
+    for value, source in ((unit.get("tolerance"), "unit"), (scenario_tolerance, "scenario"),
+                          (info.default_tolerance if info is not None else None, "fmu")):
+        if value is not None:
+            return value, source
+    return None, None
 
 
 def check_units(ck, raw) -> List[dict]:
@@ -50,7 +72,8 @@ def check_units(ck, raw) -> List[dict]:
             ck.failed_units.add(name)
             continue
         ck.infos[name] = info
-        unit = {"name": name, "fmu": fmu, "parameters": {}, "start": {}}
+        unit = {"name": name, "fmu": fmu, "parameters": {}, "start": {},
+                "tolerance": check_tolerance(ck, f"{key}.tolerance", spec.get("tolerance"))}
         for section in ("parameters", "start"):
             values = spec.get(section) or {}
             if not isinstance(values, dict):
@@ -66,7 +89,8 @@ def check_units(ck, raw) -> List[dict]:
 def set_value(ck, unit: dict, info: FmuInfo, section: str, var: str, value, key: str):
     v = info.variables.get(var)
     if v is None:
-        ck.error(key, f"unit '{unit['name']}' has no variable '{var}'{_hint(var, info.variables)}")
+        ck.error(key, f"unit '{unit['name']}' has no variable '{var}'"
+                      f"{info.why_missing(var) or _hint(var, info.variables)}")
         return
     if section == "parameters" and v.causality != "parameter":
         ck.error(key, f"'{var}' is not a parameter (causality {v.causality})"

@@ -36,12 +36,17 @@ class ScenarioError(Exception):
 
 @dataclass(frozen=True)
 class UnitSpec:
-    """One unit: its name in the scenario, its FMU file, overrides (FMU units, i.e. SI)."""
+    """One unit: its name in the scenario, its FMU file, overrides (FMU units, i.e. SI), and
+    the solver tolerance it is given (None: none) with where it comes from: 'unit'
+    (``units.<name>.tolerance``), 'scenario' (top-level ``tolerance``) or 'fmu' (its
+    DefaultExperiment)."""
 
     name: str
     fmu: Path
     parameters: Mapping[str, Any]
     start: Mapping[str, Any]
+    tolerance: Optional[float] = None
+    tolerance_from: Optional[str] = None
 
 
 @dataclass(frozen=True)
