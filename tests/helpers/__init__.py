@@ -5,8 +5,10 @@
   a model description in mm), ``integrator_degC`` and ``integrator_K`` (the same C code
   as a temperature in degC, an offset unit, and fed a temperature in K), ``counter``
   (Integer and Boolean ports), ``stopper`` (ends inside a step: fmi2Discard with
-  fmi2Terminated, or a discarded step); ``host.c`` is the
+  fmi2Terminated, or a discarded step), ``euler_tol`` (x' = lambda x by explicit Euler
+  with a substep from the tolerance it is given); ``host.c`` is the
   C host that loads FMUs without Python.
+* FMI 3.0 C FMUs (``helpers/c/fmi3_*``, built by :mod:`tests.helpers.fmi3_fmus`).
 * pythonfmu FMUs (``helpers/fmus``, one :class:`units.fmu_base.UnitSlave` adapter each,
   built with :func:`units.build.package_fmu`): ``ramp``, ``latch``, ``ring``, and the
   two-mass test problem ``mass`` (with state handling) and ``mass_nostate`` (without).
@@ -61,7 +63,7 @@ def build_python_fmu(module: str, dest_dir: Path, name: str = "", extra_files: S
 
 def build_c_test_fmu(name: str, dest_dir: Path) -> Path:
     """Build the C test FMU ``name`` (integrator, integrator_mm, integrator_degC,
-    integrator_K, counter, stopper) into dest_dir."""
+    integrator_K, counter, stopper, euler_tol) into dest_dir."""
     from units.cfmu import build_c_fmu
 
     source = {"integrator_mm": "integrator", "integrator_degC": "integrator",
