@@ -7,7 +7,7 @@ from pathlib import Path
 
 from master.endo_am.figures import FIGURES
 from master.engine import loading
-from master.engine.scenario import LoadOptions
+from master.engine.scenario import LoadOptions, single
 
 #: exit codes (stable, for scripts)
 EXIT_OK, EXIT_USAGE, EXIT_FMU, EXIT_INTERRUPTED, EXIT_TERMINATED = 0, 2, 3, 130, 143
@@ -22,7 +22,8 @@ def err(msg: str) -> None:
 
 def add_run_arguments(p: argparse.ArgumentParser) -> None:
     """The scenario and its overrides, shared by run and the commands built on it."""
-    p.add_argument("scenario", type=Path, help="scenario file (YAML, or SSP 1.0 .ssp)")
+    p.add_argument("scenario", type=Path, help="scenario file (YAML, or SSP 1.0 .ssp), or one FMU (.fmu) run "
+                                               "with its DefaultExperiment and its inputs at their start values")
     p.add_argument("--step", type=float, help="communication step [s] (overrides the file)")
     p.add_argument("--stop", type=float, help="stop time [s]")
     p.add_argument("--start", type=float, help="start time [s]")
@@ -40,5 +41,8 @@ def load_options(args) -> LoadOptions:
 
 
 def load_scenario(args):
-    """The scenario named by args.scenario with the command-line overrides (may raise ScenarioError)."""
+    """The scenario named by args.scenario (a scenario file, or a single FMU) with the
+    command-line overrides (may raise ScenarioError)."""
+    if single.is_fmu(args.scenario):
+        return single.load(args.scenario, load_options(args))
     return loading.load(args.scenario, load_options(args))

@@ -9,7 +9,7 @@ from master.engine.results import REPORT, RESULTS, OutputLocked, output_lock
 from master.engine.scenario import ScenarioError
 
 NAME = "run"
-HELP = "run a scenario"
+HELP = "run a scenario, or a single FMU with its DefaultExperiment"
 
 
 def add_arguments(p) -> None:
