@@ -1,7 +1,8 @@
 """``master``: the commands, listed once.
 
-    master run SCENARIO [--step H] [--stop T] [--start T0] [--algorithm NAME]
-                        [--set unit.var=value ...] [--out DIR] [--no-plots] [--quiet]
+    master run SCENARIO|FMU [--step H] [--stop T] [--start T0] [--algorithm NAME]
+                            [--set unit.var=value ...] [--out DIR] [--no-plots] [--quiet]
+    master validate FMU|SCENARIO|SSP ... [--strict]
     master info SCENARIO|FMU
     master build [--force] [UNIT ...]
     master reference SCENARIO ...      master sweep SCENARIO --steps ...
@@ -18,10 +19,10 @@ import sys
 import threading
 from typing import List, Optional
 
-from master.cli import build, export_ssp, info, paper_cases, reference, run, study, sweep
+from master.cli import build, export_ssp, info, paper_cases, reference, run, study, sweep, validate
 from master.cli.common import EXIT_HELP, EXIT_INTERRUPTED, EXIT_OK, EXIT_TERMINATED, err
 
-COMMANDS = (run, info, build, reference, sweep, study, export_ssp, paper_cases)
+COMMANDS = (run, validate, info, build, reference, sweep, study, export_ssp, paper_cases)
 
 
 def build_parser() -> argparse.ArgumentParser:

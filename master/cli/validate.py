@@ -1,0 +1,52 @@
+"""``master validate FMU|SCENARIO|SSP ...``: every problem of each target at once, nothing run.
+
+An FMU gets fmpy's validation and the master's own checks, a scenario (YAML or SSP) the
+whole scenario check (:mod:`master.engine.validation`). Exit 0 when every target is
+clean (warnings are printed), 2 when any has a problem. ``--strict`` counts warnings as
+problems, and asks the scenario loaders for their strict reading.
+"""
+from __future__ import annotations
+
+from dataclasses import fields
+from pathlib import Path
+
+from master.cli.common import EXIT_OK, EXIT_USAGE, FIGURES
+from master.engine import validation
+from master.engine.scenario import LoadOptions, single
+
+NAME = "validate"
+HELP = "check FMUs, scenarios and SSP archives: every problem at once (exit 2), nothing run"
+
+
+def add_arguments(p) -> None:
+    p.add_argument("targets", type=Path, nargs="+", metavar="FMU|SCENARIO|SSP",
+                   help="FMU (.fmu), scenario file (YAML) or SSP archive (.ssp)")
+    p.add_argument("--strict", action="store_true",
+                   help="warnings count as problems, and the loaders read strictly where they can "
+                        "(LoadOptions.strict: an SSP archive against the SSP schema)")
+
+
+def strict_options(strict: bool) -> LoadOptions:
+    """The LoadOptions of a (strict) validation: ``LoadOptions.strict`` is the loaders' own
+    strict reading (for an SSP: its schema) where the engine has it."""
+    known = {f.name for f in fields(LoadOptions)}
+    return LoadOptions(figures=tuple(FIGURES), **({"strict": strict} if "strict" in known else {}))
+
+
+def handle(args) -> int:
+    options = strict_options(args.strict)
+    failed = False
+    for target in args.targets:
+        found = (validation.validate_fmu(target) if single.is_fmu(target)
+                 else validation.validate_scenario(target, options))
+        problems = found.problems + (found.warnings if args.strict else [])
+        warnings = [] if args.strict else found.warnings
+        failed = failed or bool(problems)
+        verdict = f"{len(problems)} problem(s)" if problems else "ok"
+        extra = f", {len(warnings)} warning(s)" if warnings else ""
+        print(f"{found.kind} {target}: {verdict}{extra}" + (f" ({found.summary})" if found.summary else ""))
+        for p in problems:
+            print(f"  problem: {p}")
+        for w in warnings:
+            print(f"  warning: {w}")
+    return EXIT_USAGE if failed else EXIT_OK

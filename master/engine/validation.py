@@ -1,0 +1,89 @@
+"""Every problem of an FMU or a scenario at once, without running anything.
+
+* :func:`validate_fmu(path)`: fmpy's validation of the FMU (``fmpy.validation.validate_fmu``:
+  the modelDescription.xml against the FMI schema, variable names, the ModelStructure's
+  Outputs and InitialUnknowns, required start values, causality/variability
+  combinations, unit definitions), then what the master needs: an FMI version and a
+  co-simulation interface it runs, a binary for this platform; and, as warnings, Real
+  variables without a unit (a connection to them cannot be checked or converted) and a
+  DefaultExperiment without stop time or step (``master run FMU`` then needs
+  ``--stop``/``--step``).
+* :func:`validate_scenario(path, options)`: the whole scenario check of
+  :func:`master.engine.loading.load` (YAML or SSP), every problem and warning listed.
+
+Both return a :class:`Findings`; nothing is instantiated.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import List
+
+from fmpy.validation import validate_fmu as fmpy_validate
+
+from master.engine import loading
+from master.engine.fmi import FmiLoadError, FmuInfo
+from master.engine.scenario import LoadOptions, ScenarioError
+
+
+@dataclass
+class Findings:
+    """What a validation found: problems (the target cannot be run as it is) and warnings."""
+
+    target: Path
+    kind: str                      # "FMU" | "scenario" | "SSP"
+    problems: List[str] = field(default_factory=list)
+    warnings: List[str] = field(default_factory=list)
+    summary: str = ""              # one line on what was checked, when it could be read
+
+    @property
+    def ok(self) -> bool:
+        return not self.problems
+
+
+def validate_fmu(path) -> Findings:
+    """fmpy's validation plus the master's own checks (see the module doc)."""
+    path = Path(path)
+    found = Findings(path, "FMU")
+    if not path.exists():
+        found.problems.append(f"FMU file {path} does not exist")
+        return found
+    found.problems += [f"modelDescription.xml: {p}" for p in fmpy_validate(str(path))]
+    try:
+        info = FmuInfo(path)
+    except FmiLoadError as exc:
+        found.problems.append(str(exc))
+        return found
+    missing = info.binary_problem()
+    if missing:
+        found.problems.append(missing)
+    unitless = [v.name for v in info.variables.values()
+                if v.type == "Real" and not v.unit and v.causality in ("input", "output", "parameter")]
+    if unitless:
+        shown = ", ".join(unitless[:8]) + (f", ... ({len(unitless)} in all)" if len(unitless) > 8 else "")
+        found.warnings.append(f"Real variable(s) without a unit (connections to them are not checked "
+                              f"or converted): {shown}")
+    de = info.md.defaultExperiment
+    absent = [a for a in ("stopTime", "stepSize") if de is None or getattr(de, a, None) is None]
+    if absent:
+        flags = " and ".join("--" + {"stopTime": "stop", "stepSize": "step"}[a] for a in absent)
+        found.warnings.append(f"no DefaultExperiment {' or '.join(absent)}: `master run {path.name}` needs {flags}")
+    found.summary = (f"FMI {info.md.fmiVersion} co-simulation, {len(info.variables)} variables, "
+                     f"platforms {', '.join(info.platforms) or 'none'}")
+    return found
+
+
+def validate_scenario(path, options: LoadOptions = LoadOptions()) -> Findings:
+    """The scenario check of a YAML or SSP scenario, every problem and warning listed."""
+    path = Path(path)
+    found = Findings(path, "SSP" if loading.is_ssp(path) else "scenario")
+    try:
+        sc = loading.load(path, options)
+    except ScenarioError as exc:
+        found.problems += [str(p) for p in exc.problems]
+        found.warnings += [str(w) for w in exc.warnings]
+        return found
+    found.warnings += list(sc.warnings)
+    found.summary = (f"{len(sc.units)} units, {len(sc.connections)} connections, {sc.n_steps} steps of "
+                     f"{sc.step:g} s, algorithm {sc.algorithm.name}")
+    return found
