@@ -1,8 +1,12 @@
-"""``master info SCENARIO|FMU``: units, variables (causality, type, unit) and connections."""
+"""``master info SCENARIO|FMU``: for an FMU its FMI version, generation tool, platforms,
+co-simulation capabilities, DefaultExperiment, unit definitions and variables (causality,
+type, unit); for a scenario its time, algorithm, units, variables and connections."""
 from __future__ import annotations
 
 from pathlib import Path
 from typing import List
+
+import fmpy
 
 from master.cli.common import EXIT_OK, EXIT_USAGE, FIGURES, err
 from master.engine import loading
@@ -10,7 +14,20 @@ from master.engine.fmi import FmiLoadError, FmuInfo
 from master.engine.scenario import LoadOptions, ScenarioError
 
 NAME = "info"
-HELP = "list units, variables (causality, unit) and connections"
+HELP = "an FMU's version, tool, platforms, capabilities and variables; a scenario's units and connections"
+
+#: the co-simulation capabilities shown, by FMI major version (fmpy's CoSimulation attributes)
+CAPABILITIES = {
+    "2": ("canHandleVariableCommunicationStepSize", "canGetAndSetFMUstate", "canSerializeFMUstate",
+          "canInterpolateInputs", "maxOutputDerivativeOrder", "providesDirectionalDerivative",
+          "canRunAsynchronuously", "canBeInstantiatedOnlyOncePerProcess", "canNotUseMemoryManagementFunctions",
+          "needsExecutionTool"),
+    "3": ("canHandleVariableCommunicationStepSize", "fixedInternalStepSize", "canGetAndSetFMUstate",
+          "canSerializeFMUstate", "mightReturnEarlyFromDoStep", "canReturnEarlyAfterIntermediateUpdate",
+          "providesIntermediateUpdate", "hasEventMode", "maxOutputDerivativeOrder",
+          "providesDirectionalDerivative", "providesAdjointDerivatives", "canBeInstantiatedOnlyOncePerProcess",
+          "needsExecutionTool"),
+}
 
 
 def add_arguments(p) -> None:
@@ -34,6 +51,55 @@ def _fmu_header(info, lines: List[str], indent: str = "  "):
                  f"get/set state: {info.can_get_set_state}")
 
 
+def _text(value) -> str:
+    """A model-description attribute as shown: true/false, numbers with %g, '-' when absent."""
+    if isinstance(value, bool):
+        return str(value).lower()
+    if value is None:
+        return "-"
+    try:
+        return f"{float(value):g}"
+    except (TypeError, ValueError):
+        return str(value)
+
+
+def _fmu_details(info, lines: List[str]) -> None:
+    """What a collaborator asks of a foreign FMU before using it."""
+    md, cs = info.md, info.cs
+    lines.append(f"  FMI version: {md.fmiVersion}; interfaces: co-simulation"
+                 + (", model exchange" if md.modelExchange is not None else "")
+                 + f"; modelIdentifier {cs.modelIdentifier}")
+    lines.append(f"  generation tool: {md.generationTool or 'not given'}"
+                 + (f" ({md.generationDateAndTime})" if md.generationDateAndTime else ""))
+    if md.description:
+        lines.append(f"  description: {md.description}")
+    here = fmpy.platform
+    platforms = info.platforms
+    lines.append(f"  platforms: {', '.join(platforms) or 'none'} (this machine: {here}, "
+                 f"{'has a binary' if here in platforms else 'NO binary'})")
+    de = md.defaultExperiment
+    if de is None:
+        lines.append("  default experiment: none (`master run` needs --stop and --step)")
+    else:
+        parts = [f"{label} {_text(getattr(de, attr, None))}" for label, attr in
+                 (("start", "startTime"), ("stop", "stopTime"), ("step", "stepSize"), ("tolerance", "tolerance"))]
+        lines.append("  default experiment: " + ", ".join(parts) + " [s]")
+    names = CAPABILITIES.get(str(md.fmiVersion).split(".")[0], CAPABILITIES["2"])
+    caps = [f"{n}={_text(getattr(cs, n))}" for n in names if hasattr(cs, n)]
+    lines.append("  capabilities: " + ", ".join(caps))
+    if info.unit_definitions:
+        lines.append("  unit definitions: " + ", ".join(f"{name} = {_si_text(base)}"
+                                                        for name, base in info.unit_definitions.items()))
+
+
+def _si_text(base) -> str:
+    """A BaseUnit as 'factor * kg^a.m^b... + offset'."""
+    exps = [(b, int(getattr(base, b, 0) or 0)) for b in ("kg", "m", "s", "A", "K", "mol", "cd", "rad")]
+    si = ".".join(b if e == 1 else f"{b}{e}" for b, e in exps if e) or "1"
+    factor, offset = float(getattr(base, "factor", 1.0) or 1.0), float(getattr(base, "offset", 0.0) or 0.0)
+    return (f"{factor:g} {si}" if factor != 1.0 else si) + (f" + {offset:g}" if offset else "")
+
+
 def handle(args) -> int:
     path = Path(args.target)
     lines: List[str] = []
@@ -45,7 +111,9 @@ def handle(args) -> int:
             return EXIT_USAGE
         lines.append(f"FMU {path}")
         _fmu_header(info, lines)
-        _variables_table(info, lines)
+        _fmu_details(info, lines)
+        lines.append(f"  variables ({len(info.variables)}): name, causality, type, unit, variability, start")
+        _variables_table(info, lines, "    ")
         print("\n".join(lines))
         return EXIT_OK
     try:
