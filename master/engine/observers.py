@@ -6,9 +6,9 @@ t = t0 + k h), ``finish(result)`` always, also after an error or Ctrl-C (possibl
 ``start`` when the run failed before stepping).
 
 * :class:`CsvRecorder`: ``results.csv`` with ``time`` then one ``unit.variable`` column per
-  recorded variable (FMU units, i.e. SI), at t0, every ``interval`` steps and at the stop
-  time; ``results_units.csv``
-  beside it gives column, unit, causality, description. Rows are kept in a preallocated
+  recorded variable, as the FMU gives it (its declared unit: SI for ours), at t0, every
+  ``interval`` steps and at the stop time; ``results_units.csv`` beside it gives column,
+  unit, causality, description and the factor and offset to SI (:mod:`.results`). Rows are kept in a preallocated
   block and written when the block is full or ``flush_seconds`` have passed, through a
   line-buffered file, so a crash or Ctrl-C keeps everything but the last moments.
 * :class:`Plotter`: the scenario's figures as PNG files, drawn from results.csv when the
@@ -33,7 +33,7 @@ from tqdm import tqdm
 
 from master.engine import plotting
 from master.engine.fmi import CTYPES, vr_array
-from master.engine.results import REPORT, RESULTS, UNITS, ResultsFile, variable_unit, write_units
+from master.engine.results import REPORT, RESULTS, UNITS, ResultsFile, unit_row, write_units
 
 
 class Observer:
@@ -97,9 +97,9 @@ class CsvRecorder(Observer):
         self._rows = 0
         self._last_flush = time.monotonic()
         self._file = ResultsFile(self.folder, self.columns)
-        infos = [system.unit(uname).info.variables[var] for uname, var in columns]
-        write_units(self.folder, [(col, variable_unit(v), v.causality, v.description or "")
-                                  for col, v in zip(self.columns, infos)])
+        infos = [system.unit(uname).info for uname, _ in columns]
+        write_units(self.folder, [unit_row(col, info.variables[var], info.unit_definitions)
+                                  for col, info, (_, var) in zip(self.columns, infos, columns)])
         self._record(scenario.start)
         self._recorded_k = 0
 

@@ -2,8 +2,11 @@
 
 * ``results.csv``: ``time`` then one ``unit.variable`` column per recorded variable, one row
   per recorded communication point, every number written with ``repr`` (round-trips
-  exactly), in the FMU's own unit of the variable;
-* ``results_units.csv``: column, unit, causality, description of every column;
+  exactly), as the FMU gives it: in the unit the FMU declares for the variable (SI for
+  our units; kPa, deg or N.mm when a foreign FMU declares those), never converted;
+* ``results_units.csv``: column, unit (as declared), causality, description of every
+  column, and the way to SI: ``si_unit`` (SI base units, e.g. ``kg.m-1.s-2``) with
+  ``value_SI = si_factor * value + si_offset`` (empty when the unit is unknown);
 * ``report.json``: what the run did (written by :class:`master.engine.observers.JsonReport`;
   schema in docs/master.md).
 """
@@ -13,17 +16,18 @@ import csv
 import os
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Dict, Iterable, Sequence, Tuple
+from typing import Dict, Iterable, Mapping, Optional, Sequence, Tuple
 
 import numpy as np
 
 from master.engine.processes import pid_alive
+from master.engine.units_of_measure import BASE, resolve
 
 RESULTS = "results.csv"
 UNITS = "results_units.csv"
 REPORT = "report.json"
 LOCK = ".master.lock"
-UNITS_HEADER = ("column", "unit", "causality", "description")
+UNITS_HEADER = ("column", "unit", "causality", "description", "si_unit", "si_factor", "si_offset")
 
 
 def variable_unit(var) -> str:
@@ -31,16 +35,38 @@ def variable_unit(var) -> str:
     return var.unit or ("1" if var.type == "Real" else "")
 
 
-def write_units(folder: Path, rows: Iterable[Tuple[str, str, str, str]],
+def si_columns(unit: str, definitions: Mapping[str, object] = {}) -> Tuple[str, str, str]:
+    """(si_unit, si_factor, si_offset) of a declared unit, value_SI = factor * value + offset;
+    empty strings when the unit is unknown (no definition in the FMU, not in KNOWN) or absent."""
+    resolved = resolve(unit, definitions) if unit else None
+    if resolved is None:
+        return "", "", ""
+    exps, factor, offset = resolved
+    si = ".".join(b if e == 1 else f"{b}{e}" for b, e in zip(BASE, exps) if e) or "1"
+    return si, repr(factor), repr(offset)
+
+
+def unit_row(column: str, var, definitions: Mapping[str, object] = {}, description: Optional[str] = None
+             ) -> Tuple[str, ...]:
+    """The results_units.csv row of a recorded variable (definitions: the FMU's <UnitDefinitions>)."""
+    unit = variable_unit(var)
+    text = (var.description or "") if description is None else description
+    return (column, unit, var.causality, text,
+            *si_columns(unit, definitions))
+
+
+def write_units(folder: Path, rows: Iterable[Sequence[str]],
                 time_description: str = "communication point t0 + k h") -> Path:
-    """results_units.csv: the time column, then (column, unit, causality, description) rows."""
+    """results_units.csv: the time column, then one row per column (:func:`unit_row`); a row
+    of (column, unit, causality, description) only gets its SI columns from KNOWN units."""
     path = Path(folder) / UNITS
     with open(path, "w", newline="") as f:
         w = csv.writer(f)
         w.writerow(UNITS_HEADER)
-        w.writerow(["time", "s", "independent", time_description])
+        w.writerow(["time", "s", "independent", time_description, *si_columns("s")])
         for row in rows:
-            w.writerow(row)
+            row = tuple(row)
+            w.writerow(row if len(row) == len(UNITS_HEADER) else row[:4] + si_columns(row[1]))
     return path
 
 
