@@ -37,6 +37,7 @@ import numpy as np
 
 from master.engine.algorithms.base import AlgorithmError
 from master.engine.fmi import FmiCallError, FmiError
+from master.engine.interrupts import AbortWatch
 from master.engine.scenario import Scenario, dependency_order
 from master.engine.snapshot import Snapshot
 from master.engine.system import System
@@ -388,6 +389,7 @@ def run(scenario: Scenario, observers: Sequence = (), logging_on: bool = True) -
     been finished (results flushed)."""
     state = _Run(scenario, observers, logging_on)
     previous = _catch_signals(state.stop_flag)
+    watch = AbortWatch(state)  # a second signal while a unit is inside a long call
     try:
         state.prepare()
         state.loop()
@@ -410,7 +412,8 @@ def run(scenario: Scenario, observers: Sequence = (), logging_on: bool = True) -
     finally:
         for signum, handler in previous.items():
             signal.signal(signum, handler)
-        state.close()
+        with watch.closing():
+            state.close()
     return state.result
 
 
@@ -425,7 +428,8 @@ def _catch_signals(flag: List[int]) -> Dict[int, Any]:
     The first signal sets ``flag``, checked between steps, so the step in progress ends
     and everything is flushed: a KeyboardInterrupt raised inside a pythonfmu unit's
     Python code would come back as an fmi2Fatal status. A second signal raises
-    KeyboardInterrupt at once (what was recorded is still written out).
+    KeyboardInterrupt at once (what was recorded is still written out); inside a long
+    C call, :mod:`master.engine.interrupts` ends the run instead.
     """
     if threading.current_thread() is not threading.main_thread():
         return {}

@@ -50,6 +50,12 @@ class Observer:
     def finish(self, result) -> None:
         pass
 
+    def abort(self, result) -> None:
+        """The run is abandoned while a unit is inside a call (a second Ctrl-C, see
+        :mod:`master.engine.interrupts`): write what is held, at once, from another thread;
+        the process ends right after. Default: :meth:`finish`."""
+        self.finish(result)
+
 
 class CsvRecorder(Observer):
     """Recorded variables to CSV (see module doc). ``rows_written`` counts data rows."""
@@ -170,6 +176,10 @@ class Plotter(Observer):
                                       self.title if self.title is not None else sc.name)
         except Exception as exc:  # noqa: BLE001 - reported, never raised over the results
             self.error = f"plotting failed: {exc}"
+
+    def abort(self, result):
+        """No figures when the run is abandoned: drawing takes seconds, and the rows are
+        in results.csv to draw from."""
 
 
 #: installed packages whose versions every report names (when installed)

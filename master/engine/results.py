@@ -96,10 +96,24 @@ def output_lock(folder: Path):
         raise OutputLocked(f"output folder {folder}: cannot take the lock {lock}")
     os.write(fd, str(os.getpid()).encode())
     os.close(fd)
+    _HELD.add(lock)
     try:
         yield folder
     finally:
+        _HELD.discard(lock)
         lock.unlink(missing_ok=True)
+
+
+#: the output locks this process holds, for :func:`release_locks`
+_HELD: set = set()
+
+
+def release_locks() -> None:
+    """Remove every output lock this process holds: for a process that ends at once (a run
+    abandoned inside an FMU call) without leaving its ``with output_lock`` blocks."""
+    for lock in list(_HELD):
+        lock.unlink(missing_ok=True)
+        _HELD.discard(lock)
 
 
 def _lock_owner(lock: Path):
