@@ -48,7 +48,11 @@ def validate_fmu(path) -> Findings:
     if not path.exists():
         found.problems.append(f"FMU file {path} does not exist")
         return found
-    found.problems += [f"modelDescription.xml: {p}" for p in fmpy_validate(str(path))]
+    try:
+        found.problems += [f"modelDescription.xml: {p}" for p in fmpy_validate(str(path))]
+    except Exception as exc:  # noqa: BLE001 - not a zip archive, unreadable: the FMU's problem
+        found.problems.append(f"{path} cannot be read as an FMU: {exc}")
+        return found
     try:
         info = FmuInfo(path)
     except FmiLoadError as exc:

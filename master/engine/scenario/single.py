@@ -4,7 +4,8 @@
 with :func:`master.engine.scenario.parse` like any scenario file:
 
 * one unit, named after the FMU file (letters, digits and ``_``; ``integrator.fmu`` ->
-  ``integrator``), so ``--set integrator.k=2`` addresses it;
+  ``integrator``); a ``--set`` may name the variable alone (``k=2``, as for the FMU
+  there is no other unit) or with the unit (``integrator.k=2``);
 * start, stop and step from the FMU's ``<DefaultExperiment>``, each overridden by
   ``options.start/stop/step`` (``--start/--stop/--step``); a stop time or step that
   neither gives is a problem naming the attribute and the option to pass;
@@ -79,4 +80,7 @@ def load(path, options: LoadOptions = LoadOptions()) -> Scenario:
         raise ScenarioError([Problem(str(path), "", str(exc))]) from exc
     data = scenario_data(info, options)
     # the overrides are in the mapping already; the time options must not apply twice
-    return parse(data, path, Path.cwd(), replace(options, start=None, stop=None, step=None))
+    name = unit_name(path)
+    sets = tuple(f"{name}.{item}" if str(item).partition("=")[0] in info.variables else item
+                 for item in options.sets)
+    return parse(data, path, Path.cwd(), replace(options, start=None, stop=None, step=None, sets=sets))
