@@ -111,8 +111,10 @@ def test_failed_run_says_what_exists(tmp_path, test_fmus, capsys):
     assert report["terminated_units"] == ["integ"]  # every unit but the failed one
 
 
-def test_an_fmu_is_not_a_scenario(test_fmus, capsys):
-    assert main(["run", str(test_fmus / "integrator.fmu")]) == 2
+def test_an_fmu_is_not_a_scenario_file_to_extend(tmp_path, test_fmus, capsys):
+    path = tmp_path / "ext.yaml"
+    path.write_text(yaml.safe_dump({"extends": str(test_fmus / "integrator.fmu")}))
+    assert main(["run", str(path)]) == 2
     assert "is an FMU, not a scenario" in capsys.readouterr().err
 
 
