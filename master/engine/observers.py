@@ -3,7 +3,9 @@
 Contract: ``start(system, scenario)`` once after initialisation (values at t0 are
 available), ``observe(k, t)`` after every communication step (k steps done,
 t = t0 + k h), ``finish(result)`` always, also after an error or Ctrl-C (possibly without
-``start`` when the run failed before stepping).
+``start`` when the run failed before stepping); ``abort(result)`` instead of ``finish``
+when a second Ctrl-C abandons the run while a unit is inside a call
+(:mod:`master.engine.interrupts`).
 
 * :class:`CsvRecorder`: ``results.csv`` with ``time`` then one ``unit.variable`` column per
   recorded variable, as the FMU gives it (its declared unit: SI for ours), at t0, every
