@@ -410,9 +410,9 @@ def run(scenario: Scenario, observers: Sequence = (), logging_on: bool = True) -
         state.result.error = {"message": f"{type(exc).__name__}: {exc}", "phase": "stepping",
                               "algorithm": scenario.algorithm.name, "time": scenario.time(state.result.steps_taken)}
     finally:
-        for signum, handler in previous.items():
-            signal.signal(signum, handler)
         with watch.closing():
+            for signum, handler in previous.items():
+                signal.signal(signum, handler)
             state.close()
     return state.result
 
