@@ -59,7 +59,8 @@ def _read_yaml(path: Path, referrer: str = "") -> Any:
     key = "extends" if referrer else ""
     if path.suffix.lower() == ".fmu":
         raise ScenarioError([Problem(where, key, f"{path} is an FMU, not a scenario: `master info {path}` lists its "
-                                                 "variables; a scenario with one unit runs it (docs/scenario.md)")])
+                                                 f"variables, `master run {path}` runs it alone "
+                                                 "(scenario.single), a scenario names it as a unit (docs/scenario.md)")])
     try:
         text = path.read_text()
     except UnicodeDecodeError:
