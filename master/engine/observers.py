@@ -3,12 +3,14 @@
 Contract: ``start(system, scenario)`` once after initialisation (values at t0 are
 available), ``observe(k, t)`` after every communication step (k steps done,
 t = t0 + k h), ``finish(result)`` always, also after an error or Ctrl-C (possibly without
-``start`` when the run failed before stepping).
+``start`` when the run failed before stepping); ``abort(result)`` instead of ``finish``
+when a second Ctrl-C abandons the run while a unit is inside a call
+(:mod:`master.engine.interrupts`).
 
 * :class:`CsvRecorder`: ``results.csv`` with ``time`` then one ``unit.variable`` column per
-  recorded variable (FMU units, i.e. SI), at t0, every ``interval`` steps and at the stop
-  time; ``results_units.csv``
-  beside it gives column, unit, causality, description. Rows are kept in a preallocated
+  recorded variable, as the FMU gives it (its declared unit: SI for ours), at t0, every
+  ``interval`` steps and at the stop time; ``results_units.csv`` beside it gives column,
+  unit, causality, description and the factor and offset to SI (:mod:`.results`). Rows are kept in a preallocated
   block and written when the block is full or ``flush_seconds`` have passed, through a
   line-buffered file, so a crash or Ctrl-C keeps everything but the last moments.
 * :class:`Plotter`: the scenario's figures as PNG files, drawn from results.csv when the
@@ -32,7 +34,7 @@ import numpy as np
 from tqdm import tqdm
 
 from master.engine import plotting
-from master.engine.results import REPORT, RESULTS, UNITS, ResultsFile, variable_unit, write_units
+from master.engine.results import REPORT, RESULTS, UNITS, ResultsFile, unit_row, write_units
 
 
 class Observer:
@@ -48,6 +50,12 @@ class Observer:
 
     def finish(self, result) -> None:
         pass
+
+    def abort(self, result) -> None:
+        """The run is abandoned while a unit is inside a call (a second Ctrl-C, see
+        :mod:`master.engine.interrupts`): write what is held, at once, from another thread;
+        the process ends right after. Default: :meth:`finish`."""
+        self.finish(result)
 
 
 class CsvRecorder(Observer):
@@ -96,9 +104,9 @@ class CsvRecorder(Observer):
         self._rows = 0
         self._last_flush = time.monotonic()
         self._file = ResultsFile(self.folder, self.columns)
-        infos = [system.unit(uname).info.variables[var] for uname, var in columns]
-        write_units(self.folder, [(col, variable_unit(v), v.causality, v.description or "")
-                                  for col, v in zip(self.columns, infos)])
+        infos = [system.unit(uname).info for uname, _ in columns]
+        write_units(self.folder, [unit_row(col, info.variables[var], info.unit_definitions)
+                                  for col, info, (_, var) in zip(self.columns, infos, columns)])
         self._record(scenario.start)
         self._recorded_k = 0
 
@@ -167,6 +175,10 @@ class Plotter(Observer):
                                       self.title if self.title is not None else sc.name)
         except Exception as exc:  # noqa: BLE001 - reported, never raised over the results
             self.error = f"plotting failed: {exc}"
+
+    def abort(self, result):
+        """No figures when the run is abandoned: drawing takes seconds, and the rows are
+        in results.csv to draw from."""
 
 
 #: installed packages whose versions every report names (when installed)
