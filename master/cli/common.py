@@ -30,13 +30,15 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--set", action="append", metavar="UNIT.VAR=VALUE",
                    help="parameter or start value override (repeatable), FMU units (SI)")
     p.add_argument("--out", type=Path, help="output folder (relative to the current directory)")
+    p.add_argument("--strict", action="store_true",
+                   help="refuse an SSP archive that breaks the SSP 1.0 schemas (default: warn)")
 
 
 def load_options(args) -> LoadOptions:
     """The LoadOptions of the arguments added by :func:`add_run_arguments`."""
     return LoadOptions(step=args.step, stop=args.stop, start=getattr(args, "start", None), sets=args.set or (),
                        output=getattr(args, "out", None), algorithm=getattr(args, "algorithm", None),
-                       figures=tuple(FIGURES))
+                       figures=tuple(FIGURES), strict=getattr(args, "strict", False))
 
 
 def load_scenario(args):

@@ -15,6 +15,8 @@ HELP = "list units, variables (causality, unit) and connections"
 
 def add_arguments(p) -> None:
     p.add_argument("target", help="scenario file (YAML or SSP) or FMU file")
+    p.add_argument("--strict", action="store_true",
+                   help="refuse an SSP archive that breaks the SSP 1.0 schemas (default: warn)")
 
 
 def _variables_table(info, lines: List[str], indent: str = "  "):
@@ -49,7 +51,7 @@ def handle(args) -> int:
         print("\n".join(lines))
         return EXIT_OK
     try:
-        sc = loading.load(path, LoadOptions(figures=tuple(FIGURES)))
+        sc = loading.load(path, LoadOptions(figures=tuple(FIGURES), strict=args.strict))
     except ScenarioError as exc:
         err(str(exc))
         return EXIT_USAGE

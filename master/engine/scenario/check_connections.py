@@ -4,7 +4,8 @@ from __future__ import annotations
 from typing import Dict, List, Tuple
 
 from master.engine.scenario.model import Connection
-from master.engine.scenario.names import glob_regex as _glob_regex, hint as _hint, split_ref
+from master.engine.scenario.names import as_number as _as_number, glob_regex as _glob_regex, hint as _hint
+from master.engine.scenario.names import is_number as _is_number, split_ref
 from master.engine.scenario.names import substitute as _substitute, wildcards as _wildcards
 from master.engine.units_of_measure import conversion
 
@@ -18,18 +19,13 @@ def check_connections(ck, raw, units: List[dict]) -> List[Connection]:
     fed: Dict[Tuple[str, str], str] = {}
     for i, item in enumerate(raw):
         key = f"connections[{i}]"
-        unitless_ok = False
-        if isinstance(item, dict) and {"from", "to"} <= set(item) <= {"from", "to", "unitless"}:
-            left, right = str(item["from"]), str(item["to"])
-            unitless_ok = item.get("unitless") is True
-        elif isinstance(item, str) and "->" in item:
-            left, _, right = item.partition("->")
-        else:
-            ck.error(key, f"expected 'unit.output -> unit.input' or {{from: ..., to: ..., unitless: true}}, got {item!r}")
+        form = _connection_form(ck, key, item)
+        if form is None:
             continue
+        left, right, options = form
         try:
-            su, sv = split_ref(left)
-            du, dv = split_ref(right)
+            su, sv = split_ref(left, known | ck.failed_units)
+            du, dv = split_ref(right, known | ck.failed_units)
         except ValueError as exc:
             ck.error(key, str(exc))
             continue
@@ -44,13 +40,48 @@ def check_connections(ck, raw, units: List[dict]) -> List[Connection]:
         pairs = expand(ck, key, su, sv, du, dv)
         for sname, dname in pairs:
             where = f"{key} ({su}.{sname} -> {du}.{dname})" if len(pairs) > 1 or sv != sname else key
-            check_pair(ck, where, (su, sname), (du, dname), result, fed, unitless_ok)
+            check_pair(ck, where, (su, sname), (du, dname), result, fed, options)
     return result
 
 
+CONNECTION_KEYS = ("from", "to", "unitless", "factor", "offset", "unit_conversion")
+
+
+def _connection_form(ck, key, item):
+    """(left, right, options) of a connection entry, or None after an error. options:
+    unitless, transform (factor, offset) and unit_conversion of the mapping form."""
+    options = {"unitless": False, "transform": (1.0, 0.0), "unit_conversion": True}
+    if isinstance(item, str) and "->" in item:
+        left, _, right = item.partition("->")
+        return left, right, options
+    if not (isinstance(item, dict) and {"from", "to"} <= set(item) <= set(CONNECTION_KEYS)):
+        ck.error(key, f"expected 'unit.output -> unit.input' or a mapping with from, to and optionally "
+                      f"unitless, factor, offset, unit_conversion; got {item!r}")
+        return None
+    ok = True
+    for flag in ("unitless", "unit_conversion"):
+        if flag in item and not isinstance(item[flag], bool):
+            ck.error(f"{key}.{flag}", f"must be true or false, got {item[flag]!r}")
+            ok = False
+    factor, offset = (_as_number(item.get(k, d)) for k, d in (("factor", 1.0), ("offset", 0.0)))
+    for k, v in (("factor", factor), ("offset", offset)):
+        if not _is_number(v):
+            ck.error(f"{key}.{k}", f"must be a finite number, got {item.get(k)!r}")
+            ok = False
+    if not ok:
+        return None
+    options = {"unitless": item.get("unitless") is True, "transform": (float(factor), float(offset)),
+               "unit_conversion": item.get("unit_conversion", True)}
+    return str(item["from"]), str(item["to"]), options
+
+
 def expand(ck, key, su, sv, du, dv) -> List[Tuple[str, str]]:
-    """Glob form: `*` / `?` in the source variable match its outputs; the captured
-    parts are substituted into the destination pattern in order."""
+    """A source name that is a variable of the unit means that variable (and the
+    destination is taken literally too). Otherwise the glob form: `*` / `?` / `[...]` in
+    the source variable match its outputs; the captured parts are substituted into the
+    destination pattern in order."""
+    if sv in ck.infos[su].variables:
+        return [(sv, dv)]
     ns, nd = _wildcards(sv), _wildcards(dv)
     if ns == 0 and nd == 0:
         return [(sv, dv)]
@@ -71,10 +102,13 @@ def expand(ck, key, su, sv, du, dv) -> List[Tuple[str, str]]:
 
 
 
-def check_pair(ck, where, src, dst, result, fed, unitless_ok: bool = False):
+def check_pair(ck, where, src, dst, result, fed, options=None):
     """One connection src = (unit, output) -> dst = (unit, input): appended to result when
     names, causalities, types and units fit; fed maps the inputs already fed to their key.
-    A unitless output feeding a dimensioned input is warned about unless unitless_ok."""
+    options (see :func:`_connection_form`): a unitless output feeding a dimensioned input
+    is warned about unless ``unitless``; ``unit_conversion`` false skips the unit check and
+    conversion; ``transform`` (factor, offset) is applied after the conversion."""
+    options = options or {"unitless": False, "transform": (1.0, 0.0), "unit_conversion": True}
     (su, sv), (du, dv) = src, dst
     si, di = ck.infos[su], ck.infos[du]
     s, d = si.variables.get(sv), di.variables.get(dv)
@@ -97,20 +131,25 @@ def check_pair(ck, where, src, dst, result, fed, unitless_ok: bool = False):
         ck.error(where, "String connections are not supported")
         return
     scale, offset = 1.0, 0.0
-    if s.type == "Real":
+    factor, shift = options["transform"]
+    if (factor, shift) != (1.0, 0.0) and s.type != "Real":
+        ck.error(where, f"factor and offset apply to Real connections; '{su}.{sv}' is {s.type}")
+        return
+    if s.type == "Real" and options["unit_conversion"]:
         conv, reason = conversion(s.unit, d.unit, si.unit_definitions, di.unit_definitions)
         if reason:
             ck.error(where, f"unit mismatch: {reason}")
             return
         scale, offset = conv
-        if not unitless_ok and (s.unit or "1") == "1" and (d.unit or "1") != "1":
+        if not options["unitless"] and (s.unit or "1") == "1" and (d.unit or "1") != "1":
             ck.warn(where, f"'{su}.{sv}' has no unit and feeds '{du}.{dv}' [{d.unit}] as it is; if that is "
                            "intended, write the connection as {from: ..., to: ..., unitless: true}")
     if (du, dv) in fed:
         ck.error(where, f"input '{du}.{dv}' is fed twice (also by {fed[(du, dv)]})")
         return
     fed[(du, dv)] = where
-    result.append(Connection(su, sv, du, dv, s.type, scale, offset, where))
+    result.append(Connection(su, sv, du, dv, s.type, factor * scale, factor * offset + shift, where,
+                             (factor, shift), options["unit_conversion"]))
 
 
 

@@ -2,15 +2,14 @@
 from __future__ import annotations
 
 import os
-import re
 from pathlib import Path
 from types import MappingProxyType
 from typing import List, Tuple
 
 from master.engine.algorithms import canonical_names
 from master.engine.scenario.model import STEP_RTOL, AlgorithmSpec, Recording
-from master.engine.scenario.names import as_number as _as_number, glob_regex as _glob_regex
-from master.engine.scenario.names import hint as _hint, is_number as _is_number, split_ref
+from master.engine.scenario.names import as_number as _as_number
+from master.engine.scenario.names import hint as _hint, is_number as _is_number, select as _select, split_ref
 from master.engine.scenario.names import wildcards as _wildcards
 
 ALGORITHM_KEYS = ("name", "options")
@@ -109,24 +108,18 @@ def check_recording(ck, raw, units, n_steps) -> Recording:
     for i, pat in enumerate(patterns):
         key = f"recording.variables[{i}]"
         try:
-            upat, vpat = split_ref(str(pat))
+            upat, vpat = split_ref(str(pat), names)
         except ValueError as exc:
             ck.error(key, str(exc))
             continue
         hit = False
-        for uname in names:
-            if not re.match(_glob_regex(upat), uname):
-                continue
+        for uname in _select(upat, names):
             info = ck.infos[uname]
-            rx = _glob_regex(vpat)
-            for v in info.variables.values():
-                if outputs_only and v.causality != "output":
-                    continue
-                if v.type == "String" or not rx.match(v.name):
-                    continue
+            for vname in _select(vpat, [v.name for v in info.variables.values()
+                                        if v.type != "String" and not (outputs_only and v.causality != "output")]):
                 hit = True
-                if (uname, v.name) not in chosen:
-                    chosen.append((uname, v.name))
+                if (uname, vname) not in chosen:
+                    chosen.append((uname, vname))
         if not hit and not outputs_only:
             if upat in ck.failed_units:
                 continue

@@ -23,8 +23,9 @@ def check_units(ck, raw) -> List[dict]:
         return units
     for name, spec in raw.items():
         key = f"units.{name}"
-        if not isinstance(name, str) or not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", name):
-            ck.error(key, "unit names must be identifiers (letters, digits, _; no dots)")
+        if not isinstance(name, str) or not re.fullmatch(r"[A-Za-z_]\w*(\.[A-Za-z_]\w*)*", name, re.ASCII):
+            ck.error(key, "unit names must be identifiers (letters, digits, _), or identifiers joined by "
+                          "dots (the flattened names of nested SSP systems)")
             continue
         if isinstance(spec, str):
             spec = {"fmu": spec}
@@ -94,7 +95,7 @@ def apply_sets(ck, units: List[dict], sets: Sequence[str]):
         key = f"--set[{i}] {item!r}"
         ref, eq, text = str(item).partition("=")
         try:
-            uname, var = split_ref(ref)
+            uname, var = split_ref(ref, set(by_name) | ck.failed_units)
         except ValueError as exc:
             ck.error(key, f"{exc}; expected unit.variable=value")
             continue

@@ -46,7 +46,9 @@ class UnitSpec:
 
 @dataclass(frozen=True)
 class Connection:
-    """``src_unit.src_var -> dst_unit.dst_var``; the input receives ``scale * y + offset``."""
+    """``src_unit.src_var -> dst_unit.dst_var``; the input receives ``scale * y + offset``:
+    the unit conversion (unless ``unit_conversion`` is off) followed by the connection's
+    own linear ``transform`` (factor, offset), composed."""
 
     src_unit: str
     src_var: str
@@ -56,6 +58,8 @@ class Connection:
     scale: float = 1.0
     offset: float = 0.0
     key: str = ""
+    transform: Tuple[float, float] = (1.0, 0.0)
+    unit_conversion: bool = True
 
     @property
     def converts(self) -> bool:
@@ -132,7 +136,8 @@ class LoadOptions:
     parameter goes to the unit's parameters, anything else to its start values); output:
     the output folder, relative to the current directory; algorithm (a registered name)
     and algorithm_options replace the file's; algorithms: the registry names are looked
-    up in; figures: the figure names ``plots:`` may list (None: not checked here).
+    up in; figures: the figure names ``plots:`` may list (None: not checked here);
+    strict: an SSP archive that breaks the SSP 1.0 schemas is refused (else warned about).
     """
 
     step: Optional[float] = None
@@ -144,3 +149,4 @@ class LoadOptions:
     algorithm_options: Optional[Mapping[str, Any]] = None
     algorithms: Mapping[str, type] = field(default_factory=lambda: REGISTRY)
     figures: Optional[Sequence[str]] = None
+    strict: bool = False

@@ -1,5 +1,10 @@
 """Names in a scenario: ``unit.variable`` references, glob patterns, did-you-mean hints,
-and values checked against an FMI type."""
+and values checked against an FMI type.
+
+A name that is literally the name of a variable (or unit) means that one, even when it
+contains glob characters: ``consumerFeed.X[1]`` is the Modelica array element ``X[1]``
+when the FMU has it. Only a name that matches nothing literally is read as a glob
+(:func:`select`)."""
 from __future__ import annotations
 
 import difflib
@@ -94,9 +99,26 @@ def substitute(pattern: str, groups: Sequence[str]) -> str:
     return "".join(next(it) if wild else text for wild, text in glob_tokens(pattern))
 
 
-def split_ref(ref: str) -> Tuple[str, str]:
-    """'unit.variable' -> (unit, variable); the variable may itself contain dots."""
+def select(pattern: str, names: Iterable[str]) -> List[str]:
+    """The names ``pattern`` means: itself when it is one of them literally, else the names
+    its glob matches (in their order)."""
+    names = list(names)
+    if pattern in names:
+        return [pattern]
+    rx = glob_regex(pattern)
+    return [n for n in names if rx.match(n)]
+
+
+def split_ref(ref: str, units: Iterable[str] = ()) -> Tuple[str, str]:
+    """'unit.variable' -> (unit, variable); the variable may itself contain dots. A unit
+    name may contain dots too (units of a flattened SSP system, ``SuT.mass``): the longest
+    of ``units`` the reference starts with (then a dot) is the unit, else the text up to
+    the first dot."""
     ref = ref.strip()
+    known = [u for u in units if ref.startswith(u + ".") and len(ref) > len(u) + 1]
+    if known:
+        unit = max(known, key=len)
+        return unit, ref[len(unit) + 1:]
     unit, dot, var = ref.partition(".")
     if not dot or not unit or not var:
         raise ValueError(f"'{ref}' is not of the form unit.variable")
