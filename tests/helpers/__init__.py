@@ -69,6 +69,12 @@ def build_c_test_fmu(name: str, dest_dir: Path) -> Path:
     return build_c_fmu(name, [C_DIR / f"{source}.c"], C_DIR / f"{name}.xml", Path(dest_dir) / f"{name}.fmu")
 
 
+def build_ssp_fmus(dest_dir: Path) -> Dict[str, Path]:
+    """The SSP tests' C FMUs (ssp_gain: y = k u; ssp_adder: y[1] = u[1] + u[2],
+    y[2] = u[1] - u[2]; ssp_lag: T x' = u - x) into dest_dir; name -> path."""
+    return {name: build_c_test_fmu(name, dest_dir) for name in ("ssp_gain", "ssp_adder", "ssp_lag")}
+
+
 def build_engine_fmus(dest_dir: Path) -> Path:
     """Every FMU of the engine tests (ramp, latch, integrator and its variants, counter, stopper)."""
     dest_dir = Path(dest_dir)

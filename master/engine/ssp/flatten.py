@@ -24,6 +24,7 @@ Node = Tuple[Tuple[str, ...], str]  # (path of the element or system, connector 
 @dataclass
 class Component:
     name: str          # flattened: element names joined by dots
+    path: Tuple[str, ...]
     source: str        # the FMU, relative to the archive root
     element: object    # its ssd:Component
 
@@ -62,7 +63,7 @@ def flatten(system, archive: Archive) -> Flat:
     flat = Flat()
     edges: Dict[Node, Hop] = {}
     _walk(system, (), archive, flat, edges)
-    paths = {tuple(name.split(".")): name for name in flat.components}
+    paths = {c.path: name for name, c in flat.components.items()}
     for end, hop in edges.items():
         if end[0] not in paths:
             continue  # ends at a system connector: followed from the FMU end that it feeds
@@ -125,7 +126,9 @@ def _component(element, path, archive: Archive, flat: Flat) -> None:
     if element.get("implementation", "any") not in ("any", "CoSimulation"):
         raise archive.error(SSD_NAME, element, f"implementation=\"{element.get('implementation')}\" is not "
                                                "supported: the master runs FMUs as co-simulation only")
-    flat.components[name] = Component(name, source.removeprefix("./"), element)
+    if name in flat.components:
+        raise archive.error(SSD_NAME, element, f"a second element named '{name}' (flattened name)")
+    flat.components[name] = Component(name, path, source.removeprefix("./"), element)
     flat.bindings += bindings_of(element, path, archive, SSD_NAME)
 
 

@@ -1,13 +1,19 @@
-/* Test FMU for the SSP tests: y = u[1] + u[2] (Modelica array-element names, direct feedthrough). */
+/* Test FMU for the SSP tests, with Modelica array-element names:
+   y[1] = u[1] + u[2], y[2] = u[1] - u[2] (direct feedthrough). */
 #include "cfmu.h"
 
+static void outputs(ModelInstance *m) {
+    R(y_1_) = R(u_1_) + R(u_2_);
+    R(y_2_) = R(u_1_) - R(u_2_);
+}
+
 fmi2Status cfmu_initialize(ModelInstance *m) {
-    R(y) = R(u_1_) + R(u_2_);
+    outputs(m);
     return fmi2OK;
 }
 
 fmi2Status cfmu_do_step(ModelInstance *m, double t, double h) {
     (void)t; (void)h;
-    R(y) = R(u_1_) + R(u_2_);
+    outputs(m);
     return fmi2OK;
 }
