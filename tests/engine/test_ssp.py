@@ -229,3 +229,62 @@ def test_paper_case_libcosim_equals_master(tmp_path, fmu_dir):
         floor = 1e-12 * max(abs(a) for a in ours[name])
         for k, (a, b) in enumerate(zip(ours[name], theirs[name])):
             assert b == pytest.approx(a, rel=1e-12, abs=floor), f"{name} at step {k + 1}"
+
+
+ROUND_TRIP = ["arm.x_tip", "arm.theta8", "coupling.tau_dis8", "extruder.P_2", "flow_controller.Q_in"]
+
+
+def test_case1_round_trip_fmpy_libcosim_and_master_elsewhere(tmp_path, fmu_dir, monkeypatch):
+    """Case I for 1 s with arm.K = 0.1 (not the FMU's default 0.249, so a binding that is
+    not applied shows), exported, then run by fmpy's SSP simulator (with the archive's
+    hierarchical parameter set resources/system.ssv), libcosim, and `master run` from
+    another folder.
+
+    master elsewhere and libcosim: same FMUs, same Jacobi scheme: equal to rounding
+    (1e-12 relative, floor 1e-12 of the signal's scale, as above).
+    fmpy: its simulator sets every connector to 0 and exchanges values only after each
+    step (no exchange at initialisation), and its rows hold the values after the step
+    they are labelled with: the chains of units run two communication steps behind the
+    master. Its start: at t = 2 h the tip is where the master's is, within 2e-5 m (the arm
+    stepped once on zero commands); at t = 1 s each signal within 2.5 steps of its own
+    change, 2.5 |y(1) - y(1 - h)| (+ 1e-12 of its scale). Without the parameter set the
+    wrist (K at its default) is off by 1e-5 m in the tip at 1 s, far outside that bound.
+    """
+    from fmpy.ssp.simulation import simulate_ssp
+    from fmpy.ssp.ssd import read_ssv
+
+    from master.cli.main import main
+
+    case = build.PROJECT_DIR / "scenarios" / "case1.yaml"
+    sc = load(case, LoadOptions(stop=1.0, algorithm="jacobi", sets=["arm.K=0.1"], output=str(tmp_path / "m")))
+    sc = dataclasses.replace(sc, recording=Recording(tuple(tuple(n.split(".")) for n in ROUND_TRIP), 1))
+    path = ssp.export_ssp(sc, tmp_path / "export" / "case1.ssp")
+    ours = master_trajectories(sc, tmp_path / "m", ROUND_TRIP)
+    other = tmp_path / "other"
+    other.mkdir()
+    monkeypatch.chdir(other)
+    assert main(["run", str(path), "--quiet", "--no-plots"]) == 0
+    with open(other / "results" / "case1" / "results.csv") as f:
+        rows = list(csv.DictReader(f))[1:]
+    elsewhere = {k: [float(r[k]) for r in rows] for k in ROUND_TRIP}
+    theirs = libcosim_series(path, sc.n_steps, ROUND_TRIP)
+    for run in (elsewhere, theirs):
+        for name in ROUND_TRIP:
+            floor = 1e-12 * max(abs(a) for a in ours[name])
+            assert len(run[name]) == sc.n_steps
+            for k in (0, 1, sc.n_steps - 1):
+                assert run[name][k] == pytest.approx(ours[name][k], rel=1e-12, abs=floor), (name, k)
+
+    h = sc.step
+    parameters = read_ssv(str(path), resource="resources/system.ssv")
+    fm = simulate_ssp(str(path), stop_time=1.0, step_size=h, parameter_set=parameters)
+    assert len(fm) == sc.n_steps
+    assert fm["arm.x_tip"][1] == pytest.approx(ours["arm.x_tip"][1], abs=2e-5)
+    assert ours["arm.x_tip"][1] == pytest.approx(-0.0406, abs=1e-4)
+    for name in ROUND_TRIP:
+        y1, y0 = ours[name][-1], ours[name][-2]
+        bound = 2.5 * abs(y1 - y0) + 1e-12 * max(abs(a) for a in ours[name])
+        assert abs(fm[name][-1] - y1) <= bound, (name, fm[name][-1], y1, bound)
+    unbound = simulate_ssp(str(path), stop_time=1.0, step_size=h)
+    assert abs(unbound["arm.x_tip"][-1] - ours["arm.x_tip"][-1]) > 100 * abs(ours["arm.x_tip"][-1] -
+                                                                             ours["arm.x_tip"][-2])
