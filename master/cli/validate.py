@@ -7,7 +7,6 @@ problems, and asks the scenario loaders for their strict reading.
 """
 from __future__ import annotations
 
-from dataclasses import fields
 from pathlib import Path
 
 from master.cli.common import EXIT_OK, EXIT_USAGE, FIGURES
@@ -28,9 +27,8 @@ def add_arguments(p) -> None:
 
 def strict_options(strict: bool) -> LoadOptions:
     """The LoadOptions of a (strict) validation: ``LoadOptions.strict`` is the loaders' own
-    strict reading (for an SSP: its schema) where the engine has it."""
-    known = {f.name for f in fields(LoadOptions)}
-    return LoadOptions(figures=tuple(FIGURES), **({"strict": strict} if "strict" in known else {}))
+    strict reading (for an SSP: its schema)."""
+    return LoadOptions(figures=tuple(FIGURES), strict=strict)
 
 
 def handle(args) -> int:
