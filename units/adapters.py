@@ -25,6 +25,8 @@ ADAPTERS: Dict[str, str] = {
     "extruder": "extruder_fmu",
     "flow_controller": "flow_controller_fmu",
     "arm": "arm_fmu",
+    "sensor": "sensor_fmu",
+    "compensator": "compensator_fmu",
 }
 
 
