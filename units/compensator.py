@@ -49,21 +49,32 @@ import math
 from dataclasses import dataclass
 
 from units.arm_parameters import ARM_DYNAMICS
-from units.coupling import COUPLING, SERIES_THRESHOLD, bend_bracket
+from units.coupling import COUPLING, bend_bracket
 from units.ports import replace_from_ports
 
 
+#: below this |theta| [rad] b' is summed as its series (the closed form cancels to O(theta^2))
+DERIVATIVE_SERIES_THRESHOLD = 0.3
+#: coefficients (-1)^j j (2j+1) / (2j+2)! of theta^(2j), j = 1..8 (the next term is < 1e-17 b'
+#: for |theta| < 0.3)
+_DERIVATIVE_SERIES = tuple((-1) ** j * j * (2 * j + 1) / math.factorial(2 * j + 2) for j in range(1, 9))
+
+
 def bend_bracket_derivative(theta: float) -> float:
-    """b'(theta) = -sin(theta)/theta - (cos(theta) - 1)/theta^2 + cos(theta)/2 [1/rad].
+    """b'(theta) = -sin(theta)/theta + 2 sin^2(theta/2)/theta^2 + cos(theta)/2 [1/rad]
+    (cos(theta) - 1 written as -2 sin^2(theta/2), without its cancellation).
 
     Near 0 the term-wise derivative of the series of ``units.coupling.bend_bracket``:
-    sum_j (-1)^j j (2j+1) / (2j+2)! theta^(2j) = -theta^2/8 + theta^4/72 - ... (to theta^10).
+    sum_j (-1)^j j (2j+1) / (2j+2)! theta^(2j) = -theta^2/8 + theta^4/72 - ...
     """
-    if abs(theta) < SERIES_THRESHOLD:
+    if abs(theta) < DERIVATIVE_SERIES_THRESHOLD:
         t2 = theta * theta
-        return t2 * (-1.0 / 8 + t2 * (1.0 / 72 + t2 * (-7.0 / 13440 + t2 * (9.0 / 907200
-                                                                           + t2 * (-11.0 / 95800320)))))
-    return -math.sin(theta) / theta - (math.cos(theta) - 1.0) / (theta * theta) + 0.5 * math.cos(theta)
+        acc = 0.0
+        for c in reversed(_DERIVATIVE_SERIES):
+            acc = acc * t2 + c
+        return acc * t2
+    s = math.sin(0.5 * theta) / theta
+    return -math.sin(theta) / theta + 2.0 * s * s + 0.5 * math.cos(theta)
 
 
 @dataclass(frozen=True)
