@@ -171,7 +171,8 @@ def _arm_constants():
 
 TWINS: Dict[str, Twin] = {t.identifier: t for t in (
     Twin("coupling", constants=_coupling_constants),  # torque updated at doStep: no feedthrough
-    Twin("flow_controller", feedthrough={"Q_in": ("Q_ref", "Q_out")}, constants=_flow_controller_constants,
+    Twin("flow_controller", feedthrough={"Q_in": ("Q_ref", "Q_out"), "Q_out_hat": ("Q_out",)},
+         constants=_flow_controller_constants,
          input_hook=True),
     Twin("extruder", constants=_extruder_constants),  # outputs follow the states: no feedthrough
     Twin("path", constants=_path_constants),           # no inputs

@@ -9,6 +9,8 @@ flow_controller) and the variable names of docs/interfaces.md.
   stand-off error (:func:`master.endo_am.metrics.standoff_error`) over time, with the
   distance along the local surface normal beside it; the orientation error
   ||R - R_des||_F [1] over time.
+* :func:`fig5_comparison` (not a scenario plot): the stand-off and orientation errors of
+  several runs over time in one figure, e.g. a case with and without the wrist compensator.
 """
 from __future__ import annotations
 
@@ -83,6 +85,30 @@ def fig5(c: Dict[str, np.ndarray], out: Path, title: str = "") -> Optional[Path]
     d.grid(alpha=0.3)
     fig.suptitle(title or "Nozzle position and orientation (paper Fig. 5)")
     return save_figure(fig, Path(out) / "fig5.png")
+
+
+def fig5_comparison(runs: Dict[str, Dict[str, np.ndarray]], path: Path, title: str = "",
+                    band: float = 0.1 * STANDOFF) -> Optional[Path]:
+    """Stand-off error (with the surface and the -band line) and orientation error over time
+    of each run (label -> columns) in one PNG at ``path``; None if a run lacks the columns."""
+    if any(k not in c for c in runs.values() for k in FIG5_COLUMNS):
+        return None
+    plt = headless_pyplot()
+    fig, (a, b) = plt.subplots(2, 1, figsize=(9, 6), sharex=True)
+    for label, c in runs.items():
+        a.plot(c["time"], standoff_error(c) * MM, lw=0.8, label=label)
+        b.plot(c["time"], orientation_error(c), lw=0.8, label=label)
+    a.axhline(-STANDOFF * MM, color="r", ls=":", lw=0.8, label=f"surface ({-STANDOFF * MM:g} mm)")
+    a.axhline(-band * MM, color="k", ls="--", lw=0.6, label=f"{-band * MM:g} mm")
+    a.set_ylabel("stand-off error along X$_0$ [mm]")
+    a.legend(loc="best")
+    a.grid(alpha=0.3)
+    b.set_ylabel("||R - R$_{des}$||$_F$ [1]")
+    b.set_xlabel("time [s]")
+    b.set_yscale("log")
+    b.grid(alpha=0.3)
+    fig.suptitle(title or "Nozzle stand-off and orientation error (paper Fig. 5)")
+    return save_figure(fig, Path(path))
 
 
 FIGURES = {"fig4": fig4, "fig5": fig5}

@@ -2,6 +2,9 @@
 nozzle, computed from results columns (``arm.*_tip``, ``arm.R*``, ``path.*_des``,
 ``path.n_*``; docs/interfaces.md).
 
+The flow tracking error is Q_out - Q_ref after the path's dwell (the flow rises from rest
+during the dwell, so counting it would measure the start-up, not the tracking).
+
 The stand-off error is the paper's (Sec. III and IV: "errors in the stand-off height -
 axis X0 in the base frame - as simple differences"): x_tip - x_des along X0, signed,
 positive away from the dome. The distance along the local dome normal is a second metric
@@ -15,6 +18,7 @@ import numpy as np
 
 from units.path import PATH_PARAMETERS
 
+DWELL = PATH_PARAMETERS.dwell        # s, the path waits at its start point while the flow rises
 STANDOFF = PATH_PARAMETERS.standoff   # m, the nominal stand-off (Sec. III): an error below -STANDOFF is in the surface
 ROTATION = tuple(f"R{i}{j}" for i in (1, 2, 3) for j in (1, 2, 3))
 
@@ -37,3 +41,9 @@ def normal_standoff_error(c: Dict[str, np.ndarray]) -> np.ndarray:
 def orientation_error(c: Dict[str, np.ndarray]) -> np.ndarray:
     """Frobenius norm ||R - R_des||_F [1] per row."""
     return np.sqrt(sum((c[f"arm.{r}"] - c[f"path.{r}_des"]) ** 2 for r in ROTATION))
+
+
+def flow_error(c: Dict[str, np.ndarray]) -> np.ndarray:
+    """Q_out - Q_ref [m^3/s] per row at and after the dwell (``time`` >= DWELL)."""
+    after = c["time"] >= DWELL
+    return c["extruder.Q_out"][after] - c["path.Q_ref"][after]

@@ -1,11 +1,15 @@
-"""The paper's four cases (Table IV): run them, measure them, compare with Sec. IV.
+"""The paper's four cases (Table IV): run them, measure them, compare with Sec. IV; and
+cases II and IV with the wrist compensator.
 
     master paper-cases [--step H] [--jobs N] [--out results/paper] [--docs docs]
 
-Runs ``scenarios/case1.yaml`` .. ``case4.yaml`` (in parallel worker processes), computes
-the figures the paper reports from each results.csv (:func:`case_metrics`) and writes
-``docs/results.md`` (the table against the paper) with the Fig. 4 / Fig. 5 PNGs copied to
-``docs/img/caseN_fig4.png`` / ``caseN_fig5.png``.
+Runs ``scenarios/case1.yaml`` .. ``case4.yaml`` and ``case2_compensated.yaml``,
+``case4_compensated.yaml`` (in parallel worker processes), computes the figures the paper
+reports from each results.csv (:func:`case_metrics`) and writes ``docs/results.md`` (the
+table against the paper, the compensated cases, and the robustness tables of the studies
+in :data:`ROBUSTNESS_STUDIES` when their ``study.csv`` exists) with the Fig. 4 / Fig. 5 PNGs
+copied to ``docs/img/<scenario>_fig4.png`` / ``_fig5.png`` and the with/without comparisons
+to ``docs/img/caseN_compensation.png``.
 """
 from __future__ import annotations
 
@@ -14,15 +18,20 @@ import subprocess
 import sys
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
-from typing import Dict
+from typing import Dict, List, Union
 
 import numpy as np
 
-from master.endo_am.metrics import STANDOFF, orientation_error, standoff_error
+from master.endo_am.compensation import COMPENSATION_DISCUSSION, ROBUSTNESS_STUDIES, robustness_lines
+from master.endo_am.figures import fig5_comparison
+from master.endo_am.metrics import STANDOFF, flow_error, orientation_error, standoff_error
 from master.engine.results import RESULTS, read_results
 
 PROJECT = Path(__file__).resolve().parents[2]
 CASES = {1: ("constant", 0.249), 2: ("constant", 0.003), 3: ("pulsed", 0.249), 4: ("pulsed", 0.003)}
+#: paper case -> its scenario with the sensor, the wrist compensator and the observer flow controller
+COMPENSATED = {2: "case2_compensated", 4: "case4_compensated"}
+Case = Union[int, str]   # a paper case number, or a scenario name
 #: what Sec. IV of the paper reports, per case
 PAPER = {
     1: "hits the surface (error beyond -0.4 mm)",
@@ -89,13 +98,23 @@ def case_metrics(c: Dict[str, np.ndarray]) -> Dict[str, float]:
         "P2_max": float(c["extruder.P_2"].max()),
         "P2_mean_centre": float(c["extruder.P_2"][inside].mean()),
         "tau_dis8_max": float(np.abs(c["coupling.tau_dis8"]).max()),
+        "q_out_error_rms": float(np.sqrt(np.mean(flow_error(c) ** 2))),
     }
 
 
-def run_case(case: int, out: Path, step: float | None) -> Path:
-    """`master run scenarios/caseN.yaml` in its own process; returns its output folder."""
-    folder = out / f"case{case}"
-    cmd = [sys.executable, "-m", "master", "run", str(PROJECT / "scenarios" / f"case{case}.yaml"),
+def scenario_name(case: Case) -> str:
+    return f"case{case}" if isinstance(case, int) else case
+
+
+def base_case(case: Case) -> int:
+    return case if isinstance(case, int) else next(k for k, v in COMPENSATED.items() if v == case)
+
+
+def run_case(case: Case, out: Path, step: float | None) -> Path:
+    """`master run scenarios/<case>.yaml` in its own process (case: N for caseN, or a
+    scenario name); returns its output folder."""
+    folder = out / scenario_name(case)
+    cmd = [sys.executable, "-m", "master", "run", str(PROJECT / "scenarios" / f"{scenario_name(case)}.yaml"),
            "--out", str(folder), "--quiet"]
     if step:
         cmd += ["--step", repr(step)]
@@ -105,53 +124,75 @@ def run_case(case: int, out: Path, step: float | None) -> Path:
     return folder
 
 
-def write_results_md(metrics: Dict[int, Dict[str, float]], path: Path, step: float | None) -> None:
+def _row(case: Case, m: Dict[str, float]) -> str:
     mm = 1e3
+    flow, k = CASES[base_case(case)]
+    label = str(case) if isinstance(case, int) else f"{base_case(case)} + compensation"
+    paper = PAPER[case] if isinstance(case, int) else "(not in the paper)"
+    return (f"| {label} | {flow} | {k} | {m['theta8_centre']:.2f} | {m['theta8_far_min']:.2f} .. "
+            f"{m['theta8_far_max']:.2f} | {m['standoff_min'] * mm:.4f} / {m['standoff_max'] * mm:.4f} | "
+            f"{m['standoff_rms'] * mm:.4f} | {m['standoff_rms_centre'] * mm:.4f} | "
+            f"{'yes' if m['hits_surface'] else 'no'} | {m['orientation_max']:.4f} | {m['P2_max'] / 1e3:.0f} | "
+            f"{m['tau_dis8_max'] * 1e3:.2f} | {m['q_out_error_rms'] * 1e9:.3f} | {paper} |")
+
+
+def write_results_md(metrics: Dict[Case, Dict[str, float]], path: Path, step: float | None,
+                     robustness: List[str] = ()) -> None:
     lines = [
         "# The paper's four cases: what we get",
         "",
-        "Made by `master paper-cases`, which runs `scenarios/case1.yaml` .. `case4.yaml`"
+        "Made by `master paper-cases`, which runs `scenarios/case1.yaml` .. `case4.yaml` and the compensated "
+        "`case2_compensated.yaml`, `case4_compensated.yaml`"
         + (f" at a {step * 1e3:g} ms communication step." if step else
            " with the scenarios' own settings (Gauss-Seidel with the arm first, 1 ms communication step)."),
         "Stand-off error is along X0, actual minus desired (the paper's definition; negative is",
         "into the dome); -0.4 mm puts the nozzle tip in the surface. theta8 is the actual wrist",
-        f"angle; 'far' is every point more than {FAR * mm:g} mm from the raster centre.",
+        f"angle; 'far' is every point more than {FAR * 1e3:g} mm from the raster centre. Q_out error is",
+        "the RMS of Q_out - Q_ref after the 3 s dwell (`master.endo_am.metrics.flow_error`).",
         "",
         "| case | Q_ref | K [N m/rad] | theta8 centre [rad] | theta8 far [rad] | stand-off error min / max [mm] "
         "| RMS [mm] | RMS in centre square [mm] | hits surface | max orientation error [1] | max P_2 [kPa] "
-        "| max tau_dis8 [mN m] | paper (Sec. IV) |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "| max tau_dis8 [mN m] | Q_out error RMS [mm^3/s] | paper (Sec. IV) |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
-    for case, m in sorted(metrics.items()):
-        flow, k = CASES[case]
-        lines.append(
-            f"| {case} | {flow} | {k} | {m['theta8_centre']:.2f} | {m['theta8_far_min']:.2f} .. "
-            f"{m['theta8_far_max']:.2f} | {m['standoff_min'] * mm:.3f} / {m['standoff_max'] * mm:.3f} | "
-            f"{m['standoff_rms'] * mm:.4f} | {m['standoff_rms_centre'] * mm:.4f} | "
-            f"{'yes' if m['hits_surface'] else 'no'} | {m['orientation_max']:.3f} | {m['P2_max'] / 1e3:.0f} | "
-            f"{m['tau_dis8_max'] * 1e3:.2f} | {PAPER[case]} |")
+    order = sorted(metrics, key=lambda c: (base_case(c), isinstance(c, str)))
+    lines += [_row(case, metrics[case]) for case in order]
     lines += ["", "Paper, all cases: theta8 about 1.3 rad at the path centre and about 0.2 rad far from it;",
               "stiff springs deflect less than compliant; pulsed flow improves on constant flow.", "",
               DISCUSSION, "",
               "Plots: `docs/img/caseN_fig4.png` (flows and pressures, paper Fig. 4) and",
-              "`docs/img/caseN_fig5.png` (nozzle path, stand-off and orientation error, paper Fig. 5).", ""]
+              "`docs/img/caseN_fig5.png` (nozzle path, stand-off and orientation error, paper Fig. 5);",
+              "`docs/img/caseN_compensated_fig4.png`, `_fig5.png` the same with the compensator.", "",
+              COMPENSATION_DISCUSSION, "", *robustness]
     path.write_text("\n".join(lines))
 
 
-def run_all(out: Path, docs: Path, step: float | None = None, jobs: int = 2, log=print) -> Dict[int, Dict[str, float]]:
-    """Run the four cases (``jobs`` at once), write docs/results.md and the figures; returns
-    the metrics per case."""
+def _comparison_figures(folders: Dict[Case, Path], img: Path) -> None:
+    for case, name in COMPENSATED.items():
+        if case in folders and name in folders:
+            runs = {f"case {case}": read_results(folders[case] / RESULTS),
+                    f"case {case} + compensation": read_results(folders[name] / RESULTS)}
+            fig5_comparison(runs, img / f"case{case}_compensation.png",
+                            f"Case {'II' if case == 2 else 'IV'}: with and without the wrist compensator")
+
+
+def run_all(out: Path, docs: Path, step: float | None = None, jobs: int = 2, log=print) -> Dict[Case, Dict[str, float]]:
+    """Run the four cases and the compensated ones (``jobs`` at once), write docs/results.md
+    and the figures; returns the metrics per case."""
+    cases: List[Case] = [*CASES, *COMPENSATED.values()]
     with ThreadPoolExecutor(jobs) as pool:
-        folders = dict(zip(CASES, pool.map(lambda c: run_case(c, out, step), CASES)))
+        folders = dict(zip(cases, pool.map(lambda c: run_case(c, out, step), cases)))
     metrics = {c: case_metrics(read_results(f / RESULTS)) for c, f in folders.items()}
     img = docs / "img"
     img.mkdir(parents=True, exist_ok=True)
     for case, folder in folders.items():
         for fig in ("fig4", "fig5"):
             if (folder / f"{fig}.png").exists():
-                shutil.copy(folder / f"{fig}.png", img / f"case{case}_{fig}.png")
-    write_results_md(metrics, docs / "results.md", step)
-    for case, m in sorted(metrics.items()):
-        log(f"case {case}: " + ", ".join(f"{k} = {v:.6g}" for k, v in m.items()))
+                shutil.copy(folder / f"{fig}.png", img / f"{scenario_name(case)}_{fig}.png")
+    _comparison_figures(folders, img)
+    robustness = robustness_lines([PROJECT / "results" / s for s in ROBUSTNESS_STUDIES], img)
+    write_results_md(metrics, docs / "results.md", step, robustness)
+    for case, m in metrics.items():
+        log(f"{scenario_name(case)}: " + ", ".join(f"{k} = {v:.6g}" for k, v in m.items()))
     log(f"wrote {docs / 'results.md'}")
     return metrics

@@ -11,7 +11,7 @@ from typing import Dict
 
 import numpy as np
 
-from master.endo_am.metrics import STANDOFF, orientation_error, standoff_error
+from master.endo_am.metrics import STANDOFF, flow_error, orientation_error, standoff_error
 from master.endo_am.workspace import MAP_COLUMNS, workspace_map
 from master.engine.study import Metric, StudyProfile, Verdict
 
@@ -33,6 +33,8 @@ def orientation_max(c): return float(np.max(orientation_error(c)))
 def orientation_rms(c): return _rms(orientation_error(c))
 def p2_max(c): return float(np.max(c["extruder.P_2"]))
 def q_out_max(c): return float(np.max(c["extruder.Q_out"]))
+def q_out_error_rms(c): return _rms(flow_error(c))
+def q_out_error_max(c): return float(np.max(np.abs(flow_error(c))))
 def tau_dis8_max(c): return float(np.max(np.abs(c["coupling.tau_dis8"])))
 def tau_dis9_max(c): return float(np.max(np.abs(c["coupling.tau_dis9"])))
 def theta8_max(c): return float(np.max(np.abs(c["arm.theta8"])))
@@ -48,6 +50,10 @@ METRICS: Dict[str, Metric] = {m.name: m for m in (
     Metric("orientation_rms", orientation_rms, ORIENTATION_COLUMNS, "RMS ||R - R_des||_F", ("1", 1.0)),
     Metric("P_2_max", p2_max, ("extruder.P_2",), "largest nozzle-2 pressure (pressure spikes)", ("kPa", 1e-3)),
     Metric("Q_out_max", q_out_max, ("extruder.Q_out",), "largest outlet flow", ("mm3/s", 1e9)),
+    Metric("Q_out_error_rms", q_out_error_rms, ("extruder.Q_out", "path.Q_ref"),
+           "RMS of Q_out - Q_ref after the dwell (flow tracking)", ("mm3/s", 1e9)),
+    Metric("Q_out_error_max", q_out_error_max, ("extruder.Q_out", "path.Q_ref"),
+           "largest |Q_out - Q_ref| after the dwell", ("mm3/s", 1e9)),
     Metric("tau_dis8_max", tau_dis8_max, ("coupling.tau_dis8",), "largest |disturbance torque| on joint 8",
            ("mN m", 1e3)),
     Metric("tau_dis9_max", tau_dis9_max, ("coupling.tau_dis9",), "largest |disturbance torque| on joint 9",

@@ -474,6 +474,21 @@ def test_extruder_c_refuses_the_nonlinear_model(fmu_dir, tmp_path):
         d.slave.freeInstance()
 
 
+def test_flow_controller_c_refuses_the_observer_mode(fmu_dir, tmp_path):
+    """The twin has the Q_out feedback only: mode 'observer' is an error at initialisation."""
+    d = Driven(fmu("flow_controller_c", fmu_dir), tmp_path / "c")
+    d.instantiate()
+    try:
+        d.set({"mode": "observer"})
+        d.slave.setupExperiment(startTime=0.0)
+        d.slave.enterInitializationMode()
+        with pytest.raises(Exception, match="fmi2ExitInitializationMode"):
+            d.slave.exitInitializationMode()
+        assert any("mode 'flow' only" in m for m in d.messages), d.messages
+    finally:
+        d.slave.freeInstance()
+
+
 def _theta1_jumps(t: float) -> Dict[str, float]:
     """theta1_cmd 0.3 rad above the start pose for 0.4 s, back for 0.4 s, and so on (the
     other commands at their start values, the start pose at rest): each jump saturates
@@ -570,7 +585,7 @@ def _case4(tmp_path: Path, suffix: str, stop: float) -> Dict[str, np.ndarray]:
     return {k: np.array([float(r[k]) for r in rows]) for k in rows[0]}
 
 
-@pytest.mark.skipif(len(TWINS) < len(build.ADAPTERS), reason="needs a twin of every unit")
+@pytest.mark.skipif(len(TWINS) < len(ROLES), reason="needs a twin of every unit of the paper cases")
 def test_all_twins_swapped_into_a_paper_case(fmu_dir, tmp_path):
     """Case IV's first 3 s (dwell, flow rising, motion starting) with every FMU swapped for
     its C twin (only ``fmu:`` changes): the same trajectories. The path's commands keep

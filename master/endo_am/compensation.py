@@ -1,0 +1,117 @@
+"""Cases II and IV with the wrist compensator: what it fixes and what it cannot, and the
+robustness tables of its studies (``studies/case2_compensated_K_noise.yaml``,
+``studies/case2_compensated_R_noise.yaml``), read from their ``study.csv``.
+"""
+from __future__ import annotations
+
+import csv
+import math
+import shutil
+from pathlib import Path
+from typing import Dict, List, Sequence
+
+from master.endo_am.metrics import STANDOFF
+from units.coupling import COUPLING
+
+#: study output folders (under results/) whose tables docs/results.md shows
+ROBUSTNESS_STUDIES = ("study_case2_compensated_K_noise", "study_case2_compensated_R_noise")
+#: the plant's values the estimates are off from: grid key -> (value, symbol)
+NOMINAL = {"compensator.K_hat": (0.003, "K_hat"), "compensator.R_hat": (COUPLING.radius8, "R_hat")}
+NOISE = "sensor.pressure_noise"
+BAND = 0.1 * STANDOFF     # m: "within 10 % of the stand-off"
+
+COMPENSATION_DISCUSSION = """## Sensors and compensation (cases II and IV)
+
+`scenarios/case2_compensated.yaml` and `case4_compensated.yaml` add to cases II and IV a
+pressure sensor in the channel (`units/sensor.py`: 1 ms lag, noise off) and the wrist
+compensator between the path and the arm (`units/compensator.py`): it commands
+theta_cmd = theta_d - tau_hat(theta_d, P_meas) / K_hat for theta8 and theta9, with the rates of
+the corrected commands, so the spring's equilibrium is the desired angle. The flow
+controller feeds back its observer's estimate of Q_out from the measured P_2 (mode
+`observer`), not Q_out. The compensator's model (R_hat, L_hat, K_hat) is exact in these
+scenarios. The rows "2 + compensation" and "4 + compensation" of the table above are these runs.
+Fig. 5 with and without compensation: `docs/img/case2_compensation.png`,
+`docs/img/case4_compensation.png` (stand-off and orientation error over time).
+
+![case II with and without compensation](img/case2_compensation.png)
+![case IV with and without compensation](img/case4_compensation.png)
+
+What the compensator cannot fix:
+
+* **The arm's own tracking and the coupling step.** With the exact model what is left is the
+  extracorporeal joints' tracking error and the one-step delay of the wrist torque across the
+  Gauss-Seidel exchange, |e| <= h max|d tau/dt| / (K (1 - g)) on the wrist angle
+  (`tests/units/test_compensator.py`); a micrometre or less at the tip.
+* **Model error.** The correction scales with R_hat^2 L_hat / K_hat: an estimate off by a
+  fraction leaves about that fraction of the uncompensated deflection (too small an
+  estimate of the torque leaves the nozzle dipping towards the dome, too large one lifts it
+  away, doubling the stand-off at -30 % in K_hat). Integral feedback of a measured wrist angle
+  (`compensator.feedback_gain`, a joint sensor) removes the steady part of that error
+  (tested), not its transients.
+* **Noise and lag of the pressure measurement.** Each kPa of P_2 error moves the compliant
+  wrist by 4 R^2 L |b(theta)| / K, 1.1e-3 rad at theta8 = 1.3 rad; a low-pass
+  (`compensator.pressure_filter`) trades noise for a lag behind the pressure, which shows
+  while the flow rises during the dwell (robustness table below).
+* **Commands beyond the wrist's range.** Near theta8 = 1.57 rad the corrected command bends
+  the wrist up to about 0.45 rad further than the path does; a real wrist with a +-90 deg range
+  would clip there (not modelled).
+* **The flow itself.** The compensator moves the wrist, not the material: Q_out still lags a
+  pulsed reference by the instrument's ~10 s time constant (Fig. 4 of case IV).
+"""
+
+
+def _read(study: Path) -> List[Dict[str, str]]:
+    with open(study / "study.csv", newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def _mm(value: str) -> str:
+    x = float(value)
+    return "-" if math.isnan(x) else f"{x * 1e3:.3f}"
+
+
+def _table(rows: List[Dict[str, str]], key: str) -> List[str]:
+    nominal, symbol = NOMINAL[key]
+    noises = sorted({float(r[NOISE]) for r in rows})
+    values = sorted({float(r[key]) for r in rows})
+    cell = {(float(r[key]), float(r[NOISE])): r for r in rows}
+    head = " | ".join(f"noise {n / 1e3:g} kPa" for n in noises)
+    lines = [f"| {symbol} off by | {head} |", "|---" * (len(noises) + 1) + "|"]
+    for v in values:
+        cells = []
+        for n in noises:
+            r = cell.get((v, n))
+            if r is None or r["status"] != "ok":
+                cells.append(r["status"] if r else "-")
+                continue
+            lo, hi = float(r["standoff_min"]), float(r["standoff_max"])
+            mark = "**clear**" if lo > -BAND else ("in band" if lo > -STANDOFF else "IN SURFACE")
+            cells.append(f"{_mm(r['standoff_min'])} / {_mm(r['standoff_max'])} / {_mm(r['standoff_rms'])} "
+                         f"({mark if hi < STANDOFF else mark + ', lifts by > 0.4 mm'})")
+        lines.append(f"| {100 * (v / nominal - 1):+.0f} % ({v:g}) | " + " | ".join(cells) + " |")
+    return lines
+
+
+def robustness_lines(studies: Sequence[Path], img: Path) -> List[str]:
+    """The robustness section of docs/results.md from the studies that have been run."""
+    done = [s for s in studies if (s / "study.csv").exists()]
+    if not done:
+        return []
+    out = ["## Robustness of the compensator (case II, first 20 s)", "",
+           "`master study studies/case2_compensated_K_noise.yaml` and `..._R_noise.yaml`: case II with",
+           "the compensator, its estimate K_hat or R_hat off the plant's value, and the pressure sensor's",
+           "noise (standard deviation per 1 ms sample; the compensator low-passes P_meas with 5 ms in",
+           "these runs). Each cell: stand-off error min / max / RMS [mm]; **clear** is min above",
+           f"-{BAND * 1e3:g} mm (10 % of the stand-off), 'in band' above -0.4 mm.", ""]
+    for study in done:
+        rows = _read(study)
+        key = next((k for k in NOMINAL if rows and k in rows[0]), None)
+        if key is None:
+            continue
+        out += _table(rows, key) + [""]
+        for name in ("metric_standoff_min.png",):
+            if (study / name).exists():
+                target = img / f"{study.name}_{name}"
+                shutil.copy(study / name, target)
+                out += [f"![{study.name}]({Path('img') / target.name})", ""]
+    return out

@@ -1,0 +1,51 @@
+"""Case II with the sensor, the wrist compensator (exact model) and the observer flow
+controller keeps the nozzle within 10 % of the stand-off of its path (stand-off error above
+-0.04 mm) over the whole raster, where case II without them dips 0.74 mm into the dome.
+The compensated scenarios are case II / IV plus what compensation adds (extends)."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from master.endo_am.metrics import STANDOFF, flow_error, standoff_error
+from master.endo_am.paper_cases import run_case
+from master.engine.results import read_results
+from master.engine.scenario import load
+from units import build
+
+SCENARIOS = build.PROJECT_DIR / "scenarios"
+
+
+@pytest.mark.parametrize("case", [2, 4])
+def test_compensated_scenarios_extend_the_paper_cases(fmu_dir, case):
+    base, comp = load(SCENARIOS / f"case{case}.yaml"), load(SCENARIOS / f"case{case}_compensated.yaml")
+    assert comp.stop == base.stop and comp.step == base.step
+    assert comp.unit("arm").parameters == base.unit("arm").parameters
+    assert comp.unit("path").parameters == base.unit("path").parameters
+    assert comp.unit("compensator").parameters["K_hat"] == base.unit("arm").parameters["K"]
+    pairs = lambda sc: {(f"{c.src_unit}.{c.src_var}", f"{c.dst_unit}.{c.dst_var}") for c in sc.connections}  # noqa: E731
+    base_pairs, comp_pairs = pairs(base), pairs(comp)
+    rerouted = {f"path.theta{j}{d}_cmd" for j in (8, 9) for d in ("", "_dot")}
+    # every input of the base is fed as before, but the wrist commands (now from the
+    # compensator) and the measured Q_out (no instrument measures it: the observer does)
+    kept = {p for p in base_pairs if p[0] not in rerouted and p != ("extruder.Q_out", "flow_controller.Q_out")}
+    assert kept <= comp_pairs
+    for j in (8, 9):
+        for d in ("", "_dot"):
+            assert (f"compensator.theta{j}{d}_cmd", f"arm.theta{j}{d}_cmd") in comp_pairs
+            assert (f"path.theta{j}{d}_cmd", f"compensator.theta{j}{d}_des") in comp_pairs
+    assert ("sensor.P_meas", "compensator.P_meas") in comp_pairs
+    assert ("sensor.P_meas", "flow_controller.P_meas") in comp_pairs
+    assert comp.unit("flow_controller").parameters["mode"] == "observer"
+
+
+@pytest.mark.slow
+def test_case2_compensated_keeps_the_nozzle_clear(fmu_dir, tmp_path):
+    c = read_results(run_case("case2_compensated", tmp_path, None) / "results.csv")
+    assert c["time"][-1] == pytest.approx(112.0)
+    e = standoff_error(c)
+    assert e.min() > -0.1 * STANDOFF
+    assert e.max() < 0.1 * STANDOFF
+    # the flow still tracks its reference with a pressure measurement instead of Q_out
+    late = c["time"][c["time"] >= 3.0] > 20.0        # the flow loop has settled (poles -0.78, -2.35 1/s)
+    assert np.sqrt(np.mean(flow_error(c)[late] ** 2)) < 0.01 * 2e-9
