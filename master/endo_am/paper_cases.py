@@ -176,12 +176,19 @@ def _comparison_figures(folders: Dict[Case, Path], img: Path) -> None:
                             f"Case {'II' if case == 2 else 'IV'}: with and without the wrist compensator")
 
 
-def run_all(out: Path, docs: Path, step: float | None = None, jobs: int = 2, log=print) -> Dict[Case, Dict[str, float]]:
-    """Run the four cases and the compensated ones (``jobs`` at once), write docs/results.md
-    and the figures; returns the metrics per case."""
+def run_all(out: Path, docs: Path, step: float | None = None, jobs: int = 2, log=print,
+            reuse: bool = False) -> Dict[Case, Dict[str, float]]:
+    """Run the four cases and the compensated ones (``jobs`` at once; with ``reuse``, a case
+    whose results.csv is already in ``out`` is not run again), write docs/results.md and the
+    figures; returns the metrics per case."""
     cases: List[Case] = [*CASES, *COMPENSATED.values()]
+
+    def one(case: Case) -> Path:
+        done = out / scenario_name(case) / RESULTS
+        return done.parent if reuse and done.exists() else run_case(case, out, step)
+
     with ThreadPoolExecutor(jobs) as pool:
-        folders = dict(zip(cases, pool.map(lambda c: run_case(c, out, step), cases)))
+        folders = dict(zip(cases, pool.map(one, cases)))
     metrics = {c: case_metrics(read_results(f / RESULTS)) for c, f in folders.items()}
     img = docs / "img"
     img.mkdir(parents=True, exist_ok=True)
