@@ -60,6 +60,22 @@ What the compensator cannot fix:
 """
 
 
+READING = """What the tables show (the same 20 s of case II without compensation: -0.709 mm):
+
+* **Exact model**: clear with a noise-free sensor and with 1 kPa of noise (0.1 % of a 1 MPa
+  sensor); 5 kPa of noise alone takes the nozzle beyond -0.04 mm (but far from the surface).
+  The 5 ms low-pass leaves -0.003 mm even without noise: its lag while the flow rises in the
+  dwell (the whole case without it: -0.0004 mm, table above).
+* **Model error** leaves about that fraction of the uncompensated deflection, with its sign:
+  an estimate of the torque over K that is too small (K_hat high, R_hat low) lets the nozzle
+  dip, one too large lifts it. Only an overestimate stays within the 10 % band; K_hat 10 % high
+  gives -0.085 mm (clear of the surface, not of the band), R_hat 30 % low (half the torque)
+  puts the nozzle in the surface again. R_hat off by (1 + e) matches K_hat off by 1 / (1 + e)^2
+  (R_hat +10 % lies between K_hat -10 % and -30 %).
+* A biased model is not fixed by a better sensor; the angle feedback of the compensator (a
+  joint sensor, `feedback_gain`) removes its steady part, which these studies leave off."""
+
+
 def _read(study: Path) -> List[Dict[str, str]]:
     with open(study / "study.csv", newline="") as f:
         return list(csv.DictReader(f))
@@ -109,6 +125,8 @@ def robustness_lines(studies: Sequence[Path], img: Path) -> List[str]:
         if key is None:
             continue
         out += _table(rows, key) + [""]
+        if key == "compensator.R_hat":
+            out += [READING, ""]
         for name in ("metric_standoff_min.png",):
             if (study / name).exists():
                 target = img / f"{study.name}_{name}"
