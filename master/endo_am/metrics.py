@@ -2,8 +2,10 @@
 nozzle, computed from results columns (``arm.*_tip``, ``arm.R*``, ``path.*_des``,
 ``path.n_*``; docs/interfaces.md).
 
-The flow tracking error is Q_out - Q_ref after the path's dwell (the flow rises from rest
-during the dwell, so counting it would measure the start-up, not the tracking).
+The flow tracking error is Q_out - Q_ref from the end of the path's dwell to the path's end
+(the flow rises from rest during the dwell, and after the end Q_ref is 0 for good while the
+instrument empties over its ~10 s time constant: either would measure the start-up or the
+stop, not the tracking).
 
 The stand-off error is the paper's (Sec. III and IV: "errors in the stand-off height -
 axis X0 in the base frame - as simple differences"): x_tip - x_des along X0, signed,
@@ -44,6 +46,10 @@ def orientation_error(c: Dict[str, np.ndarray]) -> np.ndarray:
 
 
 def flow_error(c: Dict[str, np.ndarray]) -> np.ndarray:
-    """Q_out - Q_ref [m^3/s] per row at and after the dwell (``time`` >= DWELL)."""
-    after = c["time"] >= DWELL
-    return c["extruder.Q_out"][after] - c["path.Q_ref"][after]
+    """Q_out - Q_ref [m^3/s] per row from the dwell's end (``time`` >= DWELL) to the last row
+    with Q_ref > 0 (the path's end; all rows after the dwell if Q_ref never returns to 0)."""
+    t, q_ref = c["time"], c["path.Q_ref"]
+    flowing = np.flatnonzero(q_ref > 0.0)
+    end = t[flowing[-1]] if len(flowing) else t[-1]
+    rows = (t >= DWELL) & (t <= end)
+    return c["extruder.Q_out"][rows] - q_ref[rows]

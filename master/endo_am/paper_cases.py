@@ -148,7 +148,8 @@ def write_results_md(metrics: Dict[Case, Dict[str, float]], path: Path, step: fl
         "Stand-off error is along X0, actual minus desired (the paper's definition; negative is",
         "into the dome); -0.4 mm puts the nozzle tip in the surface. theta8 is the actual wrist",
         f"angle; 'far' is every point more than {FAR * 1e3:g} mm from the raster centre. Q_out error is",
-        "the RMS of Q_out - Q_ref after the 3 s dwell (`master.endo_am.metrics.flow_error`).",
+        "the RMS of Q_out - Q_ref from the end of the 3 s dwell to the path's end",
+        "(`master.endo_am.metrics.flow_error`).",
         "",
         "| case | Q_ref | K [N m/rad] | theta8 centre [rad] | theta8 far [rad] | stand-off error min / max [mm] "
         "| RMS [mm] | RMS in centre square [mm] | hits surface | max orientation error [1] | max P_2 [kPa] "

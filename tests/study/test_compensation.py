@@ -47,5 +47,8 @@ def test_case2_compensated_keeps_the_nozzle_clear(fmu_dir, tmp_path):
     assert e.min() > -0.1 * STANDOFF
     assert e.max() < 0.1 * STANDOFF
     # the flow still tracks its reference with a pressure measurement instead of Q_out
-    late = c["time"][c["time"] >= 3.0] > 20.0        # the flow loop has settled (poles -0.78, -2.35 1/s)
-    assert np.sqrt(np.mean(flow_error(c)[late] ** 2)) < 0.01 * 2e-9
+    # from the dwell's end: the flow loop's poles (-0.78, -2.35 1/s) settle it within a few
+    # seconds; after 20 s the error is the loop's, well below 1 % of the nominal 2 mm^3/s
+    t = c["time"][(c["time"] >= 3.0) & (c["time"] <= 111.0)]
+    err = flow_error(c)[: len(t)]
+    assert np.sqrt(np.mean(err[t > 20.0] ** 2)) < 0.01 * 2e-9
