@@ -5,7 +5,11 @@ pythonfmu writes no units and an empty ModelStructure/InitialUnknowns (which ``f
 validate`` rejects), so :func:`fix_model_description` adds:
 
 * ``UnitDefinitions`` with SI base units and a ``unit`` attribute on every Real;
-* ``ModelStructure`` with every output in ``Outputs`` and in ``InitialUnknowns``.
+* ``ModelStructure`` with every output in ``Outputs`` and in ``InitialUnknowns``; each
+  output in ``Outputs`` carries ``dependencies``: the indices of the inputs it depends on
+  directly (the adapter's ``FEEDTHROUGH``; "" when it has no direct feedthrough).
+  ``InitialUnknowns`` carry none: in initialization mode an output depends on every
+  parameter and input (FMI 2.0: no attribute means all).
 
 Shared by the Python FMUs' build (:mod:`units.build`) and their C twins'
 (:mod:`units.native_twins`), so both declare the same variables.
@@ -13,7 +17,7 @@ Shared by the Python FMUs' build (:mod:`units.build`) and their C twins'
 from __future__ import annotations
 
 import importlib
-from typing import Dict
+from typing import Dict, Mapping, Tuple
 from xml.etree import ElementTree as ET
 
 from units.fmu_base import UnitSlave
@@ -38,13 +42,34 @@ def adapter_class(unit: str) -> type:
     return classes[0]
 
 
-def fix_model_description(xml: bytes, ports_by_name: dict) -> bytes:
-    """The modelDescription.xml pythonfmu wrote, with units and ModelStructure (module doc)."""
+def _dependencies(feedthrough: Mapping[str, Tuple[str, ...]], index: Dict[str, int],
+                  causality: Dict[str, str]) -> Dict[int, str]:
+    """Output index -> its ``dependencies`` attribute (input indices, ascending)."""
+    for output, inputs in feedthrough.items():
+        if causality.get(output) != "output":
+            raise ValueError(f"FEEDTHROUGH names {output!r}, which is not an output "
+                             f"(outputs: {sorted(n for n, c in causality.items() if c == 'output')})")
+        wrong = [name for name in inputs if causality.get(name) != "input"]
+        if wrong:
+            raise ValueError(f"FEEDTHROUGH of {output!r} names {wrong}, not inputs "
+                             f"(inputs: {sorted(n for n, c in causality.items() if c == 'input')})")
+    return {index[name]: " ".join(str(k) for k in sorted(index[i] for i in feedthrough.get(name, ())))
+            for name, c in causality.items() if c == "output"}
+
+
+def fix_model_description(xml: bytes, ports_by_name: dict,
+                          feedthrough: Mapping[str, Tuple[str, ...]] = {}) -> bytes:
+    """The modelDescription.xml pythonfmu wrote, with units and ModelStructure (module doc);
+    feedthrough: the adapter's FEEDTHROUGH (output -> inputs it depends on directly)."""
     root = ET.fromstring(xml)
     variables = root.find("ModelVariables")
     used_units: Dict[str, Dict[str, int]] = {}  # unit -> base exponents, in order of use
     outputs = []
+    index_of: Dict[str, int] = {}
+    causality: Dict[str, str] = {}
     for index, sv in enumerate(variables.findall("ScalarVariable"), start=1):
+        index_of[sv.get("name")] = index
+        causality[sv.get("name")] = sv.get("causality", "local")
         port = ports_by_name[sv.get("name")]
         real = sv.find("Real")
         if real is not None:
@@ -64,6 +89,7 @@ def fix_model_description(xml: bytes, ports_by_name: dict) -> bytes:
     position = list(root).index(root.find("CoSimulation")) + 1
     root.insert(position, unit_defs)
 
+    dependencies = _dependencies(feedthrough, index_of, causality)
     old = root.find("ModelStructure")
     root.remove(old)
     structure = ET.SubElement(root, "ModelStructure")
@@ -71,7 +97,7 @@ def fix_model_description(xml: bytes, ports_by_name: dict) -> bytes:
         out_node = ET.SubElement(structure, "Outputs")
         init_node = ET.SubElement(structure, "InitialUnknowns")
         for index in outputs:
-            ET.SubElement(out_node, "Unknown", index=str(index))
+            ET.SubElement(out_node, "Unknown", index=str(index), dependencies=dependencies[index])
             ET.SubElement(init_node, "Unknown", index=str(index))
     ET.indent(root)
     return ET.tostring(root, encoding="UTF-8", xml_declaration=True)

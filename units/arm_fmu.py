@@ -14,7 +14,6 @@ and each onset of saturation is logged as a warning naming the joints and the ti
 from operator import attrgetter
 
 import numpy as np
-from pythonfmu import DefaultExperiment
 from pythonfmu.enums import Fmi2Status
 
 from units import arm_dynamics as dyn
@@ -91,7 +90,6 @@ class Arm(UnitSlave):
 
     description = "Endo AM 9-joint arm: Euler-Lagrange extracorporeal joints, spring wrist (Sec. II-A)"
     PORTS = _ports()
-    default_experiment = DefaultExperiment(start_time=0.0, stop_time=1.0, step_size=1e-3)
 
     _cmd = attrgetter(*(f"{n}_cmd" for n in _RIGID))
     #: q_cmd, qd_cmd, qdd_cmd of theta1..d6 in one tuple (18 values)

@@ -10,7 +10,8 @@ sources). We then rewrite its modelDescription.xml, because pythonfmu 0.7.0 writ
 units and an empty ModelStructure/InitialUnknowns (which ``fmpy validate`` rejects):
 
 * ``UnitDefinitions`` with SI base units and a ``unit`` attribute on every Real;
-* ``ModelStructure`` with every output in ``Outputs`` and in ``InitialUnknowns``;
+* ``ModelStructure`` with every output in ``Outputs`` (with its ``dependencies``, from
+  the adapter's ``FEEDTHROUGH``) and in ``InitialUnknowns``;
 * the sha256 of exactly the files the FMU packs (and of the pythonfmu version and the
   native shim source) in ``resources/units_source.sha256``, so an FMU built from other
   sources is detected by :func:`stale_units` and rebuilt. Editing the build tooling
@@ -27,7 +28,7 @@ import sys
 import tempfile
 import zipfile
 from pathlib import Path
-from typing import Dict, Iterable, List, Sequence
+from typing import Dict, Iterable, List, Mapping, Sequence, Tuple
 
 import pythonfmu
 from pythonfmu.builder import FmuBuilder
@@ -144,13 +145,15 @@ def _stage_units(files: Sequence[Path], units_dir: Path, stage: Path) -> Path:
 
 def package_fmu(script: Path, ports, target: Path, project_files: Sequence[Path] = (),
                 extra_members: Dict[str, str] | None = None, units_files: Sequence[Path] | None = None,
-                units_dir: Path = UNITS_DIR, **options) -> Path:
+                units_dir: Path = UNITS_DIR, feedthrough: Mapping[str, Tuple[str, ...]] = {},
+                **options) -> Path:
     """pythonfmu-build ``script`` into ``target`` with our modelDescription fix-up.
 
     ports: the adapter's PORTS (units and causalities for the fix-up); project_files:
     further files packed beside the script (the ``units`` package is always packed, as
     units_files, default :func:`packed_units_files` of the script and project_files);
-    extra_members: archive name -> text added to the FMU; options: pythonfmu model options
+    extra_members: archive name -> text added to the FMU; feedthrough: the adapter's
+    FEEDTHROUGH (the outputs' dependencies, see units.fmu_base); options: pythonfmu model options
     (for example canGetAndSetFMUstate=True). Written atomically (a reader never sees half
     an FMU). sys.path is left as it was (pythonfmu adds the script's folder to it).
     """
@@ -176,7 +179,7 @@ def package_fmu(script: Path, ports, target: Path, project_files: Sequence[Path]
             for item in src.infolist():
                 data = src.read(item.filename)
                 if item.filename == "modelDescription.xml":
-                    data = fix_model_description(data, by_name)
+                    data = fix_model_description(data, by_name, feedthrough)
                 dst.writestr(item.filename, data)
             for name, text in (extra_members or {}).items():
                 dst.writestr(name, text)
@@ -192,7 +195,8 @@ def build_unit(unit: str, dest: Path = FMU_DIR, units_dir: Path = UNITS_DIR) -> 
     (the adapter's PORTS, for the model description, come from the imported package)."""
     script = adapter_script(unit, units_dir)
     packed = packed_units_files(script, units_dir=units_dir)
-    return package_fmu(script, adapter_class(unit).PORTS, fmu_path(unit, dest),
+    cls = adapter_class(unit)
+    return package_fmu(script, cls.PORTS, fmu_path(unit, dest), feedthrough=cls.FEEDTHROUGH,
                        extra_members={HASH_MEMBER: packed_hash(script, packed, units_dir) + "\n"},
                        units_files=packed, units_dir=units_dir,
                        canGetAndSetFMUstate=True, canSerializeFMUstate=True)

@@ -4,7 +4,6 @@ Alone with its defaults it sees what it sees at the start of the paper's cases: 
 at the path's start angles and the channel at the extruder's start pressure (at rest, 0 Pa),
 so its torques are 0 until a pressure is set.
 """
-from pythonfmu import DefaultExperiment
 
 from units.coupling import COUPLING, disturbance_torque
 from units.extruder import START_OUTPUTS
@@ -30,7 +29,6 @@ class Coupling(UnitSlave):
         Port("tau_dis8", "output", "N.m", "disturbance torque on joint 8 (opposes the bend)", 0.0),
         Port("tau_dis9", "output", "N.m", "disturbance torque on joint 9 (opposes the bend)", 0.0),
     )
-    default_experiment = DefaultExperiment(start_time=0.0, stop_time=1.0, step_size=1e-3)
 
     def initialize(self):
         self._update()

@@ -190,7 +190,8 @@ class ExtruderParameters:
     V0r [m^3]        V_0r, initial material volume in the reservoir (2 mL).
     beta [Pa]        fluid bulk modulus (56.7 MPa).
     tau0 [Pa]        yield stress (144.43 Pa).
-    m [Pa s^n]       consistency index (76.17).
+    m [Pa s^n]       consistency index (76.17); its FMU port declares it in Pa at the reference
+                     shear rate 1 1/s (docs/parameters-extruder.md).
     n [1]            behaviour index (0.70).
     Q_nominal [m^3/s] not in the paper: the flow about which R_11 = R_12, R_2 are
         linearised. 2 mm^3/s = 2e-9 m^3/s: the filament flow of a 10 mm/s print speed
@@ -213,7 +214,7 @@ class ExtruderParameters:
 
     def __post_init__(self):
         units = {"length1": "m", "length2": "m", "radius1": "m", "radius2": "m", "V0r": "m3",
-                 "beta": "Pa", "m": "Pa.s^n", "n": "1", "Q_nominal": "m3/s"}
+                 "beta": "Pa", "m": "Pa", "n": "1", "Q_nominal": "m3/s"}
         for name, unit in units.items():
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):

@@ -3,7 +3,6 @@
 Alone with its defaults it starts at rest (``units.extruder.START_STATE``) with the
 nominal flow pushed in: the open-loop charge of the instrument, Q_out rising towards Q_in.
 """
-from pythonfmu import DefaultExperiment
 
 from units.extruder import EXTRUDER, START_STATE, Extruder, parameters_from_ports
 from units.fmu_base import Port, UnitSlave
@@ -30,7 +29,8 @@ class ExtruderUnit(UnitSlave):
         Port("V0r", "parameter", "m3", "initial material volume in the reservoir (Table III)", EXTRUDER.V0r),
         Port("beta", "parameter", "Pa", "fluid bulk modulus (Table III)", EXTRUDER.beta),
         Port("tau0", "parameter", "Pa", "fluid yield stress (Table III)", EXTRUDER.tau0),
-        Port("m", "parameter", "Pa.s^n", "fluid consistency index (Table III)", EXTRUDER.m),
+        Port("m", "parameter", "Pa", "fluid consistency index: stress above tau0 at the reference "
+             "shear rate 1 1/s, tau = tau0 + m (gamma' / 1 s^-1)^n (Table III, 76.17 Pa.s^n)", EXTRUDER.m),
         Port("n", "parameter", "1", "fluid behaviour index (Table III)", EXTRUDER.n),
         Port("Q_nominal", "parameter", "m3/s", "nominal flow of the resistance linearisation",
              EXTRUDER.Q_nominal),
@@ -45,9 +45,6 @@ class ExtruderUnit(UnitSlave):
         Port("R_12", "local", "Pa.s/m3", "linearised resistance of the second half of nozzle 1", 0.0),
         Port("R_2", "local", "Pa.s/m3", "linearised resistance of nozzle 2", 0.0),
     )
-    #: alone with its defaults: the open-loop charge from rest, over about six of its slow
-    #: time constants (9.9 s, docs/parameters-extruder.md); the linear model is exact at any step
-    default_experiment = DefaultExperiment(start_time=0.0, stop_time=60.0, step_size=1e-3)
 
     def initialize(self):
         # FMU parameter names are the ExtruderParameters field names (errors name them)

@@ -4,7 +4,6 @@ Alone with its defaults it sees what it sees at the start of the paper's cases: 
 flow reference at t = 0 and the extruder at rest (Q_out = 0), so it commands the loop's
 first input flow (f + k_p) Q_ref.
 """
-from pythonfmu import DefaultExperiment
 
 from units.extruder import START_OUTPUTS
 from units.flow_controller import FLOW_CONTROLLER, control_flow, parameters_from_ports
@@ -28,7 +27,8 @@ class FlowController(UnitSlave):
              FLOW_CONTROLLER.allow_retraction),
         Port("Q_in", "output", "m3/s", "commanded extruder input flow", 0.0),
     )
-    default_experiment = DefaultExperiment(start_time=0.0, stop_time=1.0, step_size=1e-3)
+    #: algebraic: Q_in follows Q_ref and Q_out as soon as they are set
+    FEEDTHROUGH = {"Q_in": ("Q_ref", "Q_out")}
 
     def initialize(self):
         self.params = parameters_from_ports(self.parameter_values())

@@ -24,8 +24,16 @@ import pickle
 from dataclasses import dataclass, field
 from typing import Any, ClassVar, Dict, Mapping, Optional, Tuple
 
-from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real, Integer, Boolean, String
+from pythonfmu import DefaultExperiment, Fmi2Causality, Fmi2Slave, Fmi2Variability, Real, Integer, Boolean, String
 from pythonfmu.enums import Fmi2Initial
+
+#: DefaultExperiment of every FMU we build (the Python units and their C twins): the
+#: paper's communication step [s] and the stop of its cases [s] (the default raster takes
+#: 111.08 s, its 3 s dwell included), so a tool's plain "run" of one of our FMUs covers
+#: what a paper case covers
+DEFAULT_START = 0.0
+DEFAULT_STEP = 1e-3
+DEFAULT_STOP = 112.0
 
 #: SI base-unit exponents of every unit string used by our ports (FMI 2.0 BaseUnit
 #: attributes: kg, m, s, A, K, mol, cd, rad). "1" is dimensionless.
@@ -42,7 +50,6 @@ UNIT_BASE: Dict[str, Dict[str, int]] = {
     "rad/s": {"rad": 1, "s": -1},
     "rad/s2": {"rad": 1, "s": -2},
     "Pa": {"kg": 1, "m": -1, "s": -2},
-    "Pa.s^n": {"kg": 1, "m": -1, "s": -2},  # Herschel-Bulkley m; exponent n is a parameter
     "Pa.s/m3": {"kg": 1, "m": -4, "s": -1},
     "N": {"kg": 1, "m": 1, "s": -2},
     "N.m": {"kg": 1, "m": 2, "s": -2},
@@ -108,9 +115,19 @@ class Port:
 
 
 class UnitSlave(Fmi2Slave):
-    """Base of our FMU adapters: registers :attr:`PORTS`, saves and restores all state."""
+    """Base of our FMU adapters: registers :attr:`PORTS`, saves and restores all state.
+
+    FEEDTHROUGH: output name -> the inputs it depends on directly, within one
+    communication point (set an input, get the output: it has changed). An output not
+    listed has no direct feedthrough: it changes only at fmi2DoStep (and in
+    initialization mode). The build writes it as the ``dependencies`` of the output in
+    ModelStructure/Outputs, and tests/units/test_feedthrough.py checks it on every built
+    FMU by perturbing each input alone.
+    """
 
     PORTS: ClassVar[Tuple[Port, ...]] = ()
+    FEEDTHROUGH: ClassVar[Dict[str, Tuple[str, ...]]] = {}
+    default_experiment = DefaultExperiment(start_time=DEFAULT_START, stop_time=DEFAULT_STOP, step_size=DEFAULT_STEP)
     #: attributes of Fmi2Slave itself, never part of the saved FMU state
     _NOT_STATE = frozenset({"vars", "log_queue", "instance_name", "resources", "visible", "guid",
                             "_real_names"})

@@ -8,7 +8,8 @@ physics, written in C99 in ``units/c_twins/<role>.c`` on the hooks of
 * the model description is generated from the Python adapter (its ``PORTS``, through
   pythonfmu's own ``to_xml`` and :func:`units.adapters.fix_model_description`, exactly as
   the Python FMU's), then given the twin's identity, ``DefaultExperiment`` (1 ms), the
-  ``SourceFiles`` and the ``ModelStructure`` dependencies (direct feedthrough);
+  ``SourceFiles``; its DefaultExperiment and the outputs' ``dependencies`` (the
+  adapter's ``FEEDTHROUGH``) are the Python FMU's;
 * ``<role>_params.h`` holds every constant the C code needs beyond the FMI variables
   (model constants, geometry, quadrature nodes), generated from the Python parameter
   modules;
@@ -34,7 +35,7 @@ import subprocess
 import tempfile
 import uuid
 import zipfile
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable, Dict, List, Mapping, Sequence, Tuple
 from xml.etree import ElementTree as ET
@@ -48,8 +49,6 @@ log = logging.getLogger(__name__)
 
 TWIN_DIR = cfmu.UNITS_DIR / "c_twins"
 MINGW_GCC = "x86_64-w64-mingw32-gcc"
-#: communication step of the DefaultExperiment [s]
-DEFAULT_STEP = 0.001
 
 
 def _define(name: str, value) -> str:
@@ -69,17 +68,24 @@ def _define(name: str, value) -> str:
 class Twin:
     """One C twin: the Python role it mirrors and what the build needs to know about it.
 
-    role: key of :data:`units.adapters.ADAPTERS`. feedthrough: output -> inputs it depends
-    on directly (an output not listed depends on no input within a step). constants:
-    function returning name -> value for ``<role>_params.h`` (numbers, strings, float
-    sequences as static arrays). input_hook: the model defines ``cfmu_inputs_set``,
-    called after every set in step mode (direct feedthrough).
+    role: key of :data:`units.adapters.ADAPTERS`. constants: function returning name ->
+    value for ``<role>_params.h`` (numbers, strings, float sequences as static arrays).
+    Which outputs feed through from which inputs is the adapter's ``FEEDTHROUGH``.
     """
 
     role: str
-    feedthrough: Mapping[str, Tuple[str, ...]] = field(default_factory=dict)
     constants: Callable[[], Mapping[str, object]] = dict
-    input_hook: bool = False
+
+    @property
+    def feedthrough(self) -> Mapping[str, Tuple[str, ...]]:
+        """Output -> inputs it depends on directly (the Python adapter's FEEDTHROUGH)."""
+        return adapter_class(self.role).FEEDTHROUGH
+
+    @property
+    def input_hook(self) -> bool:
+        """The model defines ``cfmu_inputs_set``, called after every set in step mode:
+        exactly the twins with direct feedthrough."""
+        return bool(self.feedthrough)
 
     @property
     def identifier(self) -> str:
@@ -171,8 +177,7 @@ def _arm_constants():
 
 TWINS: Dict[str, Twin] = {t.identifier: t for t in (
     Twin("coupling", constants=_coupling_constants),  # torque updated at doStep: no feedthrough
-    Twin("flow_controller", feedthrough={"Q_in": ("Q_ref", "Q_out")}, constants=_flow_controller_constants,
-         input_hook=True),
+    Twin("flow_controller", constants=_flow_controller_constants),  # Q_in feeds through (FEEDTHROUGH)
     Twin("extruder", constants=_extruder_constants),  # outputs follow the states: no feedthrough
     Twin("path", constants=_path_constants),           # no inputs
     Twin("arm", constants=_arm_constants),             # outputs at the step's end: no feedthrough
@@ -186,7 +191,7 @@ def python_model_description(role: str) -> ET.Element:
     with tempfile.TemporaryDirectory(prefix="twin_md_") as tmp:
         instance = cls(instance_name="dummyInstance", resources=tmp)
         xml = ET.tostring(instance.to_xml({"canGetAndSetFMUstate": True, "canSerializeFMUstate": True}))
-    return ET.fromstring(fix_model_description(xml, {p.name: p for p in cls.PORTS}))
+    return ET.fromstring(fix_model_description(xml, {p.name: p for p in cls.PORTS}, cls.FEEDTHROUGH))
 
 
 def source_file_names(twin: Twin) -> List[str]:
@@ -217,23 +222,6 @@ def model_description(unit: str) -> str:
     for name in source_file_names(twin):
         ET.SubElement(files, "File", name=name)
 
-    # the Python adapter's DefaultExperiment is the twin's too; without one, the paper's
-    # 1 ms step, after LogCategories and before ModelVariables (FMI 2.0 order)
-    if root.find("DefaultExperiment") is None:
-        position = list(root).index(variables)
-        root.insert(position, ET.Element("DefaultExperiment", startTime="0.0", stepSize=repr(DEFAULT_STEP)))
-
-    index = {sv.get("name"): k for k, sv in enumerate(variables.findall("ScalarVariable"), start=1)}
-    inputs = {sv.get("name") for sv in variables.findall("ScalarVariable") if sv.get("causality") == "input"}
-    for name, deps in twin.feedthrough.items():
-        unknown = [d for d in deps if d not in inputs]
-        if name not in index or unknown:
-            raise cfmu.CFmuBuildError(f"{unit}: feedthrough {name} <- {deps} names no output/inputs {unknown}")
-    outputs = root.find("ModelStructure/Outputs")
-    for unknown in (outputs if outputs is not None else []):
-        name = variables.findall("ScalarVariable")[int(unknown.get("index")) - 1].get("name")
-        deps = twin.feedthrough.get(name, ())
-        unknown.set("dependencies", " ".join(str(index[d]) for d in deps))  # kind: "dependent"
     ET.indent(root)
     return ET.tostring(root, encoding="unicode", xml_declaration=True) + "\n"
 

@@ -3,11 +3,10 @@
 It has no inputs: alone with its defaults it runs the paper's raster (the dwell at the
 start pose, then the rows), over the whole path in its DefaultExperiment.
 """
-from pythonfmu import DefaultExperiment
 
 from units.arm_parameters import JOINT_NAMES
 from units.fmu_base import Port, UnitSlave
-from units.path import (PATH_DURATION, PATH_PARAMETERS, FLOW_CONSTANT, flow_schedule, parameters_from_ports,
+from units.path import (PATH_PARAMETERS, FLOW_CONSTANT, flow_schedule, parameters_from_ports,
                         planned_path)
 
 _CMD = [f"{name}_cmd" for name in JOINT_NAMES]
@@ -55,7 +54,6 @@ class Path(UnitSlave):
         Port("path_duration", "output", "s", "time at which the path ends (parameter-derived)", 0.0),
         Port("path_done", "output", "1", "1 once the path has ended, else 0", 0),
     )
-    default_experiment = DefaultExperiment(start_time=0.0, stop_time=PATH_DURATION, step_size=1e-3)
 
     # the precomputed plan derives from the (frozen) parameters, which are state; keeping it
     # out of the FMU state keeps save/restore cheap, and holding it here spares the hot path

@@ -44,8 +44,9 @@ KNOWN: Dict[str, Resolved] = {
     "K": _u(K=1), "degC": _u(1.0, 273.15, K=1),
     "W": _u(kg=1, m=2, s=-3), "J": _u(kg=1, m=2, s=-2),
     "Pa.s/m3": _u(kg=1, m=-4, s=-1),
-    # Herschel-Bulkley consistency: Pa.s^n depends on the behaviour index n; declared, as our
-    # FMUs write it, with Pa as its base unit (see docs/parameters-extruder.md)
+    # Herschel-Bulkley consistency: Pa.s^n depends on the behaviour index n; read with Pa as
+    # its base unit (our FMUs declare Pa at the reference shear rate 1 1/s, see
+    # docs/parameters-extruder.md)
     "Pa.s^n": _u(kg=1, m=-1, s=-2),
 }
 

@@ -55,7 +55,8 @@ def build_python_fmu(module: str, dest_dir: Path, name: str = "", extra_files: S
 
     options = {"canGetAndSetFMUstate": True, "canSerializeFMUstate": True, **options}
     target = Path(dest_dir) / f"{name or module.removesuffix('_fmu')}.fmu"
-    return package_fmu(PY_DIR / f"{module}.py", _adapter_class(module).PORTS, target,
+    cls = _adapter_class(module)
+    return package_fmu(PY_DIR / f"{module}.py", cls.PORTS, target, feedthrough=cls.FEEDTHROUGH,
                        project_files=list(extra_files), **options)
 
 

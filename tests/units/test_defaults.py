@@ -29,6 +29,7 @@ from units.arm_parameters import ARM_DYNAMICS, ARM_GEOMETRY, JOINT_NAMES
 from units.coupling import COUPLING, disturbance_torque
 from units.extruder import EXTRUDER, START_OUTPUTS, START_STATE, linearised_resistances
 from units.flow_controller import FLOW_CONTROLLER
+from units.fmu_base import DEFAULT_START, DEFAULT_STEP, DEFAULT_STOP
 from units.path import PATH_DURATION, PATH_PARAMETERS, START_COMMAND, START_Q_REF, RasterPath, planned_path
 
 SCENARIO = build.PROJECT_DIR / "scenarios" / "quick.yaml"
@@ -61,6 +62,16 @@ def assert_no_warning(messages, unit):
 
 
 # -- where the start values come from --------------------------------------------------------
+def test_every_fmu_has_the_papers_default_experiment(fmu_dir):
+    """Every FMU we build (Python units and C twins): start 0, the paper's 1 ms step, and a
+    stop that covers the paper's cases (the default raster, 111.08 s with its dwell)."""
+    assert DEFAULT_STEP == 1e-3 and DEFAULT_START == 0.0 and DEFAULT_STOP >= PATH_DURATION
+    for unit in [*build.ADAPTERS, *build.native_twins.TWINS]:
+        de = read_model_description(str(build.fmu_path(unit, fmu_dir))).defaultExperiment
+        assert de is not None, unit
+        assert (float(de.startTime), float(de.stopTime), float(de.stepSize)) == (0.0, DEFAULT_STOP, 1e-3), unit
+
+
 def test_start_command_is_the_paths_first_command_at_rest():
     """START_COMMAND is the path FMU's first output (the trajectory's first sample, bit for
     bit), at rest: rates and accelerations 0; Q_ref starts at the nominal flow, which is
@@ -115,7 +126,7 @@ def test_start_pose_is_held_within_the_effort_limits(body):
 
 @pytest.mark.parametrize("integrator", ["exact", "rk4"])
 def test_arm_alone_holds_the_start_pose(fmu_dir, body, integrator):
-    """The arm over its DefaultExperiment (1 s at 1 ms), no inputs; the rk4 integrator
+    """The arm over its DefaultExperiment (the paper cases' 112 s), no inputs; the rk4 integrator
     set as the one parameter of the second run.
 
     Tolerance: none. The initial state is the command at rest and the command is constant
@@ -127,10 +138,9 @@ def test_arm_alone_holds_the_start_pose(fmu_dir, body, integrator):
     stay at the command bit for bit, and the tip at its forward kinematics."""
     options = {} if integrator == "exact" else {"start_values": {"integrator": "rk4"}}
     md = read_model_description(str(build.fmu_path("arm", fmu_dir)))
-    assert (md.defaultExperiment.startTime, md.defaultExperiment.stopTime) == ("0.0", "1.0")
+    assert float(md.defaultExperiment.stopTime) == DEFAULT_STOP
     result, messages = run_alone(fmu_dir, "arm", **options)
-    assert result["time"][-1] == pytest.approx(1.0)
-    assert len(result) == 1001  # the 1 ms step of the DefaultExperiment
+    assert result["time"][-1] == pytest.approx(DEFAULT_STOP)
     assert_no_nan(result, "arm")
     assert_no_warning(messages, "arm")
     for name, q in zip(JOINT_NAMES, START_COMMAND):
@@ -217,15 +227,15 @@ def test_extruder_alone_charges_from_rest(fmu_dir):
 
     Tolerance 1e-6 Q_nominal on Q_out and Q' (and the same relative to the final pressures):
     the FMU solves each step exactly but for the reservoir capacitance, frozen at the
-    step's mid volume, a second-order error (about 5e-8 Q at the 0.08 s communication step
-    fmpy picks for the 60 s experiment)."""
+    step's mid volume, a second-order error (about 1.3e-7 Q at the 0.128 s communication
+    step fmpy picks for the 112 s experiment)."""
     md = read_model_description(str(build.fmu_path("extruder", fmu_dir)))
-    assert float(md.defaultExperiment.stopTime) == 60.0
+    assert float(md.defaultExperiment.stopTime) == DEFAULT_STOP
     result, messages = run_alone(fmu_dir, "extruder")
     assert_no_nan(result, "extruder")
     assert_no_warning(messages, "extruder")
     t = result["time"]
-    assert t[-1] == pytest.approx(60.0)
+    assert t[-1] == pytest.approx(DEFAULT_STOP)
     q = EXTRUDER.Q_nominal
     r = linearised_resistances(EXTRUDER)
     r11, r_out = r["R_11"], r["R_12"] + r["R_2"]
@@ -252,22 +262,22 @@ def test_extruder_alone_charges_from_rest(fmu_dir):
     assert np.abs(result["P_1"] - p_1).max() < 1e-6 * p_1[-1]
     assert np.abs(result["P_2"] - p_1 * r["R_2"] / r_out).max() < 1e-6 * p_1[-1]
     assert np.abs(result["V_in"] - q * t).max() < 1e-12 * q * t[-1]
-    # the documented behaviour: Q_out rises monotonically and is within 0.5 % of Q_in at 60 s
+    # the documented behaviour: Q_out rises monotonically and is within 0.5 % of Q_in from 60 s on
     assert (np.diff(result["Q_out"]) >= 0).all()
     assert 0.995 * q < result["Q_out"][-1] < q
 
 
 # -- the path, the flow controller, the coupling ---------------------------------------------------
 def test_path_alone_runs_the_raster(fmu_dir):
-    """Its DefaultExperiment is the whole default path; it dwells at the start pose, then
+    """Its DefaultExperiment covers the whole default path; it dwells at the start pose, then
     moves, ends with path_done = 1 and Q_ref = 0."""
     md = read_model_description(str(build.fmu_path("path", fmu_dir)))
-    assert float(md.defaultExperiment.stopTime) == pytest.approx(PATH_DURATION)
+    assert float(md.defaultExperiment.stopTime) == DEFAULT_STOP > PATH_DURATION
     result, messages = run_alone(fmu_dir, "path")
     assert_no_nan(result, "path")
     assert_no_warning(messages, "path")
     t = result["time"]
-    assert t[-1] == pytest.approx(PATH_DURATION)
+    assert t[-1] == pytest.approx(DEFAULT_STOP)
     dwell = t < PATH_PARAMETERS.dwell
     for name, q in zip(JOINT_NAMES, START_COMMAND):
         assert (result[f"{name}_cmd"][dwell] == q).all(), name
@@ -282,7 +292,7 @@ def test_flow_controller_alone_commands_the_first_input_of_the_loop(fmu_dir):
     result, messages = run_alone(fmu_dir, "flow_controller")
     assert_no_nan(result, "flow_controller")
     assert_no_warning(messages, "flow_controller")
-    assert result["time"][-1] == pytest.approx(1.0)
+    assert result["time"][-1] == pytest.approx(DEFAULT_STOP)
     f, k = FLOW_CONTROLLER.feedforward, FLOW_CONTROLLER.gain
     expected = f * START_Q_REF + k * (START_Q_REF - START_OUTPUTS["Q_out"])
     assert expected == pytest.approx(6.0 * EXTRUDER.Q_nominal)

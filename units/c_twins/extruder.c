@@ -164,7 +164,7 @@ static fmi2Status set_state(ModelInstance *m, double p_r, double p_1, double v_i
 fmi2Status cfmu_initialize(ModelInstance *m) {
     static const char *const positive[] = {"length1", "length2", "radius1", "radius2", "V0r", "beta", "m", "n",
                                            "Q_nominal"};
-    static const char *const units[] = {"m", "m", "m", "m", "m3", "Pa", "Pa.s^n", "1", "m3/s"};
+    static const char *const units[] = {"m", "m", "m", "m", "m3", "Pa", "Pa", "1", "m3/s"};
     const double values[] = {R(length1), R(length2), R(radius1), R(radius2), R(V0r), R(beta), R(m), R(n),
                              R(Q_nominal)};
     Rheology f;
