@@ -16,6 +16,13 @@ units and an empty ModelStructure/InitialUnknowns (which ``fmpy validate`` rejec
   native shim source) in ``resources/units_source.sha256``, so an FMU built from other
   sources is detected by :func:`stale_units` and rebuilt. Editing the build tooling
   changes no FMU's hash: after such an edit, rebuild with ``--force``.
+
+Each FMU's code lives under names of its own: the ``units`` package is packed as
+``units_<hash>`` and the adapter script as ``<script>_<hash>`` (hash: the first 12 hex
+digits of that sha256), with every ``from units... import`` rewritten to match. Two
+different builds of a unit in one host process (one interpreter) then each run their own
+code, where a shared ``units`` in ``sys.modules`` would run whichever was imported first;
+two copies of the same build share it, as they may.
 """
 from __future__ import annotations
 
@@ -23,6 +30,7 @@ import argparse
 import ast
 import hashlib
 import io
+import re
 import shutil
 import sys
 import tempfile
@@ -91,10 +99,11 @@ def packed_units_files(script: Path, extra: Iterable[Path] = (), units_dir: Path
 
 def packed_hash(script: Path, packed: Iterable[Path], units_dir: Path = UNITS_DIR) -> str:
     """sha256 over the script, the packed ``units`` files (names and bytes), the pythonfmu
-    version and the native shim source (compiled into the FMU's binary)."""
+    version and the native shim's sources (compiled into the FMU's binary)."""
     digest = hashlib.sha256(pythonfmu.__version__.encode())
     entries = [(Path(script).name, Path(script)), *((f"units/{p.relative_to(units_dir).as_posix()}", p)
-                                                    for p in packed), ("shim", native.SHIM_SOURCE)]
+                                                    for p in packed), ("shim", native.SHIM_SOURCE),
+               ("check", native.CHECK_SOURCE)]
     for name, path in entries:
         digest.update(name.encode() + b"\0")
         digest.update(path.read_bytes())
@@ -133,13 +142,41 @@ def stale_units(dest: Path = FMU_DIR, units: Iterable[str] | None = None,
     return [u for u in names if built_hash(fmu_path(u, dest)) != current[u]]
 
 
-def _stage_units(files: Sequence[Path], units_dir: Path, stage: Path) -> Path:
-    """Copy ``files`` (inside units_dir) into ``stage/units`` and return that folder."""
-    folder = stage / "units"
+def private_names(digest: str, script: Path) -> tuple:
+    """(package, module): the names the FMU packs ``units`` and the adapter script under."""
+    return f"units_{digest[:12]}", f"{Path(script).stem}_{digest[:12]}"
+
+
+def rename_units_imports(source: str, package: str, filename: str = "<source>") -> str:
+    """``source`` with every absolute import of ``units`` (``from units[.x] import ...``)
+    importing ``package`` instead; relative imports stay. ``import units...`` (which binds
+    the name ``units`` in the code) is refused."""
+    tree = ast.parse(source, filename=filename)
+    lines = source.splitlines(keepends=True)
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import) and any(a.name.split(".")[0] == "units" for a in node.names):
+            raise ValueError(f"{filename}:{node.lineno}: 'import units...' binds the name units, which the FMU "
+                             "packs under a name of its own: write 'from units... import ...'")
+        if isinstance(node, ast.ImportFrom) and node.level == 0 and (node.module or "").split(".")[0] == "units":
+            k = node.lineno - 1
+            new, count = re.subn(r"\bfrom(\s+)units\b", rf"from\g<1>{package}", lines[k], count=1)
+            if count != 1:
+                raise ValueError(f"{filename}:{node.lineno}: cannot rewrite {lines[k].strip()!r}")
+            lines[k] = new
+    return "".join(lines)
+
+
+def _stage_units(files: Sequence[Path], units_dir: Path, stage: Path, package: str) -> Path:
+    """Copy ``files`` (inside units_dir) into ``stage/<package>``, imports renamed, and
+    return that folder."""
+    folder = stage / package
     for source in files:
         copy = folder / Path(source).relative_to(units_dir)
         copy.parent.mkdir(parents=True, exist_ok=True)
-        shutil.copy2(source, copy)
+        if copy.suffix == ".py":
+            copy.write_text(rename_units_imports(Path(source).read_text(), package, str(source)))
+        else:
+            shutil.copy2(source, copy)
     return folder
 
 
@@ -166,14 +203,20 @@ def package_fmu(script: Path, ports, target: Path, project_files: Sequence[Path]
         units_files = packed_units_files(script, project_files, units_dir)
     target.parent.mkdir(parents=True, exist_ok=True)
     by_name = {p.name: p for p in ports}
+    package, module = private_names(packed_hash(script, units_files, units_dir), script)
     saved_path = list(sys.path)
     with tempfile.TemporaryDirectory(prefix=f"build_{target.stem}_") as tmp:
-        staged = _stage_units(units_files, units_dir, Path(tmp) / "stage")
+        stage = Path(tmp) / "stage"
+        staged = _stage_units(units_files, units_dir, stage, package)
+        staged_script = stage / f"{module}.py"
+        staged_script.write_text(rename_units_imports(Path(script).read_text(), package, str(script)))
         try:
-            raw = FmuBuilder.build_FMU(script, dest=Path(tmp) / target.name,
+            raw = FmuBuilder.build_FMU(staged_script, dest=Path(tmp) / target.name,
                                        project_files=[staged, *project_files], **options)
         finally:
             sys.path[:] = saved_path
+            for name in [n for n in sys.modules if n == module or n.split(".")[0] == package]:
+                del sys.modules[name]  # the staged copy, imported by pythonfmu's build
         out = io.BytesIO()
         with zipfile.ZipFile(raw) as src, zipfile.ZipFile(out, "w", zipfile.ZIP_DEFLATED) as dst:
             for item in src.infolist():

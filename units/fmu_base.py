@@ -6,7 +6,12 @@ description, start) and implements two hooks:
 * ``initialize(self)``: called at fmi2ExitInitializationMode, after parameters and start
   values have been set, and in initialization mode before a get that follows a set;
   builds the physics object from parameters and inputs and computes the first outputs
-  (so it must depend on parameters, start values and inputs only: idempotent).
+  (so it must depend on parameters, start values and inputs only: idempotent). A bad
+  parameter or start value raises ``ValueError`` naming it: at
+  fmi2ExitInitializationMode (where the values are final) the message is logged as an
+  fmi2Error and the call returns fmi2Error (the native shim turns the logged error into
+  the status, ``units/cfmu_src/python_shim.c``); in a get in initialization mode the
+  outputs keep their values and the error waits for fmi2ExitInitializationMode.
 * ``advance(self, t, h)``: called by fmi2DoStep; integrates the physics from t to t + h
   and copies outputs into the output attributes.
 
@@ -25,7 +30,7 @@ from dataclasses import dataclass, field
 from typing import Any, ClassVar, Dict, Mapping, Optional, Tuple
 
 from pythonfmu import DefaultExperiment, Fmi2Causality, Fmi2Slave, Fmi2Variability, Real, Integer, Boolean, String
-from pythonfmu.enums import Fmi2Initial
+from pythonfmu.enums import Fmi2Initial, Fmi2Status
 
 #: DefaultExperiment of every FMU we build (the Python units and their C twins): the
 #: paper's communication step [s] and the stop of its cases [s] (the default raster takes
@@ -131,6 +136,8 @@ class UnitSlave(Fmi2Slave):
     #: attributes of Fmi2Slave itself, never part of the saved FMU state
     _NOT_STATE = frozenset({"vars", "log_queue", "instance_name", "resources", "visible", "guid",
                             "_real_names"})
+    #: why fmi2ExitInitializationMode failed (None: it did not)
+    _init_error = None
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -202,13 +209,25 @@ class UnitSlave(Fmi2Slave):
 
     def _refresh_initial_outputs(self):
         self._outputs_stale = False
-        self.initialize()
+        try:
+            self.initialize()
+        except ValueError:
+            pass  # reported by fmi2ExitInitializationMode, once the values are final
 
     def exit_initialization_mode(self):
         self._initializing = self._outputs_stale = False
-        self.initialize()
+        self._init_error = None
+        try:
+            self.initialize()
+        except ValueError as err:
+            # an exception would become fmi2Fatal with the cause only in pythonfmu's text:
+            # log it as an error instead (the shim makes the call return fmi2Error)
+            self._init_error = f"{type(self).__name__} {self.instance_name!r}: {err}"
+            self.log(f"fmi2ExitInitializationMode: {self._init_error}", Fmi2Status.error, "logStatusError")
 
     def do_step(self, current_time: float, step_size: float) -> bool:
+        if self._init_error is not None:
+            raise RuntimeError(f"fmi2DoStep after a failed fmi2ExitInitializationMode: {self._init_error}")
         self.advance(current_time, step_size)
         return True  # a falsy return becomes fmi2Discard; errors are raised instead
 

@@ -85,9 +85,12 @@ def _closure(adapter: Path):
 def test_packs_exactly_the_modules_its_adapter_needs(fmu_dir, unit):
     with zipfile.ZipFile(build.fmu_path(unit, fmu_dir)) as fmu:
         names = fmu.namelist()
-    packed = {n.removeprefix("resources/units/") for n in names if n.startswith("resources/units/")}
+        digest = fmu.read(build.HASH_MEMBER).decode().strip()
     adapter = build.UNITS_DIR / f"{build.ADAPTERS[unit]}.py"
-    assert f"resources/{adapter.name}" in names
+    package, module = build.private_names(digest, adapter)  # the FMU's own names (module doc of units.build)
+    packed = {n.removeprefix(f"resources/{package}/") for n in names if n.startswith(f"resources/{package}/")}
+    assert not any(n.startswith("resources/units/") for n in names)
+    assert f"resources/{module}.py" in names
     for tooling in ("build.py", "cfmu.py", "native.py"):
         assert tooling not in packed, f"{unit}.fmu packs the build tooling {tooling}"
     assert not any(n.startswith(("cfmu_src/", "c_coupling/")) or not n.endswith(".py") for n in packed), packed

@@ -38,6 +38,7 @@ typedef struct ModelInstance {
     const fmi2CallbackFunctions *functions;
     int logging_on;
     int outputs_stale;           /* initialization mode: a value was set since outputs were computed */
+    int deferring;               /* outputs computed in initialization mode: errors wait for its exit */
 } ModelInstance;
 
 #define R(name) (m->s.v.r[V_##name])

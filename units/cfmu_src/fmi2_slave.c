@@ -33,6 +33,7 @@ void cfmu_log(ModelInstance *m, fmi2Status status, const char *category, const c
     va_list args;
     if (!m || !m->functions || !m->functions->logger) return;
     if (status == fmi2OK && !m->logging_on) return;
+    if (status > fmi2Warning && m->deferring) return;  /* reported by fmi2ExitInitializationMode */
     va_start(args, fmt);
     vsnprintf(buffer, sizeof buffer, fmt, args);
     va_end(args);
@@ -174,13 +175,18 @@ fmi2Status fmi2EnterInitializationMode(fmi2Component c) {
 }
 
 /* In initialization mode a host may read outputs (libcosim does): compute them from the
- * parameters and inputs set so far, as units/fmu_base.py does for the Python units. */
+ * parameters and inputs set so far, as units/fmu_base.py does for the Python units. A bad
+ * value found here leaves the outputs as they were and is reported (logged, fmi2Error) by
+ * fmi2ExitInitializationMode, once the values are final. */
 static fmi2Status refresh_initial_outputs(ModelInstance *m) {
     fmi2Status status;
+    ModelValues saved = m->s.v;
     m->outputs_stale = 0;
+    m->deferring = 1;
     status = cfmu_initialize(m);
-    if (status > fmi2Warning) m->s.mode = CFMU_ERROR;
-    return status;
+    m->deferring = 0;
+    if (status > fmi2Warning) m->s.v = saved;
+    return fmi2OK;
 }
 
 fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
