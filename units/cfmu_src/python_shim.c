@@ -24,9 +24,12 @@
  *     and, if the interpreter lacks a module or a package is broken, logs an fmi2Error
  *     naming the interpreter, the module and the pip requirement, whether debug logging
  *     is on or not, and returns NULL (pythonfmu would say only that it failed);
- *   - gives pythonfmu a logger of its own, so that an fmi2Error the unit logs during a
- *     call (a bad parameter found at fmi2ExitInitializationMode, see units/fmu_base.py)
- *     makes that call return fmi2Error (pythonfmu itself would return fmi2OK).
+ *   - gives pythonfmu a logger of its own, with pythonfmu's logging always on: the
+ *     unit's warnings and errors reach the host whether or not debug logging is on
+ *     (pythonfmu 0.7.0 passes them only with it on), debug-level (fmi2OK) messages only
+ *     with it on; and an fmi2Error the unit logs during a call (a bad parameter found at
+ *     fmi2ExitInitializationMode, see units/fmu_base.py) makes that call return
+ *     fmi2Error (pythonfmu itself would return fmi2OK).
  * Every other function forwards to pythonfmu with the instance it created.
  */
 #define _GNU_SOURCE
@@ -225,6 +228,7 @@ typedef struct {
     fmi2CallbackLogger host_logger;
     fmi2ComponentEnvironment host_env;
     int errors;                        /* fmi2Error messages the unit logged during the current call */
+    int logging_on;                    /* the host's debug logging (pythonfmu's is always on) */
 } Shim;
 
 static void shim_logger(fmi2ComponentEnvironment env, fmi2String instance, fmi2Status status,
@@ -236,6 +240,7 @@ static void shim_logger(fmi2ComponentEnvironment env, fmi2String instance, fmi2S
     vsnprintf(text, sizeof text, message ? message : "", args);
     va_end(args);
     if (status == fmi2Error) s->errors++;
+    if (status == fmi2OK && !s->logging_on) return;
     host_log(s->host_logger, s->host_env, instance, status, category, text);
 }
 
@@ -342,8 +347,9 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     s->callbacks = *functions;
     s->callbacks.logger = shim_logger;
     s->callbacks.componentEnvironment = s;
+    s->logging_on = loggingOn ? 1 : 0;
     s->real = real_fmi2Instantiate(instanceName, fmuType, fmuGUID, fmuResourceLocation, &s->callbacks, visible,
-                                   loggingOn);
+                                   fmi2True);
     if (!s->real) {
         host_log(logger, env, instanceName, fmi2Error, "logStatusError",
                  "fmi2Instantiate: pythonfmu could not create the model instance (see its messages, "
@@ -373,7 +379,14 @@ void fmi2FreeInstance(fmi2Component c) {
         return s->errors && status < fmi2Error ? fmi2Error : status;                         \
     }
 
-FORWARD(fmi2SetDebugLogging, (fmi2Component c, fmi2Boolean on, size_t n, const fmi2String cat[]), (R, on, n, cat))
+/* the host's switch filters debug messages in shim_logger; pythonfmu's stays on */
+fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean on, size_t n, const fmi2String cat[]) {
+    Shim *s = (Shim *)c;
+    (void)n; (void)cat;
+    if (!s) return fmi2Error;
+    s->logging_on = on ? 1 : 0;
+    return fmi2OK;
+}
 FORWARD(fmi2SetupExperiment, (fmi2Component c, fmi2Boolean td, fmi2Real tol, fmi2Real t0, fmi2Boolean sd, fmi2Real t1),
         (R, td, tol, t0, sd, t1))
 FORWARD(fmi2EnterInitializationMode, (fmi2Component c), (R))
