@@ -521,9 +521,15 @@ def test_adapter_state_survives_pickle():
 
 
 def test_adapter_rejects_bad_parameters():
+    """fmi2ExitInitializationMode logs the bad parameter as an error (the native shim makes
+    that the call's status, tests/units/test_python_fmu_environment.py); a step after it fails."""
     for bad, name in (({"K": 0.0}, "K"), ({"integrator": "euler"}, "integrator"), ({"K8": -1.0}, "K8")):
-        with pytest.raises(ValueError, match=name):
-            _arm(**bad).exit_initialization_mode()
+        arm = _arm(**bad)
+        arm.exit_initialization_mode()
+        errors = [m.msg for m in arm.log_queue if m.status.name == "error"]
+        assert len(errors) == 1 and f"arm parameter {name} = " in errors[0], errors
+        with pytest.raises(RuntimeError, match=name):
+            arm.do_step(0.0, 1e-3)
 
 
 def test_adapter_integrators_agree_on_a_moving_command():
