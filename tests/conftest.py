@@ -8,6 +8,38 @@ from tests import helpers
 from units import build
 
 
+@pytest.fixture(autouse=True)
+def _fmpy_logger_proxy_alive():
+    """fmpy formats log messages in one process-wide C proxy (fmpy.logging.addLoggerProxy)
+    that calls the Python logger of the *last* callbacks it was given; simulate_fmu(...,
+    logger=...) leaves it pointing at a callback freed on return, so a later message
+    through fmpy's default callbacks (FMU2Slave.instantiate() without callbacks) would
+    crash the process. After each test it points at a live printing logger again."""
+    yield
+    import ctypes
+
+    from fmpy.logging import addLoggerProxy
+
+    addLoggerProxy(ctypes.byref(_LIVE_CALLBACKS))
+
+
+def _print_log_message(env, instance, status, category, message):
+    from fmpy.fmi1 import printLogMessage
+
+    printLogMessage(env, instance, status, category, message)
+
+
+def _live_callbacks():
+    from fmpy import fmi2
+
+    callbacks = fmi2.fmi2CallbackFunctions()
+    callbacks.logger = fmi2.fmi2CallbackLoggerTYPE(_print_log_message)
+    return callbacks
+
+
+_LIVE_CALLBACKS = _live_callbacks()
+
+
 @pytest.fixture(scope="session")
 def fmu_dir():
     """fmus/ with every unit's FMU built from the current sources (stale ones rebuilt)."""
