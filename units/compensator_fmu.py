@@ -11,7 +11,6 @@ fmi2DoStep (and at initialisation), never on fmi2SetReal: no direct feedthrough.
 """
 from typing import Dict, Tuple
 
-from pythonfmu import DefaultExperiment
 
 from units.compensator import (COMPENSATOR, PressureEstimate, feedforward_command, feedforward_rate,
                                parameters_from_ports, reached_angle)
@@ -61,7 +60,6 @@ class Compensator(UnitSlave):
     PORTS = _ports()
     #: outputs change in fmi2DoStep only
     FEEDTHROUGH: Dict[str, Tuple[str, ...]] = {}
-    default_experiment = DefaultExperiment(start_time=0.0, stop_time=1.0, step_size=1e-3)
 
     def initialize(self):
         self._params = parameters_from_ports(self.parameter_values())

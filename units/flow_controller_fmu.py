@@ -13,8 +13,6 @@ scenarios' order) holds over the same step; no output then changes on fmi2SetRea
 """
 from typing import Dict, Tuple
 
-from pythonfmu import DefaultExperiment
-
 from units.extruder import START_OUTPUTS
 from units.flow_controller import FLOW_CONTROLLER, FlowObserver, control_flow, parameters_from_ports
 from units.fmu_base import Port, UnitSlave
@@ -49,7 +47,6 @@ class FlowController(UnitSlave):
     #: mode 'flow': Q_in follows Q_ref and Q_out when they are set, and Q_out_hat is Q_out;
     #: mode 'observer' has no direct feedthrough (a subset of this)
     FEEDTHROUGH: Dict[str, Tuple[str, ...]] = {"Q_in": ("Q_ref", "Q_out"), "Q_out_hat": ("Q_out",)}
-    default_experiment = DefaultExperiment(start_time=0.0, stop_time=1.0, step_size=1e-3)
 
     def initialize(self):
         self.params = parameters_from_ports(self.parameter_values())

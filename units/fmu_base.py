@@ -6,7 +6,12 @@ description, start) and implements two hooks:
 * ``initialize(self)``: called at fmi2ExitInitializationMode, after parameters and start
   values have been set, and in initialization mode before a get that follows a set;
   builds the physics object from parameters and inputs and computes the first outputs
-  (so it must depend on parameters, start values and inputs only: idempotent).
+  (so it must depend on parameters, start values and inputs only: idempotent). A bad
+  parameter or start value raises ``ValueError`` naming it: at
+  fmi2ExitInitializationMode (where the values are final) the message is logged as an
+  fmi2Error and the call returns fmi2Error (the native shim turns the logged error into
+  the status, ``units/cfmu_src/python_shim.c``); in a get in initialization mode the
+  outputs keep their values and the error waits for fmi2ExitInitializationMode.
 * ``advance(self, t, h)``: called by fmi2DoStep; integrates the physics from t to t + h
   and copies outputs into the output attributes.
 
@@ -24,8 +29,16 @@ import pickle
 from dataclasses import dataclass, field
 from typing import Any, ClassVar, Dict, Mapping, Optional, Tuple
 
-from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real, Integer, Boolean, String
-from pythonfmu.enums import Fmi2Initial
+from pythonfmu import DefaultExperiment, Fmi2Causality, Fmi2Slave, Fmi2Variability, Real, Integer, Boolean, String
+from pythonfmu.enums import Fmi2Initial, Fmi2Status
+
+#: DefaultExperiment of every FMU we build (the Python units and their C twins): the
+#: paper's communication step [s] and the stop of its cases [s] (the default raster takes
+#: 111.08 s, its 3 s dwell included), so a tool's plain "run" of one of our FMUs covers
+#: what a paper case covers
+DEFAULT_START = 0.0
+DEFAULT_STEP = 1e-3
+DEFAULT_STOP = 112.0
 
 #: SI base-unit exponents of every unit string used by our ports (FMI 2.0 BaseUnit
 #: attributes: kg, m, s, A, K, mol, cd, rad). "1" is dimensionless.
@@ -42,7 +55,6 @@ UNIT_BASE: Dict[str, Dict[str, int]] = {
     "rad/s": {"rad": 1, "s": -1},
     "rad/s2": {"rad": 1, "s": -2},
     "Pa": {"kg": 1, "m": -1, "s": -2},
-    "Pa.s^n": {"kg": 1, "m": -1, "s": -2},  # Herschel-Bulkley m; exponent n is a parameter
     "Pa.s/m3": {"kg": 1, "m": -4, "s": -1},
     "N": {"kg": 1, "m": 1, "s": -2},
     "N.m": {"kg": 1, "m": 2, "s": -2},
@@ -108,12 +120,24 @@ class Port:
 
 
 class UnitSlave(Fmi2Slave):
-    """Base of our FMU adapters: registers :attr:`PORTS`, saves and restores all state."""
+    """Base of our FMU adapters: registers :attr:`PORTS`, saves and restores all state.
+
+    FEEDTHROUGH: output name -> the inputs it depends on directly, within one
+    communication point (set an input, get the output: it has changed). An output not
+    listed has no direct feedthrough: it changes only at fmi2DoStep (and in
+    initialization mode). The build writes it as the ``dependencies`` of the output in
+    ModelStructure/Outputs, and tests/units/test_feedthrough.py checks it on every built
+    FMU by perturbing each input alone.
+    """
 
     PORTS: ClassVar[Tuple[Port, ...]] = ()
+    FEEDTHROUGH: ClassVar[Dict[str, Tuple[str, ...]]] = {}
+    default_experiment = DefaultExperiment(start_time=DEFAULT_START, stop_time=DEFAULT_STOP, step_size=DEFAULT_STEP)
     #: attributes of Fmi2Slave itself, never part of the saved FMU state
     _NOT_STATE = frozenset({"vars", "log_queue", "instance_name", "resources", "visible", "guid",
                             "_real_names"})
+    #: why fmi2ExitInitializationMode failed (None: it did not)
+    _init_error = None
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -185,13 +209,25 @@ class UnitSlave(Fmi2Slave):
 
     def _refresh_initial_outputs(self):
         self._outputs_stale = False
-        self.initialize()
+        try:
+            self.initialize()
+        except ValueError:
+            pass  # reported by fmi2ExitInitializationMode, once the values are final
 
     def exit_initialization_mode(self):
         self._initializing = self._outputs_stale = False
-        self.initialize()
+        self._init_error = None
+        try:
+            self.initialize()
+        except ValueError as err:
+            # an exception would become fmi2Fatal with the cause only in pythonfmu's text:
+            # log it as an error instead (the shim makes the call return fmi2Error)
+            self._init_error = f"{type(self).__name__} {self.instance_name!r}: {err}"
+            self.log(f"fmi2ExitInitializationMode: {self._init_error}", Fmi2Status.error, "logStatusError")
 
     def do_step(self, current_time: float, step_size: float) -> bool:
+        if self._init_error is not None:
+            raise RuntimeError(f"fmi2DoStep after a failed fmi2ExitInitializationMode: {self._init_error}")
         self.advance(current_time, step_size)
         return True  # a falsy return becomes fmi2Discard; errors are raised instead
 

@@ -10,7 +10,6 @@ step), never on fmi2SetReal, so a sensor in a feedback loop breaks any algebraic
 """
 from typing import Dict, Tuple
 
-from pythonfmu import DefaultExperiment
 
 from units.extruder import START_OUTPUTS, START_STATE
 from units.fmu_base import Port, UnitSlave
@@ -47,7 +46,6 @@ class SensorUnit(UnitSlave):
     )
     #: outputs change in fmi2DoStep only
     FEEDTHROUGH: Dict[str, Tuple[str, ...]] = {}
-    default_experiment = DefaultExperiment(start_time=0.0, stop_time=1.0, step_size=1e-3)
 
     def setup_experiment(self, start_time, stop_time=None, tolerance=None):
         super().setup_experiment(start_time, stop_time, tolerance)
