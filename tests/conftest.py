@@ -18,9 +18,15 @@ def _fmpy_logger_proxy_alive():
     yield
     import ctypes
 
+    from fmpy import fmi2
     from fmpy.logging import addLoggerProxy
 
-    addLoggerProxy(ctypes.byref(_LIVE_CALLBACKS))
+    global _LIVE_LOGGER
+    if _LIVE_LOGGER is None:
+        _LIVE_LOGGER = fmi2.fmi2CallbackLoggerTYPE(_print_log_message)
+    callbacks = fmi2.fmi2CallbackFunctions()  # fresh: the proxy ignores one it already wraps
+    callbacks.logger = _LIVE_LOGGER
+    addLoggerProxy(ctypes.byref(callbacks))
 
 
 def _print_log_message(env, instance, status, category, message):
@@ -29,15 +35,7 @@ def _print_log_message(env, instance, status, category, message):
     printLogMessage(env, instance, status, category, message)
 
 
-def _live_callbacks():
-    from fmpy import fmi2
-
-    callbacks = fmi2.fmi2CallbackFunctions()
-    callbacks.logger = fmi2.fmi2CallbackLoggerTYPE(_print_log_message)
-    return callbacks
-
-
-_LIVE_CALLBACKS = _live_callbacks()
+_LIVE_LOGGER = None  # the ctypes callback the proxy calls between tests (kept alive here)
 
 
 @pytest.fixture(scope="session")
