@@ -17,10 +17,10 @@ import pytest
 import yaml
 
 from master.cli.main import main
-from master.engine import execution, observers, scenario
+from master.engine import scenario
 from master.engine.fmi import FmuInfo, Instance
 from master.engine.scenario import ScenarioError
-from tests.helpers import build_c_test_fmu
+from tests.helpers import build_c_test_fmu, run_recorded as run
 from tests.helpers.fmi3_fmus import build_fmi3_fmus
 
 H = 0.1
@@ -38,17 +38,6 @@ def write(folder, data, name="s.yaml"):
     path = folder / name
     path.write_text(yaml.safe_dump(data, sort_keys=False))
     return path
-
-
-def run(path):
-    sc = scenario.load(path)
-    rec = observers.CsvRecorder(sc.output)
-    rep = observers.JsonReport(sc.output, rec)
-    result = execution.run(sc, [rec, rep])
-    with open(rec.path) as f:
-        header = f.readline().strip().split(",")
-    data = np.loadtxt(rec.path, delimiter=",", skiprows=1, ndmin=2)
-    return result, rep.data, {h: data[:, i] for i, h in enumerate(header)}
 
 
 def euler(x0, lam, h, n_sub, k):

@@ -13,9 +13,9 @@ import numpy as np
 import pytest
 import yaml
 
-from master.engine import execution, observers, scenario
+from master.engine import scenario
 from master.engine.scenario import ScenarioError
-from tests.helpers import build_c_test_fmu
+from tests.helpers import build_c_test_fmu, run_recorded
 from tests.helpers.fmi3_fmus import build_fmi3_fmu
 
 H, LAM, X0 = 0.1, -2.0, 1.0
@@ -42,15 +42,9 @@ def scenario_file(folder, fmus, **top):
 
 
 def run(path):
-    sc = scenario.load(path)
-    rec = observers.CsvRecorder(sc.output)
-    rep = observers.JsonReport(sc.output, rec)
-    result = execution.run(sc, [rec, rep])
+    result, report, columns = run_recorded(path)
     assert result.status == "ok", result.error
-    with open(rec.path) as f:
-        header = f.readline().strip().split(",")
-    data = np.loadtxt(rec.path, delimiter=",", skiprows=1)
-    return rep.data, {h: data[:, i] for i, h in enumerate(header)}
+    return report, columns
 
 
 def expected(tol):

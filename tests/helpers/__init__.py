@@ -13,7 +13,8 @@
   built with :func:`units.build.package_fmu`): ``ramp``, ``latch``, ``ring``, and the
   two-mass test problem ``mass`` (with state handling) and ``mass_nostate`` (without).
 
-The tests reach these through the fixtures of ``tests/conftest.py``.
+The tests reach these through the fixtures of ``tests/conftest.py``; :func:`run_recorded`
+runs a scenario file with a recorder and a report.
 """
 from __future__ import annotations
 
@@ -22,6 +23,9 @@ import sys
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Dict, Sequence
+
+from master.engine import execution, observers, scenario
+from master.engine.results import read_results
 
 HERE = Path(__file__).resolve().parent
 C_DIR = HERE / "c"
@@ -98,3 +102,28 @@ def build_study_fmus(dest_dir: Path) -> Dict[str, Path]:
         "mass_nostate": build_python_fmu("mass_fmu", dest_dir, "mass_nostate", extra,
                                          canGetAndSetFMUstate=False, canSerializeFMUstate=False),
     }
+
+
+def run_recorded(path: Path):
+    """Load and run a scenario file with a recorder and a report: (result, report data,
+    column name -> array of results.csv)."""
+    sc = scenario.load(path)
+    rec = observers.CsvRecorder(sc.output)
+    rep = observers.JsonReport(sc.output, rec)
+    result = execution.run(sc, [rec, rep])
+    return result, rep.data, read_results(rec.path)
+
+
+def hand_made_venv(folder: Path, system_site_packages: bool, pth: Dict[str, str]) -> Path:
+    """A venv made by hand in ``folder`` (its python a symlink to this interpreter) with
+    the given .pth files (name -> text) in its site-packages; returns its python."""
+    (folder / "bin").mkdir(parents=True)
+    python = folder / "bin" / "python"
+    python.symlink_to(sys.executable)
+    (folder / "pyvenv.cfg").write_text(f"home = {Path(sys.executable).parent}\n"
+                                       f"include-system-site-packages = {str(system_site_packages).lower()}\n")
+    site = folder / "lib" / f"python{sys.version_info[0]}.{sys.version_info[1]}" / "site-packages"
+    site.mkdir(parents=True)
+    for name, text in pth.items():
+        (site / name).write_text(text)
+    return python

@@ -17,7 +17,7 @@ import pytest
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 
-from tests.helpers import HOST_SOURCE
+from tests.helpers import HOST_SOURCE, hand_made_venv
 from units import build, cfmu, native, native_twins
 from units.coupling import COUPLING, disturbance_torque
 
@@ -161,18 +161,8 @@ def test_shim_is_idempotent_and_refuses_foreign_binaries(fmu_dir, tmp_path):
 def test_endo_am_python_chooses_the_interpreter(host, fmu_dir, tmp_path):
     """The embedded interpreter starts as $ENDO_AM_PYTHON: here a venv made by hand whose
     site-packages holds a .pth file that announces itself when that venv is the one used."""
-    import sys
-    import sysconfig
-
     venv = tmp_path / "venv"
-    (venv / "bin").mkdir(parents=True)
-    (venv / "bin" / "python").symlink_to(sys.executable)
-    (venv / "pyvenv.cfg").write_text(f"home = {os.path.dirname(sys.executable)}\n"
-                                     "include-system-site-packages = true\n")
-    site = venv / "lib" / f"python{sys.version_info[0]}.{sys.version_info[1]}" / "site-packages"
-    site.mkdir(parents=True)
-    (site / "announce.pth").write_text("import sys; sys.stderr.write('venv site-packages of ENDO_AM_PYTHON\\n')\n")
-    assert sysconfig.get_paths()["purelib"] != str(site)
+    hand_made_venv(venv, True, {"announce.pth": "import sys; sys.stderr.write('venv site-packages of ENDO_AM_PYTHON\\n')\n"})
     ex = Extracted(build.fmu_path("coupling", fmu_dir), tmp_path / "coupling")
     inputs = {"theta8": 0.5, "p8": 3.1e5}
 

@@ -100,11 +100,13 @@ def test_packs_exactly_the_modules_its_adapter_needs(fmu_dir, unit):
 
 #: file of units/ -> the Python units whose FMU packs it (read off the adapters' imports)
 PACKED_BY = {
-    "coupling.py": {"coupling"},
-    # the flow controller's and the coupling's start values are the extruder's at rest ...
-    "extruder.py": {"extruder", "flow_controller", "coupling"},
+    # the compensator predicts the coupling's torque with the coupling's own bend formula
+    "coupling.py": {"coupling", "compensator"},
+    # the flow controller's, the coupling's, the sensor's and the compensator's start values
+    # are the extruder's at rest ...
+    "extruder.py": {"extruder", "flow_controller", "coupling", "sensor", "compensator"},
     # ... and the path's at t = 0 (units.path imports the arm's geometry for the IK)
-    "arm_parameters.py": {"path", "arm", "coupling", "flow_controller"},
+    "arm_parameters.py": {"path", "arm", "coupling", "flow_controller", "sensor", "compensator"},
     "fmu_base.py": set(UNITS),
     "build.py": set(),  # the build tooling is in no FMU
 }

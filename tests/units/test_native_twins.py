@@ -458,33 +458,23 @@ def test_c_twin_win64_under_wine(role, host_exe, fmu_dir, tmp_path):
 
 
 # -- role-specific ----------------------------------------------------------------------------
-def test_extruder_c_refuses_the_nonlinear_model(fmu_dir, tmp_path):
-    """The twin has the paper's linear resistances only: 'nonlinear' is an error at
-    initialisation (not a silent switch to the linear model)."""
-    d = Driven(fmu("extruder_c", fmu_dir), tmp_path / "c")
+@pytest.mark.parametrize("twin, setting, message", [
+    ("extruder_c", {"resistance_model": "nonlinear"}, "'linear' model only"),
+    ("flow_controller_c", {"mode": "observer"}, "mode 'flow' only"),
+])
+def test_twin_refuses_a_model_it_does_not_implement(fmu_dir, tmp_path, twin, setting, message):
+    """The extruder twin has the paper's linear resistances only, the flow controller twin
+    the Q_out feedback only: the other choice is an error at initialisation (not a silent
+    switch to the model the twin has)."""
+    d = Driven(fmu(twin, fmu_dir), tmp_path / "c")
     d.instantiate()
     try:
-        d.set({"resistance_model": "nonlinear"})
+        d.set(setting)
         d.slave.setupExperiment(startTime=0.0)
         d.slave.enterInitializationMode()
         with pytest.raises(Exception, match="fmi2ExitInitializationMode"):
             d.slave.exitInitializationMode()
-        assert any("'linear' model only" in m for m in d.messages), d.messages
-    finally:
-        d.slave.freeInstance()
-
-
-def test_flow_controller_c_refuses_the_observer_mode(fmu_dir, tmp_path):
-    """The twin has the Q_out feedback only: mode 'observer' is an error at initialisation."""
-    d = Driven(fmu("flow_controller_c", fmu_dir), tmp_path / "c")
-    d.instantiate()
-    try:
-        d.set({"mode": "observer"})
-        d.slave.setupExperiment(startTime=0.0)
-        d.slave.enterInitializationMode()
-        with pytest.raises(Exception, match="fmi2ExitInitializationMode"):
-            d.slave.exitInitializationMode()
-        assert any("mode 'flow' only" in m for m in d.messages), d.messages
+        assert any(message in m for m in d.messages), d.messages
     finally:
         d.slave.freeInstance()
 

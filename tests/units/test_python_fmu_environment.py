@@ -26,6 +26,7 @@ import zipfile
 import pytest
 from fmpy import read_model_description
 
+from tests.helpers import hand_made_venv
 from tests.units.test_c_host import CLEAN_ENV, Extracted, host  # noqa: F401  (fixture)
 from units import build
 from units.coupling import COUPLING, disturbance_torque
@@ -38,15 +39,8 @@ def venv_without_pinocchio(tmp_path_factory):
     """A venv whose interpreter sees the base site-packages as a plain path (numpy, scipy,
     fmpy importable) but not the .pth files processed there, so cmeel's pinocchio is not
     importable."""
-    venv = tmp_path_factory.mktemp("nopin") / "venv"
-    (venv / "bin").mkdir(parents=True)
-    (venv / "bin" / "python").symlink_to(sys.executable)
-    (venv / "pyvenv.cfg").write_text(f"home = {os.path.dirname(sys.executable)}\n"
-                                     "include-system-site-packages = false\n")
-    site = venv / "lib" / f"python{sys.version_info[0]}.{sys.version_info[1]}" / "site-packages"
-    site.mkdir(parents=True)
-    (site / "base.pth").write_text(sysconfig.get_paths()["purelib"] + "\n" + str(PROJECT) + "\n")
-    python = str(venv / "bin" / "python")
+    python = str(hand_made_venv(tmp_path_factory.mktemp("nopin") / "venv", False,
+                                {"base.pth": sysconfig.get_paths()["purelib"] + "\n" + str(PROJECT) + "\n"}))
     probe = subprocess.run([python, "-c", "import numpy, scipy, fmpy\ntry:\n import pinocchio\nexcept "
                             "ModuleNotFoundError:\n print('no pinocchio')"], capture_output=True, text=True)
     assert probe.stdout.strip() == "no pinocchio", probe.stderr
