@@ -125,12 +125,28 @@ def _each(units, phase: str, fn):
         raise RunError(phase, errors)
 
 
+#: the FMI function of each initialisation phase, by FMI major version (FMI 3.0 has no
+#: set-up call: start, stop and tolerance go to fmi3EnterInitializationMode)
+PHASES = {
+    "instantiate": {2: "fmi2Instantiate", 3: "fmi3InstantiateCoSimulation"},
+    "setup": {2: "fmi2SetupExperiment", 3: "experiment set-up"},
+    "enter": {2: "fmi2EnterInitializationMode", 3: "fmi3EnterInitializationMode"},
+    "exit": {2: "fmi2ExitInitializationMode", 3: "fmi3ExitInitializationMode"},
+}
+
+
+def phase(units, name: str) -> str:
+    """The label of an initialisation phase: its FMI function for the versions present
+    (``fmi2ExitInitializationMode / fmi3ExitInitializationMode`` in a mixed system)."""
+    return " / ".join(PHASES[name][m] for m in sorted({u.info.fmi_major for u in units}))
+
+
 def initialize(system: System, scenario: Scenario) -> Dict[str, int]:
     """Steps 2-7 of the call order; returns the number of sweeps per loop component."""
     units = system.units
-    _each(units, "fmi2Instantiate", lambda u: u.inst.instantiate())
+    _each(units, phase(units, "instantiate"), lambda u: u.inst.instantiate())
     system.bind()
-    _each(units, "fmi2SetupExperiment",
+    _each(units, phase(units, "setup"),
           lambda u: u.inst.setup_experiment(scenario.start, scenario.stop, scenario.unit(u.name).tolerance))
 
     def set_values(u):
@@ -140,7 +156,7 @@ def initialize(system: System, scenario: Scenario) -> Dict[str, int]:
                 v = u.info.variables[var]
                 u.inst.set(v.fmi_type, [v.vr], [value])
     _each(units, "setting parameters and start values", set_values)
-    _each(units, "fmi2EnterInitializationMode", lambda u: u.inst.enter_initialization_mode())
+    _each(units, phase(units, "enter"), lambda u: u.inst.enter_initialization_mode())
 
     sweeps = {}
     t0 = scenario.start
@@ -181,7 +197,7 @@ def initialize(system: System, scenario: Scenario) -> Dict[str, int]:
             except FmiError as exc:
                 errors.append(exc)
     if errors:
-        raise RunError("fmi2ExitInitializationMode", errors)
+        raise RunError(phase(units, "exit"), errors)
     # loop members that exited before their upstream units see the final values too
     system.gather()
     _each(units, "setting inputs after initialisation", lambda u: system.set_inputs(u, t0))

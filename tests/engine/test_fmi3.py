@@ -138,6 +138,26 @@ def stopper(folder, fmus, t_end, name):
         "recording": {"variables": ["stop.y", "d.x"]}}, name)
 
 
+@pytest.mark.parametrize("with_fmi2, phase", [
+    (False, "fmi3ExitInitializationMode"),
+    (True, "fmi2ExitInitializationMode / fmi3ExitInitializationMode"),
+])
+def test_a_refused_parameter_names_the_fmi3_call_unit_and_cause(tmp_path, fmus, with_fmi2, phase):
+    """The gain refuses |k| > 1e6 at fmi3ExitInitializationMode: exit 3, the phase named by
+    the FMI versions present, the error naming the unit, the fmi3 function and the FMU's
+    log line; every other unit is terminated."""
+    units = {"g": {"fmu": str(fmus / "fmi3_gain.fmu"), "parameters": {"k": 1e7}}}
+    if with_fmi2:
+        units["integ"] = {"fmu": str(fmus / "integrator.fmu")}
+    out = tmp_path / "o"
+    path = write(tmp_path, {"units": units})
+    assert main(["run", str(path), "--quiet", "--no-plots", "--out", str(out)]) == 3
+    error = json.loads((out / "report.json").read_text())["error"]
+    assert error["phase"] == phase
+    assert [(e["unit"], e["function"]) for e in error["errors"]] == [("g", "fmi3ExitInitializationMode")]
+    assert any("gain k must be within" in line for line in error["errors"][0]["log_messages"])
+
+
 def test_terminate_simulation_after_a_completed_step_ends_the_run_there(tmp_path, fmus):
     """t_end = 0.3 s: the step to 0.3 s completes with terminateSimulation: exit 0, status
     terminated, results up to and including 0.3 s, every unit terminated."""

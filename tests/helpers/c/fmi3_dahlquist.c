@@ -19,9 +19,10 @@ void model_outputs(Model *m) {
     v[DECAYED] = fabs(v[X]) < 0.5 * fabs(v[X0]);
 }
 
-void model_init(Model *m) {
+fmi3Status model_init(Model *m) {
     m->s.v[X] = m->s.v[X0];
     m->s.v[TOL_USED] = m->tolerance_defined ? m->tolerance : -1.0;
+    return fmi3OK;
 }
 
 fmi3Status model_step(Model *m, double t, double h, int *terminate, double *last_time) {

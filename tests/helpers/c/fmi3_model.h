@@ -9,7 +9,7 @@
  *
  * A model defines: model_nvars, model_types, model_start, model_token, and the hooks
  *   void   model_outputs(Model *m);      outputs from inputs (direct feedthrough), before every get
- *   void   model_init(Model *m);         at fmi3ExitInitializationMode
+ *   fmi3Status model_init(Model *m);     at fmi3ExitInitializationMode (fmi3Error: refused)
  *   fmi3Status model_step(Model *m, double t, double h, int *terminate, double *last_time);
  */
 #ifndef FMI3_MODEL_H
@@ -41,7 +41,7 @@ extern const double model_start[];
 extern const char model_token[];
 
 void model_outputs(Model *m);
-void model_init(Model *m);
+fmi3Status model_init(Model *m);
 fmi3Status model_step(Model *m, double t, double h, int *terminate, double *last_time);
 
 /* an error message through the host's logger */

@@ -82,7 +82,8 @@ fmi3Status fmi3EnterInitializationMode(fmi3Instance instance, fmi3Boolean tolera
 
 fmi3Status fmi3ExitInitializationMode(fmi3Instance instance) {
     if (M->mode != 1) return refuse(instance, "fmi3ExitInitializationMode outside Initialization");
-    model_init(M);
+    fmi3Status status = model_init(M);
+    if (status > fmi3Warning) return status;
     model_outputs(M);
     M->mode = 2;
     return fmi3OK;

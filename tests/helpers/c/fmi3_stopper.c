@@ -14,7 +14,7 @@ const char model_token[] = "{0f3a1c52-7d64-4a83-9c1e-d5b0f3a10003}";
 
 void model_outputs(Model *m) { m->s.v[TIME] = m->s.time; }
 
-void model_init(Model *m) { m->s.v[Y] = m->s.time; }
+fmi3Status model_init(Model *m) { m->s.v[Y] = m->s.time; return fmi3OK; }
 
 fmi3Status model_step(Model *m, double t, double h, int *terminate, double *last_time) {
     double *v = m->s.v, end = v[T_END];
