@@ -41,7 +41,7 @@ from typing import Any, Dict, List, Optional, Sequence
 
 import numpy as np
 
-from master.engine.algorithms.base import AlgorithmError
+from master.engine.algorithms.base import AlgorithmError, UnitEnded
 from master.engine.fmi import DO_STEP_FUNCTIONS, FmiCallError, FmiError
 from master.engine.interrupts import AbortWatch
 from master.engine.scenario import Scenario, dependency_order
@@ -61,10 +61,6 @@ class NonFiniteOutput(Exception):
     def __init__(self, record: dict):
         self.record = record
         super().__init__(record["message"])
-
-
-class UnitEnded(Exception):
-    """A unit completed a step asking to end the run (FMI 3.0 terminateSimulation)."""
 
 
 class RunError(Exception):
@@ -354,16 +350,21 @@ class _Run:
                 "phase": "stepping", "unit": unit, "variable": var, "time": t,
                 "non_finite": [f"{a}.{b}" for a, b, _ in bad]}
 
-    def ended(self) -> None:
-        """A unit completed the step to t asking to end the run (FMI 3.0 terminateSimulation
-        with the step done): status 'terminated', results up to and including t."""
+    def ended(self, inside: Optional[float] = None) -> None:
+        """A unit completed a step asking to end the run (FMI 3.0 terminateSimulation with
+        the step done): status 'terminated', results up to and including the last
+        communication point t; ``inside``: the unit ended at that time within the next
+        communication step (an algorithm's sub-step), after t."""
         t = self.scenario.time(self.result.steps_taken)
         unit = self.system.ending[0]
+        at = t if inside is None else inside
+        where = ("results end there" if inside is None
+                 else f"inside a communication step: results end at the last communication point, t = {t:.9g} s")
         self.result.status = "terminated"
-        self.result.error = {"message": f"unit '{unit}' asked to terminate at t = {t:.9g} s (terminateSimulation "
-                                        f"after a completed step); results end there",
+        self.result.error = {"message": f"unit '{unit}' asked to terminate at t = {at:.9g} s (terminateSimulation "
+                                        f"after a completed step); {where}",
                              "phase": "stepping", "unit": unit, "function": self.system.unit(unit).inst.DO_STEP,
-                             "time": t, "last_successful_time": t}
+                             "time": t, "last_successful_time": at}
 
     def discarded(self, exc: Exception) -> None:
         """After fmi2Discard from fmi2DoStep (FMI 2.0 sec. 4.2.3): ask the unit whether it
@@ -437,8 +438,8 @@ def run(scenario: Scenario, observers: Sequence = (), logging_on: bool = True) -
     try:
         state.prepare()
         state.loop()
-    except UnitEnded:
-        state.ended()
+    except UnitEnded as exc:
+        state.ended(exc.time)
     except KeyboardInterrupt:
         name = signal.Signals(state.stop_flag[0]).name if state.stop_flag else "SIGINT"
         state.result.status = "interrupted"

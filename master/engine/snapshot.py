@@ -29,6 +29,7 @@ class Snapshot:
             np.copyto(self.inp[kind], bank)
 
     def restore(self) -> None:
+        self.system.ending.clear()  # back before the step: no unit has asked to end yet
         for u, state in zip(self.system.units, self.states):
             u.inst.set_state(state)
         for kind, bank in self.system.out_bank.items():

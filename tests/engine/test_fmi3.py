@@ -185,6 +185,26 @@ def test_terminate_simulation_inside_a_step_ends_at_the_last_common_point(tmp_pa
     assert report["results"]["rows"] == 4
 
 
+def test_terminate_simulation_in_an_adaptive_sub_step_ends_the_run_at_the_grid_point_before(tmp_path, fmus):
+    """Under the adaptive step, t_end = 0.35 s lies inside the communication step 0.3..0.4 s:
+    the full step is discarded there (it passes t_end) and halved, and the sub-step that
+    ends at t_end completes asking to terminate. The run then ends: status terminated,
+    results to 0.3 s, the unit's time 0.35 s reported, every unit terminated."""
+    data = yaml.safe_load(stopper(tmp_path, fmus, 0.35, "c.yaml").read_text())
+    data["algorithm"] = {"name": "adaptive", "base": "jacobi", "rtol": 1e-3}
+    out = tmp_path / "o"
+    path = write(tmp_path, {k: v for k, v in data.items() if k not in ("stop", "step", "output")}, "c2.yaml")
+    assert main(["run", str(path), "--quiet", "--no-plots", "--out", str(out)]) == 0
+    report = json.loads((out / "report.json").read_text())
+    assert report["status"] == "terminated", report["error"]
+    assert report["error"]["unit"] == "stop" and report["error"]["last_successful_time"] == pytest.approx(0.35)
+    assert report["time_reached"] == pytest.approx(0.3)
+    assert sorted(report["terminated_units"]) == ["d", "stop"]
+    rows = np.loadtxt(out / "results.csv", delimiter=",", skiprows=1)
+    assert np.allclose(rows[:, 0], [0, 0.1, 0.2, 0.3], atol=1e-12)
+    assert np.allclose(rows[:, 1], rows[:, 0], atol=1e-12)                  # stop.y = t
+
+
 def test_discarded_fmi3_steps_are_repeated_from_saved_fmi3_states(tmp_path, fmus):
     """The stopper discards steps over 0.03 s: with on_discard: retry each 0.1 s step is
     rolled back and taken as four of 0.025 s (0.1 -> 0.05 -> 0.025), so the Dahlquist unit,

@@ -37,7 +37,7 @@ from typing import List
 
 import numpy as np
 
-from master.engine.algorithms.base import Algorithm, AlgorithmError, Option, check_order
+from master.engine.algorithms.base import Algorithm, AlgorithmError, Option, UnitEnded, check_order
 from master.engine.fmi import DO_STEP_FUNCTIONS, FmiCallError
 from master.engine.snapshot import Snapshot
 
@@ -191,6 +191,8 @@ class AdaptiveStep(Algorithm):
                 self.at_min += err > 1.0
                 self.steps.append(h)
                 s += h
+                if self.system.ending and end - s > 1e-12 * H:  # terminateSimulation inside [t, t + H]
+                    raise UnitEnded(s)
             else:
                 self.rejected += 1
                 self.snapshot.restore()

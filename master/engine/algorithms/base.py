@@ -36,9 +36,19 @@ from __future__ import annotations
 import difflib
 import fnmatch
 from dataclasses import dataclass
-from typing import Any, Callable, ClassVar, Dict, List, Mapping, Sequence, Tuple
+from typing import Any, Callable, ClassVar, Dict, List, Mapping, Optional, Sequence, Tuple
 
 Problems = List[Tuple[str, str]]
+
+
+class UnitEnded(Exception):
+    """A unit completed a step asking to end the run (FMI 3.0 terminateSimulation).
+    ``time``: where it ended, when that lies inside a communication step (an algorithm's
+    sub-step); None when it is the communication point just completed."""
+
+    def __init__(self, time: Optional[float] = None):
+        self.time = time
+        super().__init__("a unit asked to end the run" + ("" if time is None else f" at t = {time:.9g} s"))
 
 
 class AlgorithmError(RuntimeError):
