@@ -177,9 +177,19 @@ def initialize(system: System, scenario: Scenario) -> Dict[str, int]:
                 sweeps["+".join(comp)] = sweep
     except FmiError as exc:
         raise RunError("initialisation (propagating outputs to inputs)", [exc])
-    # exit in dependency order, each unit's inputs taken from the outputs of the units that
-    # exited before it: FMUs that compute outputs on exit (our pythonfmu units do) then
-    # hand consistent values downstream (e.g. the arm starts on the path's first command)
+    _exit_initialization(system, comps, t0)
+    # loop members that exited before their upstream units see the final values too
+    system.gather()
+    _each(units, "setting inputs after initialisation", lambda u: system.set_inputs(u, t0))
+    return sweeps
+
+
+def _exit_initialization(system: System, comps, t0: float) -> None:
+    """Step 7: exit in dependency order, each unit's inputs taken from the outputs of the
+    units that exited before it: FMUs that compute outputs on exit (our pythonfmu units
+    do) then hand consistent values downstream (e.g. the arm starts on the path's first
+    command). Failures are gathered and raised together."""
+    units = system.units
     errors = []
     for comp in comps:
         for u in (system.unit(n) for n in comp):
@@ -194,10 +204,6 @@ def initialize(system: System, scenario: Scenario) -> Dict[str, int]:
                 errors.append(exc)
     if errors:
         raise RunError(phase(units, "exit"), errors)
-    # loop members that exited before their upstream units see the final values too
-    system.gather()
-    _each(units, "setting inputs after initialisation", lambda u: system.set_inputs(u, t0))
-    return sweeps
 
 
 def shutdown(system: System, terminate: bool = True) -> List[Exception]:
