@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from itertools import groupby
 from typing import Dict, List, Tuple
 
 import numpy as np
@@ -171,17 +172,12 @@ class System:
     @staticmethod
     def _transfers(u: UnitRuntime, items, bank: np.ndarray, write: bool) -> list:
         """One transfer per run of equal FMI types in the unit's slice items [(var, index)]."""
-        out, run = [], []
-        for var, i in items + [(None, None)]:
-            ftype = u.info.variables[var].fmi_type if var is not None else None
-            if run and (var is None or ftype != u.info.variables[run[0][0]].fmi_type):
-                a, b = run[0][1], run[-1][1] + 1
-                names = [v for v, _ in run]
-                out.append(u.inst.transfer(u.info.variables[names[0]].fmi_type,
-                                           [u.info.variables[v].vr for v in names], bank[a:b], write, names))
-                run = []
-            if var is not None:
-                run.append((var, i))
+        out = []
+        for fmi_type, run in groupby(items, key=lambda item: u.info.variables[item[0]].fmi_type):
+            run = list(run)
+            names = [v for v, _ in run]
+            out.append(u.inst.transfer(fmi_type, [u.info.variables[v].vr for v in names],
+                                       bank[run[0][1]:run[-1][1] + 1], write, names))
         return out
 
     @staticmethod

@@ -8,7 +8,7 @@ from typing import List, Sequence
 import yaml
 
 from master.engine.fmi import FmiLoadError, FmuInfo
-from master.engine.scenario.names import as_number, coerce_value, hint as _hint, is_number, split_ref
+from master.engine.scenario.names import coerce_value, hint as _hint, positive_number, split_ref
 
 UNIT_KEYS = ("fmu", "parameters", "start", "description", "tolerance")
 
@@ -16,13 +16,8 @@ UNIT_KEYS = ("fmu", "parameters", "start", "description", "tolerance")
 def check_tolerance(ck, key: str, raw):
     """A solver tolerance (``tolerance:`` top level or per unit): a positive number, or None
     when not given."""
-    if raw is None:
-        return None
-    value = as_number(raw)
-    if not is_number(value) or value <= 0:
-        ck.error(key, f"must be a positive number (the relative tolerance given to the FMU's solver), got {raw!r}")
-        return None
-    return float(value)
+    return positive_number(ck, key, raw, "must be a positive number (the relative tolerance given to the FMU's "
+                                         "solver)")
 
 
 def resolve_tolerance(unit: dict, info, scenario_tolerance):

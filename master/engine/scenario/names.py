@@ -34,6 +34,19 @@ def as_number(x):
     return x
 
 
+def positive_number(ck, key: str, raw, expect: str):
+    """``raw`` (a number or a numeric string) as a float when it is a finite number > 0;
+    otherwise None, with the error ``{expect}, got {raw!r}`` on ``key`` of the checker
+    ``ck``. None (not given) is None without an error."""
+    if raw is None:
+        return None
+    value = as_number(raw)
+    if not is_number(value) or value <= 0:
+        ck.error(key, f"{expect}, got {raw!r}")
+        return None
+    return float(value)
+
+
 def coerce_value(var: Variable, value) -> Tuple[Any, Optional[str]]:
     """A YAML value checked against the variable's FMI type: (value, None) or (None, reason)."""
     t = var.type

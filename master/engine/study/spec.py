@@ -22,7 +22,7 @@ import yaml
 from master.engine import scenario
 from master.engine.algorithms import REGISTRY, canonical_names
 from master.engine.scenario import LoadOptions, Problem, ScenarioError, coerce_value, split_ref
-from master.engine.scenario.names import as_number, hint, is_number
+from master.engine.scenario.names import as_number, hint, is_number, positive_number
 
 TOP_KEYS = ("name", "description", "scenario", "grid", "steps", "algorithms", "metrics", "stop", "output",
             "keep_results", "maps", "timeout")
@@ -240,14 +240,7 @@ def _read_raw(path: Path, ck, overrides) -> dict:
 
 
 def _positive_number(ck, raw: dict, key: str, what: str):
-    value = raw.get(key)
-    if value is None:
-        return None
-    value = as_number(value)
-    if not is_number(value) or value <= 0:
-        ck.error(key, f"must be a number > 0 [s]{what}, got {value!r}")
-        return None
-    return value
+    return positive_number(ck, key, raw.get(key), f"must be a number > 0 [s]{what}")
 
 
 def _check_algorithms(ck, raw: dict, base) -> List[str]:
