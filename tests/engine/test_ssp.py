@@ -19,6 +19,8 @@ from fmpy.ssp.ssd import read_ssd
 from master.engine import execution, ssp
 from master.engine.observers import CsvRecorder
 from master.engine.scenario import LoadOptions, Recording, load
+from units.arm_parameters import ARM_GEOMETRY
+from units.path import PATH_PARAMETERS, RasterPath
 from units import build
 
 RECORDED = ["arm.theta8", "arm.theta9", "coupling.tau_dis8", "extruder.P_2", "extruder.Q_out",
@@ -280,7 +282,8 @@ def test_case1_round_trip_fmpy_libcosim_and_master_elsewhere(tmp_path, fmu_dir, 
     fm = simulate_ssp(str(path), stop_time=1.0, step_size=h, parameter_set=parameters)
     assert len(fm) == sc.n_steps
     assert fm["arm.x_tip"][1] == pytest.approx(ours["arm.x_tip"][1], abs=2e-5)
-    assert ours["arm.x_tip"][1] == pytest.approx(-0.0406, abs=1e-4)
+    start_x = RasterPath(PATH_PARAMETERS, ARM_GEOMETRY).pose(0.0)[0][0]  # the raster's first point
+    assert ours["arm.x_tip"][1] == pytest.approx(start_x, abs=1e-4)      # the arm starts on the path
     for name in ROUND_TRIP:
         y1, y0 = ours[name][-1], ours[name][-2]
         bound = 2.5 * abs(y1 - y0) + 1e-12 * max(abs(a) for a in ours[name])
