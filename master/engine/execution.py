@@ -41,9 +41,10 @@ from typing import Any, Dict, List, Optional, Sequence
 
 import numpy as np
 
-from master.engine.algorithms.base import AlgorithmError, UnitEnded
+from master.engine.algorithms.base import AlgorithmError, Capability, UnitEnded
 from master.engine.fmi import DO_STEP_FUNCTIONS, FmiCallError, FmiError
 from master.engine.interrupts import AbortWatch
+from master.engine.run_control import RunControl
 from master.engine.scenario import Scenario, dependency_order
 from master.engine.snapshot import Snapshot
 from master.engine.system import System
@@ -243,6 +244,19 @@ def _error_record(exc: Exception) -> dict:
     return {"message": str(exc), "phase": "loading"}
 
 
+def rollback_units(scenario: Scenario) -> List[str]:
+    """The units whose steps may be repeated from a saved state: every unit for
+    ``on_discard: retry``, else those of the algorithm's declared state needs."""
+    names = [u.name for u in scenario.units]
+    if scenario.on_discard == "retry":
+        return names
+    chosen = set()
+    for need in getattr(scenario.algorithm.cls, "NEEDS", ()):
+        if need.capability is Capability.STATE:
+            chosen.update(need.units_of(names, scenario.connections))
+    return [n for n in names if n in chosen]
+
+
 class _Run:
     """One run's moving parts, so that every exit path can close what was opened."""
 
@@ -253,7 +267,7 @@ class _Run:
         self.algorithm = None
         self.started: List = []
         self.loop0: Optional[float] = None
-        self.stop_flag: List[int] = []   # the signals received
+        self.control = RunControl(rollback_units(scenario))
         self.between_steps = False  # stopped by the flag between two steps: the units hold t_k
         self.snapshot: Optional[Snapshot] = None
         self.wall0 = time.perf_counter()
@@ -261,8 +275,7 @@ class _Run:
     def prepare(self) -> None:
         """Steps 1-8 of the call order."""
         sc, result = self.scenario, self.result
-        self.system = System(sc, logging_on=self.logging_on)
-        self.system.stop_flag = self.stop_flag
+        self.system = System(sc, logging_on=self.logging_on, control=self.control)
         result.init_sweeps = initialize(self.system, sc)
         self.algorithm = sc.algorithm.cls(self.system, sc.algorithm.options)
         self.algorithm.initialize(sc.start, sc.step)
@@ -275,20 +288,20 @@ class _Run:
         """Step 9: the stepping loop (no allocation, no I/O but the observers'). After every
         step the exchanged Real outputs are screened: their dot product with zeros is NaN
         exactly when one of them is NaN or inf (one BLAS call, no temporary array)."""
-        sc, result, stop_flag = self.scenario, self.result, self.stop_flag
+        sc, result, stops = self.scenario, self.result, self.control.stop_signals
         t0, h, n = sc.start, sc.step, sc.n_steps
         observe = tuple(obs.observe for obs in self.observers)
         step = self.algorithm.step if sc.on_discard != "retry" else self._retrying_step()
         bank = self.system.out_real
         zeros, dot, isfinite = np.zeros_like(bank), np.dot, math.isfinite
         screen = not sc.allow_non_finite
-        ending = self.system.ending
+        ending = self.control.terminate_requests
         for u in self.system.units:  # the timers cover the stepping loop only
             u.step_ns = u.io_ns = 0
         self.loop0 = time.perf_counter()
         with np.errstate(invalid="ignore"):  # inf * 0 in the screen is the point, not a warning
             for k in range(n):
-                if stop_flag:
+                if stops:
                     self.between_steps = True
                     raise KeyboardInterrupt
                 step(k, t0 + k * h, h)
@@ -362,7 +375,7 @@ class _Run:
         communication point t; ``inside``: the unit ended at that time within the next
         communication step (an algorithm's sub-step), after t."""
         t = self.scenario.time(self.result.steps_taken)
-        unit = self.system.ending[0]
+        unit = self.control.terminate_requests[0]
         at = t if inside is None else inside
         where = ("results end there" if inside is None
                  else f"inside a communication step: results end at the last communication point, t = {t:.9g} s")
@@ -401,9 +414,9 @@ class _Run:
         result, system = self.result, self.system
         if self.loop0 is not None and not result.stepping_time:
             result.stepping_time = time.perf_counter() - self.loop0
-        if self.stop_flag and result.status == "error":  # the FMU saw the signal first
+        if self.control.stop_requested and result.status == "error":  # the FMU saw the signal first
             result.status = "interrupted"
-            result.error["signal"] = signal.Signals(self.stop_flag[0]).name
+            result.error["signal"] = signal.Signals(self.control.stop_signals[0]).name
         result.time_reached = self.scenario.time(result.steps_taken)
         if self.between_steps:
             for obs in self.started:  # between two steps: every unit holds t_k and can be read
@@ -439,7 +452,7 @@ def run(scenario: Scenario, observers: Sequence = (), logging_on: bool = True) -
     :class:`RunResult` has status error/interrupted and the error details; observers have
     been finished (results flushed)."""
     state = _Run(scenario, observers, logging_on)
-    previous = _catch_signals(state.stop_flag)
+    previous = _catch_signals(state.control)
     watch = AbortWatch(state)  # a second signal while a unit is inside a long call
     try:
         state.prepare()
@@ -447,7 +460,8 @@ def run(scenario: Scenario, observers: Sequence = (), logging_on: bool = True) -
     except UnitEnded as exc:
         state.ended(exc.time)
     except KeyboardInterrupt:
-        name = signal.Signals(state.stop_flag[0]).name if state.stop_flag else "SIGINT"
+        stops = state.control.stop_signals
+        name = signal.Signals(stops[0]).name if stops else "SIGINT"
         state.result.status = "interrupted"
         state.result.error = {"message": f"interrupted ({'Ctrl-C' if name == 'SIGINT' else name})", "signal": name,
                               "time": scenario.time(state.result.steps_taken)}
@@ -475,10 +489,10 @@ def run(scenario: Scenario, observers: Sequence = (), logging_on: bool = True) -
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 
 
-def _catch_signals(flag: List[int]) -> Dict[int, Any]:
+def _catch_signals(control: RunControl) -> Dict[int, Any]:
     """Handlers for STOP_SIGNALS (main thread only); returns the previous handlers.
 
-    The first signal sets ``flag``, checked between steps, so the step in progress ends
+    The first signal is the run control's stop request, checked between steps, so the step in progress ends
     and everything is flushed: a KeyboardInterrupt raised inside a pythonfmu unit's
     Python code would come back as an fmi2Fatal status. A second signal raises
     KeyboardInterrupt at once (what was recorded is still written out); inside a long
@@ -488,7 +502,7 @@ def _catch_signals(flag: List[int]) -> Dict[int, Any]:
         return {}
 
     def handler(signum, _frame):
-        if flag:
+        if control.stop_requested:
             raise KeyboardInterrupt
-        flag.append(signum)
+        control.request_stop(signum)
     return {signum: signal.signal(signum, handler) for signum in STOP_SIGNALS}

@@ -11,6 +11,8 @@ Layout (built once, before the run; nothing here allocates during stepping):
 * A connection is an index pair: ``in_bank[dst] = scale * out_bank[src] + offset``.
   :meth:`System.gather` does all of them with one ``numpy.take`` per kind;
   :meth:`System.gather_unit` does one unit's inputs (Gauss-Seidel).
+* The two stepping patterns: :meth:`System.step_all_in_parallel` (Jacobi) and
+  :meth:`System.step_in_order` (Gauss-Seidel).
 * ``UnitRuntime.set_calls`` / ``get_calls``: prepared :class:`master.engine.fmi.Transfer`
   objects, one per unit, bank kind and FMI type (FMI 3.0 Float32, Int8, Boolean ... go
   through a staging buffer; Float64, Int32 and all FMI 2.0 types straight into the bank).
@@ -33,6 +35,7 @@ from typing import Dict, List, Tuple
 import numpy as np
 
 from master.engine.fmi import FmuInfo, Instance
+from master.engine.run_control import RunControl
 from master.engine.scenario import Connection, Scenario
 
 #: value kind of each FMI type in the banks
@@ -59,6 +62,9 @@ class UnitRuntime:
         self.inst = inst
         self.info: FmuInfo = inst.info
         self.do_step = inst.do_step
+        #: fmi2DoStep's noSetFMUStatePriorToCurrentPoint: true unless a step of this unit
+        #: may be repeated from a saved state (the run control's rollback permission)
+        self.no_prior_state = True
         self.step_ns = 0      # time inside doStep [ns]
         self.io_ns = 0        # time inside the exchange's get/set calls [ns]
         self.outputs: Dict[str, Tuple[str, int]] = {}   # variable -> (kind, bank index)
@@ -79,24 +85,21 @@ class System:
     """Instances of a scenario's units with the exchange banks; no FMI call is made here
     except through the methods the execution and the algorithms call."""
 
-    def __init__(self, scenario: Scenario, logging_on: bool = True):
+    def __init__(self, scenario: Scenario, logging_on: bool = True, control: RunControl = None):
         self.scenario = scenario
+        #: the run's stop request, terminate requests and rollback permission (the
+        #: execution's; a system built alone gets its own)
+        self.control = control if control is not None else RunControl()
         self.units: List[UnitRuntime] = []
         self._by_name: Dict[str, UnitRuntime] = {}
         for i, spec in enumerate(scenario.units):
             inst = Instance(spec.name, scenario.infos[spec.name], logging_on=logging_on)
+            inst.on_terminate_request = self.control.request_terminate
             u = UnitRuntime(spec.name, i, inst)
+            u.no_prior_state = not self.control.may_roll_back(spec.name)
             self.units.append(u)
             self._by_name[spec.name] = u
-        #: units that finished a step asking to end the run (FMI 3.0 terminateSimulation)
-        self.ending: List[str] = []
-        for u in self.units:
-            u.inst.ending = self.ending
         self._layout(scenario.connections)
-        #: a step may be repeated from a saved state: fmi2DoStep is told so
-        self.may_roll_back = scenario.on_discard == "retry"
-        #: signals received during the run (set by the execution): long steps may stop early
-        self.stop_flag: list = []
 
     def unit(self, name: str) -> UnitRuntime:
         return self._by_name[name]
@@ -224,10 +227,10 @@ class System:
             tr.get(t)
         u.io_ns += time.perf_counter_ns() - t_ns
 
-    def step_unit(self, u: UnitRuntime, t: float, h: float, no_prior_state: bool = True) -> None:
+    def step_unit(self, u: UnitRuntime, t: float, h: float) -> None:
         """Timed doStep of one unit (no input/output exchange)."""
         t_ns = time.perf_counter_ns()
-        st = u.do_step(t, h, no_prior_state and not self.may_roll_back)
+        st = u.do_step(t, h, u.no_prior_state)
         u.step_ns += time.perf_counter_ns() - t_ns
         if st:
             u.inst.check(u.inst.DO_STEP, st, t)
@@ -239,4 +242,17 @@ class System:
             self.set_inputs(u, t)
             self.step_unit(u, t, h)
         for u in self.units:
+            self.get_outputs(u, t + h)
+
+    def step_in_order(self, ordered, t: float, h: float, prepare=None) -> None:
+        """The units in ``ordered`` one after another: inputs gathered from the current
+        outputs (those already advanced to t + h by the units before it: the Gauss-Seidel
+        pattern), ``prepare(i, u)`` when given (an algorithm adjusting the gathered
+        inputs of the i-th unit), inputs set, stepped t -> t + h, outputs read."""
+        for i, u in enumerate(ordered):
+            self.gather_unit(u)
+            if prepare is not None:
+                prepare(i, u)
+            self.set_inputs(u, t)
+            self.step_unit(u, t, h)
             self.get_outputs(u, t + h)

@@ -88,11 +88,11 @@ def test_direct_feedthrough_chain_is_exact(tmp_path, fmus, algorithm, delay):
     assert report["units"]["d"]["tolerance_from"] == "unit" and report["units"]["g"]["tolerance"] is None
 
 
-@pytest.mark.parametrize("inputs, factor", [
+@pytest.mark.parametrize("hold, factor", [
     ("end", lambda a: 1.0 / (1.0 - a)),                          # implicit Euler
-    ("interpolated", lambda a: (1.0 + a / 2) / (1.0 - a / 2)),   # trapezoidal
+    ("mean", lambda a: (1.0 + a / 2) / (1.0 - a / 2)),           # trapezoidal
 ])
-def test_strong_coupling_loop_of_fmi2_integrator_and_fmi3_gain(tmp_path, fmus, inputs, factor):
+def test_strong_coupling_loop_of_fmi2_integrator_and_fmi3_gain(tmp_path, fmus, hold, factor):
     """integ (FMI 2.0) x' = k_i u with u = g x from the FMI 3.0 gain: an algebraic loop
     through a feedthrough unit, each step repeated from saved FMU states of both versions
     until u(t_{k+1}) = g x(t_{k+1}) (the gain's feedthrough input held at its end value).
@@ -103,8 +103,8 @@ def test_strong_coupling_loop_of_fmi2_integrator_and_fmi3_gain(tmp_path, fmus, i
         "units": {"integ": {"fmu": str(fmus / "integrator.fmu"), "parameters": {"k": ki, "x0": x0}},
                   "g": {"fmu": str(fmus / "fmi3_gain.fmu"), "parameters": {"k": gain}}},
         "connections": ["integ.x -> g.u", "g.y -> integ.u"],
-        "algorithm": {"name": "strong", "options": {"inputs": inputs, "rtol": 1e-12,
-                                                    "connections": {"g.u": {"inputs": "end"}}}},
+        "algorithm": {"name": "strong", "options": {"hold": hold, "rtol": 1e-12,
+                                                    "connections": {"g.u": {"hold": "end"}}}},
         "recording": {"variables": ["integ.x", "g.y"]}})
     result, report, col = run(path)
     assert result.status == "ok", result.error

@@ -45,9 +45,9 @@ def observed_order(fmus, tmp_path, algorithm, **options):
     ("jacobi-extrapolated", {"extrapolation": 1}, 2),
     ("jacobi-extrapolated", {"extrapolation": 2}, 2),
     ("gauss-seidel-extrapolated", {"extrapolation": 1}, 2),
-    ("strong", {"method": "newton", "inputs": "interpolated"}, 2),
-    ("strong", {"method": "fixed_point", "relaxation": "aitken", "inputs": "interpolated"}, 2),
-    ("strong", {"method": "newton", "inputs": "end"}, 1),
+    ("strong", {"method": "newton", "hold": "mean"}, 2),
+    ("strong", {"method": "fixed_point", "relaxation": "aitken", "hold": "mean"}, 2),
+    ("strong", {"method": "newton", "hold": "end"}, 1),
 ])
 def test_observed_order(fmus, tmp_path, algorithm, options, order):
     slope, errors = observed_order(fmus, tmp_path, algorithm, **options)
@@ -181,6 +181,6 @@ def test_adaptive_step_error_follows_the_tolerance(fmus, tmp_path):
 
 
 def test_adaptive_step_refuses_units_without_state(fmus, tmp_path):
-    with pytest.raises(ScenarioError, match="adaptive step repeats rejected steps from a saved state.*"
+    with pytest.raises(ScenarioError, match="algorithm .adaptive. repeats steps from a saved state.*"
                                             "canGetAndSetFMUstate=false"):
         run_two_mass(fmus["mass_nostate"], tmp_path, "adaptive", 0.008, 0.08, P)

@@ -8,6 +8,9 @@
   fmi2Terminated, or a discarded step), ``euler_tol`` (x' = lambda x by explicit Euler
   with a substep from the tolerance it is given); ``host.c`` is the
   C host that loads FMUs without Python.
+* ``fatal`` (y = -u, fmi2Fatal from the step that would pass t_fatal), built by
+  :func:`build_call_log_fmu` on ``call_log.c``: the slave with every fmi2 call logged to
+  the file named by ``CFMU_CALL_LOG``.
 * FMI 3.0 C FMUs (``helpers/c/fmi3_*``, built by :mod:`tests.helpers.fmi3_fmus`).
 * pythonfmu FMUs (``helpers/fmus``, one :class:`units.fmu_base.UnitSlave` adapter each,
   built with :func:`units.build.package_fmu`): ``ramp``, ``latch``, ``ring``, and the
@@ -74,6 +77,35 @@ def build_c_test_fmu(name: str, dest_dir: Path) -> Path:
     source = {"integrator_mm": "integrator", "integrator_degC": "integrator",
               "integrator_K": "integrator"}.get(name, name)
     return build_c_fmu(name, [C_DIR / f"{source}.c"], C_DIR / f"{name}.xml", Path(dest_dir) / f"{name}.fmu")
+
+
+def build_call_log_fmu(name: str, dest_dir: Path) -> Path:
+    """The C test FMU ``name`` (c/<name>.c, c/<name>.xml) on the slave of ``call_log.c``:
+    every fmi2 call the master makes is appended to the file named by the environment
+    variable CFMU_CALL_LOG ("FUNCTION STATUS" a line)."""
+    import shutil
+    import subprocess
+    import tempfile
+    import zipfile
+
+    from units.cfmu import CFMU_SRC, FMI2_HEADERS, generate_vars_header
+
+    xml = (C_DIR / f"{name}.xml").read_text()
+    dest = Path(dest_dir) / f"{name}.fmu"
+    dest.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(prefix=f"{name}_") as tmp:
+        (Path(tmp) / "cfmu_vars.h").write_text(generate_vars_header(xml))
+        binary = Path(tmp) / f"{name}.so"
+        cmd = [shutil.which("gcc") or "gcc", "-shared", "-fPIC", "-O2", "-std=c99", "-Wall", "-fvisibility=hidden",
+               f"-I{tmp}", f"-I{CFMU_SRC}", f"-I{FMI2_HEADERS}", str(C_DIR / "call_log.c"), str(C_DIR / f"{name}.c"),
+               "-o", str(binary), "-lm"]
+        proc = subprocess.run(cmd, capture_output=True, text=True)
+        if proc.returncode != 0:
+            raise RuntimeError(f"gcc failed building {name}:\n{proc.stderr}")
+        with zipfile.ZipFile(dest, "w", zipfile.ZIP_DEFLATED) as fmu:
+            fmu.writestr("modelDescription.xml", xml)
+            fmu.write(binary, f"binaries/linux64/{name}.so")
+    return dest
 
 
 def build_ssp_fmus(dest_dir: Path) -> Dict[str, Path]:

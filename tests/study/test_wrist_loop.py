@@ -71,7 +71,7 @@ def test_delayed_loop_converges_only_below_unit_loop_gain(fmu_dir, tmp_path, gai
     ratio = slope(theta_star) / K  # = -gain: the torque straightens the joint
     gs = run_loop(fmu_dir, tmp_path, K, "gauss-seidel", order=["arm", "coupling"]) - theta_star
     jac = run_loop(fmu_dir, tmp_path, K, "jacobi") - theta_star
-    strong = run_loop(fmu_dir, tmp_path, K, "strong", method="newton", inputs="end", rtol=1e-12) - theta_star
+    strong = run_loop(fmu_dir, tmp_path, K, "strong", method="newton", hold="end", rtol=1e-12) - theta_star
     assert np.max(np.abs(strong[1:])) < 1e-9  # solved at every communication point
     if gain < 1:
         assert abs(gs[-1]) < 1e-8 and abs(jac[-1]) < 1e-6

@@ -31,14 +31,14 @@ matter of the loop's iteration, not of h: the estimate does not fall with the st
 """
 from __future__ import annotations
 
-import fnmatch
 import math
 from typing import List
 
 import numpy as np
 
-from master.engine.algorithms.base import Algorithm, AlgorithmError, Option, UnitEnded, check_order
+from master.engine.algorithms.base import Algorithm, AlgorithmError, Capability, Need, Option, UnitEnded, check_order
 from master.engine.fmi import DO_STEP_FUNCTIONS, FmiCallError
+from master.engine.patterns import hint, select
 from master.engine.snapshot import Snapshot
 
 SAFETY, GROW, SHRINK = 0.9, 2.0, 0.2
@@ -53,6 +53,7 @@ class AdaptiveStep(Algorithm):
 
     NAME = "adaptive"
     ALIASES = ("adaptive-step",)
+    NEEDS = (Need(Capability.STATE), Need(Capability.VARIABLE_STEP))
     OPTIONS = {
         "rtol": Option(1e-4, "relative tolerance on the exchanged Real outputs [1]"),
         "atol": Option(0.0, "absolute tolerance [SI]: one number for every exchanged output, or a mapping "
@@ -75,8 +76,9 @@ class AdaptiveStep(Algorithm):
             for pattern, value in atol.items():
                 if not number(value):
                     problems.append((f"atol.{pattern}", f"must be a number >= 0, got {value!r}"))
-                elif not fnmatch.filter(outputs, str(pattern)):
-                    problems.append((f"atol.{pattern}", f"'{pattern}' matches no exchanged Real output"))
+                elif not select(str(pattern), outputs):
+                    problems.append((f"atol.{pattern}", f"'{pattern}' matches no exchanged Real output"
+                                                        f"{hint(str(pattern), outputs)}"))
         elif not number(atol):
             problems.append(("atol", f"must be a number >= 0 or a mapping output -> number, got {atol!r}"))
         elif normalized["rtol"] == 0 and atol == 0:
@@ -89,22 +91,11 @@ class AdaptiveStep(Algorithm):
         low = normalized["min_step"]
         if low is not None and not (isinstance(low, (int, float)) and not isinstance(low, bool) and low > 0):
             problems.append(("min_step", f"must be a step > 0 s, got {low!r}"))
-        for name in context.units:
-            info = context.infos.get(name)
-            if info is None:
-                continue
-            if not info.can_get_set_state:
-                problems.append(("name", f"the adaptive step repeats rejected steps from a saved state, but unit "
-                                         f"'{name}' ({info.path.name}) declares canGetAndSetFMUstate=false"))
-            if not info.variable_step:
-                problems.append(("name", f"the adaptive step varies the communication step, but unit '{name}' "
-                                         f"({info.path.name}) declares canHandleVariableCommunicationStepSize=false"))
         return normalized, problems
 
     def __init__(self, system, options):
         super().__init__(system, options)
         self.rtol = float(self.options["rtol"])
-        system.may_roll_back = True
         self.snapshot = Snapshot(system)
         bank = system.out_real
         self.y1, self.diff, self.scale = np.zeros_like(bank), np.zeros_like(bank), np.zeros_like(bank)
@@ -128,12 +119,14 @@ class AdaptiveStep(Algorithm):
         if not isinstance(atol, dict):
             values[:] = float(atol)
             return values
-        for u in system.units:
-            for var, (kind, i) in u.outputs.items():
-                if kind == "real":
-                    for pattern, value in atol.items():
-                        if fnmatch.fnmatchcase(f"{u.name}.{var}", str(pattern)):
-                            values[i] = float(value)
+        entries = [(f"{u.name}.{var}", i) for u in system.units for var, (kind, i) in u.outputs.items()
+                   if kind == "real"]
+        names = [name for name, _ in entries]
+        for pattern, value in atol.items():  # later keys win
+            chosen = set(select(str(pattern), names))
+            for name, i in entries:
+                if name in chosen:
+                    values[i] = float(value)
         return values
 
     def _advance(self, s: float, h: float) -> None:
@@ -142,12 +135,8 @@ class AdaptiveStep(Algorithm):
         if self.ordered is None:
             system.gather()
             system.step_all_in_parallel(s, h)
-            return
-        for u in self.ordered:
-            system.gather_unit(u)
-            system.set_inputs(u, s)
-            system.step_unit(u, s, h)
-            system.get_outputs(u, s + h)
+        else:
+            system.step_in_order(self.ordered, s, h)
 
     def _error(self) -> float:
         """Scaled max |y2 - y1| (the banks hold y2)."""
@@ -178,7 +167,7 @@ class AdaptiveStep(Algorithm):
     def step(self, k, t, H):
         end, s = t + H, t
         while end - s > 1e-12 * H:
-            if self.system.stop_flag:  # Ctrl-C or SIGTERM: no need to finish the interval
+            if self.system.control.stop_requested:  # Ctrl-C or SIGTERM: no need to finish the interval
                 raise KeyboardInterrupt
             h = min(self.h, end - s)
             if end - s - h < 0.01 * h:
@@ -191,7 +180,7 @@ class AdaptiveStep(Algorithm):
                 self.at_min += err > 1.0
                 self.steps.append(h)
                 s += h
-                if self.system.ending and end - s > 1e-12 * H:  # terminateSimulation inside [t, t + H]
+                if self.system.control.terminate_requests and end - s > 1e-12 * H:  # terminateSimulation inside [t, t + H]
                     raise UnitEnded(s)
             else:
                 self.rejected += 1

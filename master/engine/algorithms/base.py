@@ -8,6 +8,10 @@ only this module and the pure maths beside it) and is listed in the registry of
   and on the command line.
 * ``OPTIONS``: option name -> :class:`Option` (default, doc). Unknown options are
   rejected by the scenario check with a did-you-mean.
+* ``NEEDS``: what the algorithm needs from the units, as :class:`Need` entries (saving
+  and restoring FMU states, a variable communication step); the scenario check reads
+  them and names every unit that lacks one, before anything is instantiated.
+* ``ANY_STEP``: step() may be called with any h and again from a restored state.
 * ``check_options(options, context) -> (normalized, problems)`` (classmethod): called
   by the scenario check *before any FMU is instantiated*; ``context`` is a
   :class:`master.engine.scenario.CheckContext` (unit names in scenario order, the dependency
@@ -33,10 +37,12 @@ fmi2Get/Set calls by ``System.set_inputs``/``get_outputs`` (``UnitRuntime.io_ns`
 """
 from __future__ import annotations
 
-import difflib
-import fnmatch
+import warnings
 from dataclasses import dataclass
+from enum import Enum
 from typing import Any, Callable, ClassVar, Dict, List, Mapping, Optional, Sequence, Tuple
+
+from master.engine.patterns import hint as _hint, select
 
 Problems = List[Tuple[str, str]]
 
@@ -62,9 +68,46 @@ class Option:
     doc: str
 
 
-def _hint(name: str, candidates: Sequence[str]) -> str:
-    close = difflib.get_close_matches(name, list(candidates), n=1)
-    return f"; did you mean '{close[0]}'?" if close else ""
+class Capability(Enum):
+    """A capability flag of the CoSimulation element: (flag, FmuInfo attribute, what the
+    one who needs it does with it)."""
+
+    STATE = ("canGetAndSetFMUstate", "can_get_set_state", "repeats steps from a saved state")
+    VARIABLE_STEP = ("canHandleVariableCommunicationStepSize", "variable_step", "varies the communication step")
+
+    def __init__(self, flag: str, attribute: str, use: str):
+        self.flag, self.attribute, self.use = flag, attribute, use
+
+
+@dataclass(frozen=True)
+class Need:
+    """A capability needed of every unit (``units="all"``) or of the units with a
+    connected input (``units="fed"``: the ones an iteration repeats)."""
+
+    capability: Capability
+    units: str = "all"
+
+    def units_of(self, names: Sequence[str], connections) -> List[str]:
+        """The names among ``names`` this need applies to (scenario connections)."""
+        if self.units == "all":
+            return list(names)
+        fed = {c.dst_unit for c in connections}
+        return [n for n in names if n in fed]
+
+
+def unmet_needs(who: str, needs: Sequence[Need], context) -> List[Tuple[str, str]]:
+    """(unit, message) for every unit that lacks a capability ``who`` needs; one wording
+    for every algorithm and option: "<who> repeats steps from a saved state, but unit
+    'u' (u.fmu) declares canGetAndSetFMUstate=false"."""
+    found = []
+    for need in needs:
+        cap = need.capability
+        for name in need.units_of(context.units, context.connections):
+            info = context.infos.get(name)
+            if info is None or getattr(info, cap.attribute):
+                continue
+            found.append((name, f"{who} {cap.use}, but unit '{name}' ({info.path.name}) declares {cap.flag}=false"))
+    return found
 
 
 class Algorithm:
@@ -74,6 +117,8 @@ class Algorithm:
     #: step() may be called with any h, and again from a restored state (no history kept
     #: across steps): the master may then split a discarded step into smaller ones
     ANY_STEP: ClassVar[bool] = False
+    #: what the units must offer (read by the scenario check)
+    NEEDS: ClassVar[Tuple[Need, ...]] = ()
 
     def __init__(self, system, options: Mapping[str, Any]):
         self.system = system
@@ -145,7 +190,7 @@ def connection_overrides(per, context_connections, allowed_keys: Sequence[str],
     for target, entry in per.items():
         target = str(target)
         key = f"connections.{target}"
-        if not fnmatch.filter(reals, target):
+        if not select(target, reals):
             problems.append((key, f"'{target}' matches no connected Real input{_hint(target, reals)}"))
             continue
         if not isinstance(entry, dict) or not entry or not set(entry) <= set(allowed_keys):
@@ -158,14 +203,32 @@ def connection_overrides(per, context_connections, allowed_keys: Sequence[str],
 
 def per_connection(system, options, names):
     """For every Real input-bank entry, the option values after the per-connection overrides."""
-    n = len([s for s in system.connections if s.kind == "real"])
+    reals = [s for s in system.connections if s.kind == "real"]
+    n = len(reals)
     values = {name: [options[name]] * n for name in names}
-    for slot in system.connections:
-        if slot.kind != "real":
-            continue
-        target = f"{slot.connection.dst_unit}.{slot.connection.dst_var}"
-        for pattern, entry in options["connections"].items():
-            if fnmatch.fnmatchcase(target, pattern):
+    targets = [f"{s.connection.dst_unit}.{s.connection.dst_var}" for s in reals]
+    for pattern, entry in options["connections"].items():  # later keys win
+        chosen = set(select(pattern, targets))
+        for slot, target in zip(reals, targets):
+            if target in chosen:
                 for name, value in entry.items():
                     values[name][slot.dst] = value
     return n, values
+
+
+def renamed_option(options: Mapping[str, Any], old: str, new: str, values: Mapping[str, str],
+                   where: str) -> Dict[str, Any]:
+    """options with a deprecated spelling replaced: key ``old`` becomes ``new`` and each old
+    value its ``values`` entry, with a DeprecationWarning that names the new spelling."""
+    out = dict(options)
+    if old in out:
+        warnings.warn(f"{where}: option '{old}' is deprecated; use '{new}'", DeprecationWarning, stacklevel=3)
+        if new not in out:
+            out[new] = out[old]
+        del out[old]
+    value = out.get(new)
+    if isinstance(value, str) and value in values:
+        warnings.warn(f"{where}: {new}: {value} is deprecated; use {new}: {values[value]}", DeprecationWarning,
+                      stacklevel=3)
+        out[new] = values[value]
+    return out

@@ -160,20 +160,21 @@ class ExtrapolatedGaussSeidel(_Extrapolated):
         system.gather()
         np.copyto(self.start_values, self.inputs)
         self._predict()
-        for u, mean_idx, a, b, start_idx, c, behind_idx, d in self.plan:
-            system.gather_unit(u)  # sources ahead in the order: y_{k+1}; behind: y_k
-            if mean_idx.size:
-                np.take(self.inputs, mean_idx, out=a)
-                np.take(self.start_values, mean_idx, out=b)
-                np.add(a, b, out=a)
-                np.multiply(a, 0.5, out=a)
-                np.put(self.inputs, mean_idx, a)
-            if start_idx.size:
-                np.take(self.start_values, start_idx, out=c)
-                np.put(self.inputs, start_idx, c)
-            if behind_idx.size:
-                np.take(self.pred, behind_idx, out=d)
-                np.put(self.inputs, behind_idx, d)
-            system.set_inputs(u, t)
-            system.step_unit(u, t, h)
-            system.get_outputs(u, t + h)
+        system.step_in_order(self.ordered, t, h, self._hold)
+
+    def _hold(self, i, u):
+        """The gathered inputs of the i-th unit in the order (sources ahead of it: y_{k+1};
+        behind: y_k) made what each one holds over the step (see the class doc)."""
+        _, mean_idx, a, b, start_idx, c, behind_idx, d = self.plan[i]
+        if mean_idx.size:
+            np.take(self.inputs, mean_idx, out=a)
+            np.take(self.start_values, mean_idx, out=b)
+            np.add(a, b, out=a)
+            np.multiply(a, 0.5, out=a)
+            np.put(self.inputs, mean_idx, a)
+        if start_idx.size:
+            np.take(self.start_values, start_idx, out=c)
+            np.put(self.inputs, start_idx, c)
+        if behind_idx.size:
+            np.take(self.pred, behind_idx, out=d)
+            np.put(self.inputs, behind_idx, d)

@@ -44,9 +44,4 @@ class GaussSeidel(Algorithm):
         self.ordered = [system.unit(name) for name in self.options["order"]]
 
     def step(self, k, t, h):
-        system = self.system
-        for u in self.ordered:
-            system.gather_unit(u)
-            system.set_inputs(u, t)
-            system.step_unit(u, t, h)
-            system.get_outputs(u, t + h)
+        self.system.step_in_order(self.ordered, t, h)

@@ -10,11 +10,14 @@ from typing import List
 
 import numpy as np
 
-from master.engine.algorithms.base import Algorithm, Option, connection_overrides, per_connection
+from master.engine.algorithms.base import (Algorithm, Capability, Need, Option, connection_overrides, per_connection,
+                                           renamed_option)
 from master.engine.algorithms.interface_solvers import OptionError, StrongOptions, solve
-from master.engine.algorithms.polynomial import Extrapolator
+from master.engine.algorithms.polynomial import WHERE as HOLDS, Extrapolator
+from master.engine.snapshot import Snapshot
 
-INPUT_MODES = ("interpolated", "end", "start")
+#: the earlier spelling of the hold option: ``inputs: interpolated|end|start``
+_OLD_HOLD = ("inputs", "hold", {"interpolated": "mean"})
 
 
 class StrongCoupling(Algorithm):
@@ -26,9 +29,10 @@ class StrongCoupling(Algorithm):
     Y(v): restore every such unit (fmi2SetFMUstate), set its inputs from v, doStep, read
     its outputs. The solver (fixed point or Newton, see module doc) drives Y(v) - v to 0.
 
-    Inputs over the step (``inputs``, per connection overridable in ``connections``):
+    Inputs over the step (``hold``, per connection overridable in ``connections``; the
+    same option and values as the extrapolating algorithms'):
 
-    * ``interpolated`` (default): the input is linear between its value at t_k and the
+    * ``mean`` (default): the input is linear between its value at t_k and the
       iterated value at t_{k+1}. Our FMUs hold inputs constant (canInterpolateInputs
       false), so the master holds the mean of that line, (u_k + u_{k+1}) / 2: this equals
       the integral of the linear input over the step, so for an input that is integrated
@@ -46,6 +50,8 @@ class StrongCoupling(Algorithm):
 
     NAME = "strong"
     ALIASES = ("strong-coupling", "iterative")
+    #: the iterated units (those with a connected input) are rolled back every iteration
+    NEEDS = (Need(Capability.STATE, units="fed"),)
     OPTIONS = {
         "method": Option("newton", "fixed_point | newton"),
         "rtol": Option(1e-8, "relative tolerance on every exchanged value [1]"),
@@ -53,9 +59,9 @@ class StrongCoupling(Algorithm):
                             "atol + rtol * (largest |value| seen so far)"),
         "max_iter": Option(50, "iterations allowed per step before the run fails"),
         "relaxation": Option("aitken", "fixed_point only: omega in (0, 1] or 'aitken'"),
-        "inputs": Option("interpolated", "interpolated | end | start (see the class doc)"),
+        "hold": Option("mean", "mean | end | start (see the class doc)"),
         "connections": Option({}, "per-connection override keyed by the input 'unit.variable' "
-                                  "(glob patterns allowed, later keys win): {inputs: interpolated|end|start}"),
+                                  "(glob patterns allowed, later keys win): {hold: mean|end|start}"),
         "predictor": Option(1, "order 0..2 of the extrapolation that gives the first guess "
                                "of the t_{k+1} values"),
         "reuse_jacobian": Option(True, "newton only: keep the finite-difference Jacobian "
@@ -64,6 +70,11 @@ class StrongCoupling(Algorithm):
 
     @classmethod
     def check_options(cls, options, context):
+        where = f"algorithm '{cls.NAME}'"
+        options = renamed_option(options, *_OLD_HOLD, where)
+        if isinstance(options.get("connections"), dict):
+            options["connections"] = {k: renamed_option(e, *_OLD_HOLD, f"{where} connections.{k}")
+                                      if isinstance(e, dict) else e for k, e in options["connections"].items()}
         normalized, problems = super().check_options(options, context)
         numbers = {}
         for key in ("rtol", "atol"):
@@ -78,27 +89,19 @@ class StrongCoupling(Algorithm):
                               reuse_jacobian=bool(normalized["reuse_jacobian"]))
             except OptionError as exc:
                 problems.append((exc.option, exc.reason))
-        if normalized["inputs"] not in INPUT_MODES:
-            problems.append(("inputs", f"must be one of {INPUT_MODES}, got {normalized['inputs']!r}"))
+        if normalized["hold"] not in HOLDS:
+            problems.append(("hold", f"must be one of {', '.join(HOLDS)}, got {normalized['hold']!r}"))
         p = normalized["predictor"]
         if not (isinstance(p, int) and not isinstance(p, bool) and 0 <= p <= 2):
             problems.append(("predictor", f"must be an integer 0..2, got {p!r}"))
 
         def check_entry(key, entry):
-            return [] if entry.get("inputs") in INPUT_MODES else [
-                (f"{key}inputs", f"must be one of {', '.join(INPUT_MODES)}, got {entry.get('inputs')!r}")]
+            return [] if entry.get("hold") in HOLDS else [
+                (f"{key}hold", f"must be one of {', '.join(HOLDS)}, got {entry.get('hold')!r}")]
         clean, more = connection_overrides(normalized.get("connections") or {}, context.connections,
-                                           ("inputs",), check_entry)
+                                           ("hold",), check_entry)
         normalized["connections"] = clean
         problems += more
-        # rollback needs fmi2GetFMUstate/fmi2SetFMUstate in every unit that is iterated
-        fed = {c.dst_unit for c in context.connections}
-        for name in context.units:
-            info = context.infos.get(name)
-            if name in fed and info is not None and not info.can_get_set_state:
-                problems.append(("name", f"strong coupling repeats steps from a saved state, but unit "
-                                         f"'{name}' ({info.path.name}) declares canGetAndSetFMUstate=false "
-                                         f"(no fmi2GetFMUstate/fmi2SetFMUstate); use jacobi or gauss-seidel"))
         return normalized, problems
 
     def __init__(self, system, options):
@@ -122,9 +125,9 @@ class StrongCoupling(Algorithm):
         n_in = len([s for s in system.connections if s.kind == "real"])
         self.inputs = system.in_real[:n_in]
         self.start_inputs = np.zeros(n_in)
-        _, values = per_connection(system, o, ("inputs",))
-        modes = np.array(values["inputs"], dtype=object).reshape(n_in)
-        self.interp_idx = np.flatnonzero(modes == "interpolated").astype(np.intp)
+        _, values = per_connection(system, o, ("hold",))
+        modes = np.array(values["hold"], dtype=object).reshape(n_in)
+        self.interp_idx = np.flatnonzero(modes == "mean").astype(np.intp)
         self.start_idx = np.flatnonzero(modes == "start").astype(np.intp)
         self.buf_s = np.zeros(self.start_idx.size)
         self.buf_a = np.zeros(self.interp_idx.size)
@@ -134,7 +137,7 @@ class StrongCoupling(Algorithm):
         self.v_now = np.zeros(self.v_idx.size)
         self.guess = np.zeros(self.v_idx.size)
         self.predictor = Extrapolator(self.v_idx.size, int(o["predictor"]), "end")
-        self.states = [None] * len(self.iterated)
+        self.snapshot = Snapshot(system, self.iterated)
         self.jacobian = None
         self.t = 0.0
         self.h = 0.0
@@ -160,10 +163,10 @@ class StrongCoupling(Algorithm):
         if self.start_idx.size:
             np.take(self.start_inputs, self.start_idx, out=self.buf_s)
             np.put(self.inputs, self.start_idx, self.buf_s)
-        for u, state in zip(self.iterated, self.states):
-            u.inst.set_state(state)
+        self.snapshot.restore_states()
+        for u in self.iterated:
             system.set_inputs(u, t)
-            system.step_unit(u, t, h, no_prior_state=False)
+            system.step_unit(u, t, h)
             system.get_outputs(u, t + h)
         np.take(out, self.v_idx, out=r)
         np.subtract(r, v, out=r)
@@ -179,10 +182,7 @@ class StrongCoupling(Algorithm):
         np.maximum(self.scale, np.abs(self.v_now), out=self.scale)
         self.predictor.push(self.v_now)
         self.predictor.predict(self.guess)
-        for i, u in enumerate(self.iterated):
-            if self.states[i] is not None:
-                u.inst.free_state(self.states[i])
-            self.states[i] = u.inst.get_state()
+        self.snapshot.save_states()
         for u in self.sources:  # no inputs: their t_{k+1} outputs do not depend on v
             system.step_unit(u, t, h)
             system.get_outputs(u, t + h)
@@ -199,17 +199,11 @@ class StrongCoupling(Algorithm):
         # the solver's last evaluation was at the accepted v: banks and FMUs hold t_{k+1}
 
     def finish(self):
-        for u, state in zip(self.iterated, self.states):
-            if state is not None and u.inst.component is not None:
-                try:
-                    u.inst.free_state(state)
-                except Exception:  # freeing must not hide the run's own outcome
-                    pass
-        self.states = [None] * len(self.iterated)
+        self.snapshot.free()
 
     def stats(self):
         it = np.array(self.iterations) if self.iterations else np.zeros(1)
-        return {"method": self.opts.method, "inputs": self.options["inputs"],
+        return {"method": self.opts.method, "hold": self.options["hold"],
                 "iterated_units": [u.name for u in self.iterated],
                 "unknowns": len(self.names),
                 "iterations_per_step_mean": float(it.mean()), "iterations_per_step_max": int(it.max()),

@@ -26,7 +26,7 @@ import tempfile
 import zipfile
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Deque, Dict, List, Optional, Sequence, Tuple
+from typing import Callable, Deque, Dict, List, Optional, Sequence, Tuple
 
 import fmpy
 import numpy as np
@@ -311,6 +311,10 @@ def extracted(path: Path) -> str:
 
 
 # --------------------------------------------------------------------------- instance interface
+def _no_request(name: str) -> None:
+    """An instance outside a run: a terminate request goes nowhere."""
+
+
 class Instance:
     """One running FMU instance; ``Instance(name, info)`` makes the one of info's FMI version.
 
@@ -350,8 +354,9 @@ class Instance:
         self.initialized = False  # left initialization mode: terminate is allowed
         self.terminated = False   # terminate returned
         self.tolerance: Optional[float] = None  # the tolerance given to the FMU (None: none)
-        #: units that finished a step asking to end the run (shared with the system)
-        self.ending: List[str] = []
+        #: called with the unit's name when it completes a step asking to end the run
+        #: (FMI 3.0 terminateSimulation); the system points it at its run control
+        self.on_terminate_request: Callable[[str], None] = _no_request
         self._f: Dict[str, object] = {}
 
     def c_function(self, name: str):

@@ -16,7 +16,8 @@ doStep (:meth:`Fmi3Instance.do_step`). Its out-arguments are prebuilt ctypes obj
 
 * terminateSimulation with the step completed (status OK or Warning, no early return,
   lastSuccessfulTime = t + h): the step counts and the unit's name goes to
-  :attr:`Instance.ending`; the run ends there with status 'terminated'.
+  :attr:`Instance.on_terminate_request` (the run control's terminate requests); the run
+  ends there, its status 'terminated'.
 * terminateSimulation otherwise (Discard, or an early return): reported as a Discard of
   fmi3DoStep that asks to terminate (as fmi2Discard with fmi2Terminated): the run ends at
   the last communication point every unit completed.
@@ -171,7 +172,7 @@ class Fmi3Instance(Instance):
         completed = st <= 1 and not early and abs(last - end) <= 1e-9 * max(1.0, abs(end))
         if term and completed:
             self.log.append(f"OK [master] terminateSimulation at t = {end:.9g} s after a completed step")
-            self.ending.append(self.name)
+            self.on_terminate_request(self.name)
             return st
         if early:
             self.log.append(f"Discard [master] returned early at t = {last:.9g} s of a step to {end:.9g} s"

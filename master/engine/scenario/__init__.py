@@ -13,7 +13,7 @@
 
 Modules: :mod:`.model` (the objects), :mod:`.names` (references, globs, values),
 :mod:`.graph`, :mod:`.compose` (files and ``extends``), :mod:`.check` and the checks of
-each section (:mod:`.check_units`, :mod:`.check_connections`, :mod:`.check_run`).
+each section (:mod:`.check_instances`, :mod:`.check_connections`, :mod:`.check_run`).
 See docs/scenario.md for the file format.
 """
 from __future__ import annotations

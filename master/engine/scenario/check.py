@@ -1,6 +1,6 @@
 """The scenario check: one pass over a mapping (as read from YAML), every problem gathered.
 
-:func:`parse` runs the checks of :mod:`.check_units`, :mod:`.check_connections` and
+:func:`parse` runs the checks of :mod:`.check_instances`, :mod:`.check_connections` and
 :mod:`.check_run` on a :class:`Checker` that collects problems and warnings, each naming
 the file in which the key stands (``origins``: key path -> file, for scenarios composed
 with ``extends``), and builds the frozen :class:`Scenario` when there is none.
@@ -12,13 +12,13 @@ from types import MappingProxyType
 from typing import Any, Dict, List, Mapping, Optional
 
 from master.engine.fmi import FmuInfo
+from master.engine.patterns import hint
 from master.engine.scenario.check_connections import check_connections, check_unconnected
 from master.engine.scenario.check_run import (check_algorithm, check_on_discard, check_output, check_plots,
                                               check_recording, check_time)
-from master.engine.scenario.check_units import apply_sets, check_tolerance, check_units, resolve_tolerance
+from master.engine.scenario.check_instances import apply_sets, check_tolerance, check_units, resolve_tolerance
 from master.engine.scenario.graph import dependency_order
 from master.engine.scenario.model import CheckContext, LoadOptions, Problem, Scenario, ScenarioError, UnitSpec
-from master.engine.scenario.names import hint
 
 TOP_KEYS = ("name", "description", "extends", "units", "connections", "algorithm", "start", "stop", "step",
             "recording", "output", "plots", "allow_non_finite", "on_discard", "tolerance")
@@ -88,7 +88,7 @@ def parse(data: Any, source: Path, base_dir: Optional[Path] = None, options: Loa
     allow_non_finite = data.get("allow_non_finite", False)
     if not isinstance(allow_non_finite, bool):
         ck.error("allow_non_finite", f"must be true or false, got {allow_non_finite!r}")
-    on_discard = check_on_discard(ck, data.get("on_discard", "stop"), algo)
+    on_discard = check_on_discard(ck, data.get("on_discard", "stop"), algo, context)
     if ck.problems:
         raise ScenarioError(ck.problems, ck.warnings)
     specs = tuple(UnitSpec(u["name"], u["fmu"], MappingProxyType(u["parameters"]),

@@ -4,9 +4,9 @@ from __future__ import annotations
 from typing import Dict, List, Tuple
 
 from master.engine.scenario.model import Connection
-from master.engine.scenario.names import as_number as _as_number, glob_regex as _glob_regex, hint as _hint
-from master.engine.scenario.names import is_number as _is_number, split_ref
-from master.engine.scenario.names import substitute as _substitute, wildcards as _wildcards
+from master.engine.patterns import glob_regex as _glob_regex, hint as _hint
+from master.engine.patterns import substitute as _substitute, wildcards as _wildcards
+from master.engine.scenario.names import as_number as _as_number, is_number as _is_number, split_ref
 from master.engine.units_of_measure import conversion
 
 

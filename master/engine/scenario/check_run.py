@@ -7,10 +7,10 @@ from types import MappingProxyType
 from typing import List, Tuple
 
 from master.engine.algorithms import canonical_names
+from master.engine.algorithms.base import Capability, Need, unmet_needs
 from master.engine.scenario.model import STEP_RTOL, AlgorithmSpec, Recording
-from master.engine.scenario.names import as_number as _as_number
-from master.engine.scenario.names import hint as _hint, is_number as _is_number, select as _select, split_ref
-from master.engine.scenario.names import wildcards as _wildcards
+from master.engine.patterns import hint as _hint, select as _select, wildcards as _wildcards
+from master.engine.scenario.names import as_number as _as_number, is_number as _is_number, split_ref
 
 ALGORITHM_KEYS = ("name", "options")
 RECORDING_KEYS = ("variables", "interval")
@@ -77,6 +77,7 @@ def check_algorithm(ck, raw, name_override, options_override, context, registry)
                                      f"(known: {', '.join(canonical_names(registry))})")
         return AlgorithmSpec(str(name), MappingProxyType(options))
     normalized, problems = cls.check_options(options, context)
+    problems += [("name", msg) for _, msg in unmet_needs(f"algorithm '{cls.NAME}'", cls.NEEDS, context)]
     for k, msg in problems:
         if ck.failed_units and any(f"'{u}'" in msg for u in ck.failed_units):
             continue  # a unit whose FMU could not be read is reported already
@@ -189,22 +190,19 @@ def check_plots(ck, raw, figures) -> Tuple[str, ...]:
 
 
 ON_DISCARD = ("stop", "retry")
+#: what ``on_discard: retry`` needs of every unit: a step repeated in halves from a saved state
+RETRY_NEEDS = (Need(Capability.STATE), Need(Capability.VARIABLE_STEP))
 
 
-def check_on_discard(ck, raw, algorithm: AlgorithmSpec) -> str:
+def check_on_discard(ck, raw, algorithm: AlgorithmSpec, context) -> str:
     """``on_discard: retry`` needs every unit to save and restore its state and to take a
-    smaller step, and an algorithm that can be called with any step."""
+    smaller step (:data:`RETRY_NEEDS`), and an algorithm that can be called with any step."""
     if raw not in ON_DISCARD:
         ck.error("on_discard", f"must be one of {', '.join(ON_DISCARD)}, got {raw!r}")
         return "stop"
     if raw == "retry":
-        for name, info in ck.infos.items():
-            if not info.can_get_set_state:
-                ck.error("on_discard", f"retry repeats a step from a saved state, but unit '{name}' "
-                                       f"({info.path.name}) declares canGetAndSetFMUstate=false")
-            if not info.variable_step:
-                ck.error("on_discard", f"retry takes smaller steps, but unit '{name}' ({info.path.name}) "
-                                       "declares canHandleVariableCommunicationStepSize=false")
+        for _, message in unmet_needs("on_discard: retry", RETRY_NEEDS, context):
+            ck.error("on_discard", message)
         if algorithm.cls is not None and not algorithm.cls.ANY_STEP:
             ck.error("on_discard", f"retry needs an algorithm that can take any step (jacobi, gauss-seidel); "
                                    f"'{algorithm.name}' keeps a history of equal steps")

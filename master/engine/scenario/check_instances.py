@@ -1,4 +1,5 @@
-"""Checking the ``units`` section and ``--set`` overrides against the FMUs' model descriptions."""
+"""Checking the FMU instances of a scenario (its ``units`` section: one instance of an FMU
+per unit) and the ``--set`` overrides against the FMUs' model descriptions."""
 from __future__ import annotations
 
 import re
@@ -8,7 +9,8 @@ from typing import List, Sequence
 import yaml
 
 from master.engine.fmi import FmiLoadError, FmuInfo
-from master.engine.scenario.names import coerce_value, hint as _hint, positive_number, split_ref
+from master.engine.patterns import hint as _hint
+from master.engine.scenario.names import coerce_value, positive_number, split_ref
 
 UNIT_KEYS = ("fmu", "parameters", "start", "description", "tolerance")
 
