@@ -22,9 +22,11 @@ _UNIT_DEFS = {
 }
 
 
-def md_fmu(path: Path, variables, variable_step=True, default_step=None, defs=True, binary=True) -> Path:
+def md_fmu(path: Path, variables, variable_step=True, default_step=None, defs=True, binary=True,
+           state=False) -> Path:
     """An FMU for the checks only: variables = [(name, causality, type, unit or None)];
-    its binary for this platform is an empty file (never loaded), or none."""
+    its binary for this platform is an empty file (never loaded), or none; ``state``:
+    it declares canGetAndSetFMUstate."""
     units = sorted({v[3] for v in variables if v[3] and v[3] in _UNIT_DEFS})
     udefs = ("<UnitDefinitions>" + "".join(f'<Unit name="{u}">{_UNIT_DEFS[u]}</Unit>' for u in units)
              + "</UnitDefinitions>") if defs and units else ""
@@ -44,7 +46,7 @@ def md_fmu(path: Path, variables, variable_step=True, default_step=None, defs=Tr
     xml = (f'<?xml version="1.0" encoding="UTF-8"?><fmiModelDescription fmiVersion="2.0" '
            f'modelName="{path.stem}" guid="{{0}}" variableNamingConvention="structured">'
            f'<CoSimulation modelIdentifier="{path.stem}" canHandleVariableCommunicationStepSize='
-           f'"{str(variable_step).lower()}"/>{udefs}{de}<ModelVariables>{"".join(svs)}</ModelVariables>'
+           f'"{str(variable_step).lower()}" canGetAndSetFMUstate="{str(state).lower()}"/>{udefs}{de}<ModelVariables>{"".join(svs)}</ModelVariables>'
            f'<ModelStructure>' + (f'<Outputs>{"".join(outs)}</Outputs><InitialUnknowns>{"".join(outs)}'
                                   f'</InitialUnknowns>' if outs else "") + '</ModelStructure></fmiModelDescription>')
     with zipfile.ZipFile(path, "w") as z:
@@ -325,3 +327,40 @@ def test_unitless_output_into_a_dimensioned_input_is_warned_unless_intended(tmp_
     assert len(warned) == 1 and "'gauge.level' has no unit and feeds 'coupling.p8' [Pa]" in warned[0]
     data["connections"][0] = {"from": "gauge.level", "to": "coupling.p8", "unitless": True}
     assert not [w for w in load(write(tmp_path, data)).warnings if "has no unit" in w]
+
+
+def test_algorithm_option_patterns_take_modelica_names_literally(tmp_path):
+    # feed.X[1] is the array element X[1]: as a glob, [1] would be a character class that
+    # matches only 'X1'. Every unit.variable pattern of the engine reads it literally first.
+    d = tmp_path / "fmus"
+    d.mkdir()
+    md_fmu(d / "feed.fmu", [("X[1]", "output", "Real", "m"), ("X1", "output", "Real", "m")], state=True)
+    md_fmu(d / "sink.fmu", [("a", "input", "Real", "m"), ("b", "input", "Real", "m")], state=True)
+    sc = load(write(tmp_path, {"units": {"feed": {"fmu": "fmus/feed.fmu"}, "sink": {"fmu": "fmus/sink.fmu"}},
+                               "connections": ["feed.X[1] -> sink.a", "feed.X1 -> sink.b"],
+                               "algorithm": {"name": "adaptive", "atol": {"feed.X[1]": 1e-3}},
+                               "stop": 1.0, "step": 0.01}))
+    assert dict(sc.algorithm.options["atol"]) == {"feed.X[1]": 1e-3}
+    text = problems(tmp_path, {"units": {"feed": {"fmu": "fmus/feed.fmu"}, "sink": {"fmu": "fmus/sink.fmu"}},
+                               "connections": ["feed.X[1] -> sink.a"],
+                               "algorithm": {"name": "adaptive", "atol": {"feed.X[2]": 1e-3}},
+                               "stop": 1.0, "step": 0.01})
+    assert any("algorithm.atol.feed.X[2]" in t and "matches no exchanged Real output" in t
+               and "did you mean 'feed.X[1]'" in t for t in text), text
+
+
+def test_capability_needs_are_named_in_one_wording(tmp_path, fmus):
+    # arm and coupling declare canGetAndSetFMUstate false (md_fmu's default): the adaptive
+    # step and on_discard: retry need it of every unit, strong coupling of the fed ones
+    fixed = {"units": {"arm": {"fmu": "fmus/arm.fmu"}, "fixed": {"fmu": "fmus/fixed.fmu"}},
+             "stop": 1.0, "step": 0.01}
+    text = problems(tmp_path, {**fixed, "algorithm": "adaptive"})
+    assert f"{tmp_path / 's.yaml'}: algorithm.name: algorithm 'adaptive' repeats steps from a saved state, but " \
+           "unit 'arm' (arm.fmu) declares canGetAndSetFMUstate=false" in text
+    assert any("algorithm 'adaptive' varies the communication step, but unit 'fixed' (fixed.fmu) declares "
+               "canHandleVariableCommunicationStepSize=false" in t for t in text), text
+    text = problems(tmp_path, {**fixed, "on_discard": "retry"})
+    assert any("on_discard: on_discard: retry repeats steps from a saved state, but unit 'fixed'" in t
+               for t in text), text
+    text = problems(tmp_path, base(algorithm="strong"))
+    assert sum("algorithm 'strong' repeats steps from a saved state" in t for t in text) == 2  # both are fed

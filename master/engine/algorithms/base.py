@@ -222,10 +222,11 @@ def renamed_option(options: Mapping[str, Any], old: str, new: str, values: Mappi
     value its ``values`` entry, with a DeprecationWarning that names the new spelling."""
     out = dict(options)
     if old in out:
-        warnings.warn(f"{where}: option '{old}' is deprecated; use '{new}'", DeprecationWarning, stacklevel=3)
-        if new not in out:
-            out[new] = out[old]
-        del out[old]
+        value = out.pop(old)
+        mapped = values.get(value, value) if isinstance(value, str) else value
+        also = f" ({old}: {value} is {new}: {mapped})" if mapped != value else ""
+        warnings.warn(f"{where}: option '{old}' is deprecated; use '{new}'{also}", DeprecationWarning, stacklevel=3)
+        out.setdefault(new, mapped)
     value = out.get(new)
     if isinstance(value, str) and value in values:
         warnings.warn(f"{where}: {new}: {value} is deprecated; use {new}: {values[value]}", DeprecationWarning,
