@@ -10,7 +10,7 @@ from master.engine import loading
 from master.engine.scenario import LoadOptions, single
 
 #: exit codes (stable, for scripts)
-EXIT_OK, EXIT_USAGE, EXIT_FMU, EXIT_INTERRUPTED, EXIT_TERMINATED = 0, 2, 3, 130, 143
+EXIT_OK, EXIT_USAGE, EXIT_FMU, EXIT_INTERRUPTED, EXIT_SIGTERM = 0, 2, 3, 130, 143
 EXIT_HELP = ("exit codes: 0 ok, 2 bad scenario/usage (nothing was run), 3 an FMU failed "
              "(results up to the failure are written), 130 interrupted by Ctrl-C, 143 stopped by SIGTERM "
              "(results kept)")

@@ -20,7 +20,7 @@ import threading
 from typing import List, Optional
 
 from master.cli import build, export_ssp, info, paper_cases, reference, run, study, sweep, validate
-from master.cli.common import EXIT_HELP, EXIT_INTERRUPTED, EXIT_OK, EXIT_TERMINATED, err
+from master.cli.common import EXIT_HELP, EXIT_INTERRUPTED, EXIT_OK, EXIT_SIGTERM, err
 
 COMMANDS = (run, validate, info, build, reference, sweep, study, export_ssp, paper_cases)
 
@@ -59,7 +59,7 @@ def main(argv: Optional[List[str]] = None) -> int:
         return args.handler(args)
     except KeyboardInterrupt:
         err("interrupted")
-        return EXIT_TERMINATED if received and received[-1] == signal.SIGTERM else EXIT_INTERRUPTED
+        return EXIT_SIGTERM if received and received[-1] == signal.SIGTERM else EXIT_INTERRUPTED
     except BrokenPipeError:  # output piped into head & co.
         sys.stderr.close()
         return EXIT_OK

@@ -2,9 +2,10 @@
 progress)."""
 from __future__ import annotations
 
-from master.cli.common import (EXIT_FMU, EXIT_INTERRUPTED, EXIT_OK, EXIT_TERMINATED, EXIT_USAGE, FIGURES,
+from master.cli.common import (EXIT_FMU, EXIT_INTERRUPTED, EXIT_OK, EXIT_SIGTERM, EXIT_USAGE, FIGURES,
                                add_run_arguments, err, load_scenario)
 from master.engine import execution, observers
+from master.engine.outcome import RunStatus
 from master.engine.results import REPORT, RESULTS, OutputLocked, output_lock
 from master.engine.scenario import ScenarioError
 
@@ -53,18 +54,18 @@ def handle(args) -> int:
     rf = result.realtime_factor
     summary = (f"{result.status}: {result.steps_taken}/{sc.n_steps} steps, t = {result.time_reached:.6g} s, "
                f"wall {result.wall_time:.2f} s" + (f", real-time factor {rf:.3g}" if rf else ""))
-    if result.status in ("ok", "terminated"):  # terminated: a unit ended the run, as FMI 2.0 allows
+    if result.status in (RunStatus.OK, RunStatus.UNIT_ENDED):  # a unit may end the run, as FMI 2.0 allows
         if not args.quiet:
             print(summary)
-            if result.status == "terminated":
-                print(result.error["message"])
+            if result.status is RunStatus.UNIT_ENDED:
+                print(result.message)
             print(f"results: {sc.output / RESULTS}  report: {sc.output / REPORT}")
         return EXIT_OK
     err(summary)
-    err(f"error: {result.error.get('message') if result.error else result.status}")
+    err(f"error: {result.message}")
     err(what_exists(sc, plotter.recorder, result))
-    if result.status == "interrupted":
-        return EXIT_TERMINATED if (result.error or {}).get("signal") == "SIGTERM" else EXIT_INTERRUPTED
+    if result.status is RunStatus.INTERRUPTED:
+        return EXIT_SIGTERM if result.failure.signal == "SIGTERM" else EXIT_INTERRUPTED
     return EXIT_FMU
 
 
@@ -78,6 +79,6 @@ def what_exists(sc, recorder, result) -> str:
     elif results.exists():
         parts.append(f"no results rows: the run failed before its first recorded point ({results} has the header only)")
     else:
-        parts.append(f"no results were written (the run failed before recording started, at {result.error.get('phase', 'start') if result.error else 'start'})")
+        parts.append(f"no results were written (the run failed before recording started, at {(result.failure.phase if result.failure else None) or 'start'})")
     parts.append(f"report: {report}" if report.exists() else "no report was written")
     return "; ".join(parts)

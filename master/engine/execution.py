@@ -24,19 +24,23 @@ Call order (every status checked; an error names unit, function, time, FMU log):
     fmi3 functions for FMI 3.0 units.
 
 The FMI 2.0 names stand for both versions (phases in the report keep them); each error
-names the version's own function.
+names the version's own function. Steps 2-7 and 10 are :mod:`master.engine.lifecycle`.
 
 Failures of several units in one phase (instantiate, setup, initialisation, terminate)
-are gathered and raised once as :class:`RunError`. Observers always get ``finish``
-(also on Ctrl-C and errors), so results computed so far are flushed.
+are gathered and raised once as :class:`master.engine.outcome.RunError`. The outcome is a
+:class:`master.engine.outcome.RunResult` (status and failure record), finalised by one
+method on the normal path and on the abort from the watcher thread. Observers always get
+``finish`` (also on Ctrl-C and errors), so results computed so far are flushed.
 """
 from __future__ import annotations
 
+import copy
 import math
+import os
 import signal
+import sys
 import threading
 import time
-from dataclasses import dataclass, field
 from typing import Any, Dict, List, Optional, Sequence
 
 import numpy as np
@@ -44,204 +48,18 @@ import numpy as np
 from master.engine.algorithms.base import AlgorithmError, Capability, UnitEnded
 from master.engine.fmi import DO_STEP_FUNCTIONS, FmiCallError, FmiError
 from master.engine.interrupts import AbortWatch
+from master.engine.lifecycle import initialize, shutdown
+from master.engine.outcome import (Failure, FailureKind, NonFiniteOutput, RunError, RunResult, RunStatus,
+                                   failure_of)
+from master.engine.results import release_locks
 from master.engine.run_control import RunControl
-from master.engine.scenario import Scenario, dependency_order
+from master.engine.scenario import Scenario
 from master.engine.snapshot import Snapshot
 from master.engine.system import System
 
-INIT_RTOL = 1e-12
-INIT_MAX_SWEEPS = 100
 #: ``on_discard: retry``: a discarded step is split in halves at most this often, so the
 #: smallest step taken is the scenario's step / 2**MAX_HALVINGS (1/1024 of it)
 MAX_HALVINGS = 10
-
-
-class NonFiniteOutput(Exception):
-    """An exchanged output became NaN or inf; ``record`` is the report's error entry."""
-
-    def __init__(self, record: dict):
-        self.record = record
-        super().__init__(record["message"])
-
-
-class RunError(Exception):
-    """One or more FMI failures; ``errors`` holds the :class:`FmiCallError` (or FmiError)."""
-
-    def __init__(self, phase: str, errors: Sequence[Exception]):
-        self.phase = phase
-        self.errors = list(errors)
-        super().__init__(f"{phase} failed: " + "; ".join(str(e) for e in self.errors))
-
-
-@dataclass
-class RunResult:
-    """What a run did. status: ok | error | interrupted."""
-
-    scenario: Scenario
-    status: str = "ok"
-    steps_taken: int = 0
-    time_reached: float = 0.0
-    wall_time: float = 0.0
-    init_time: float = 0.0
-    stepping_time: float = 0.0   # wall time of the stepping loop alone [s]
-    dostep_ns: Dict[str, int] = field(default_factory=dict)
-    io_ns: Dict[str, int] = field(default_factory=dict)   # inside fmi2Get/Set of the exchange
-    error: Optional[dict] = None
-    warnings: List[str] = field(default_factory=list)
-    algorithm_stats: Dict[str, Any] = field(default_factory=dict)
-    fmu_warnings: Dict[str, int] = field(default_factory=dict)
-    init_sweeps: Dict[str, int] = field(default_factory=dict)
-    terminated: List[str] = field(default_factory=list)   # units that got fmi2Terminate
-    discarded_steps: List[dict] = field(default_factory=list)   # steps repeated in halves
-
-    @property
-    def realtime_factor(self) -> Optional[float]:
-        """Simulated time over the wall time of the stepping loop (None before any step)."""
-        if self.stepping_time <= 0:
-            return None
-        return (self.time_reached - self.scenario.start) / self.stepping_time
-
-
-def _fatal_fmus(units) -> set:
-    """FMU files one of whose instances returned fmi2Fatal. FMI 2.0 (2.1.3): then "it is
-    not possible to call any other function for any of the FMU instances"."""
-    return {u.info.path for u in units if u.inst.fatal}
-
-
-def _each(units, phase: str, fn):
-    """fn(u) for every unit; FmiErrors of all units gathered into one RunError."""
-    errors = []
-    for u in units:
-        if u.info.path in _fatal_fmus(units):
-            continue
-        try:
-            fn(u)
-        except FmiError as exc:
-            errors.append(exc)
-    if errors:
-        raise RunError(phase, errors)
-
-
-#: the FMI function of each initialisation phase, by FMI major version (FMI 3.0 has no
-#: set-up call: start, stop and tolerance go to fmi3EnterInitializationMode)
-PHASES = {
-    "instantiate": {2: "fmi2Instantiate", 3: "fmi3InstantiateCoSimulation"},
-    "setup": {2: "fmi2SetupExperiment", 3: "experiment set-up"},
-    "enter": {2: "fmi2EnterInitializationMode", 3: "fmi3EnterInitializationMode"},
-    "exit": {2: "fmi2ExitInitializationMode", 3: "fmi3ExitInitializationMode"},
-}
-
-
-def phase(units, name: str) -> str:
-    """The label of an initialisation phase: its FMI function for the versions present
-    (``fmi2ExitInitializationMode / fmi3ExitInitializationMode`` in a mixed system)."""
-    return " / ".join(PHASES[name][m] for m in sorted({u.info.fmi_major for u in units}))
-
-
-def initialize(system: System, scenario: Scenario) -> Dict[str, int]:
-    """Steps 2-7 of the call order; returns the number of sweeps per loop component."""
-    units = system.units
-    _each(units, phase(units, "instantiate"), lambda u: u.inst.instantiate())
-    system.bind()
-    _each(units, phase(units, "setup"),
-          lambda u: u.inst.setup_experiment(scenario.start, scenario.stop, scenario.unit(u.name).tolerance))
-
-    def set_values(u):
-        spec = scenario.unit(u.name)
-        for section in (spec.parameters, spec.start):
-            for var, value in section.items():
-                v = u.info.variables[var]
-                u.inst.set(v.fmi_type, [v.vr], [value])
-    _each(units, "setting parameters and start values", set_values)
-    _each(units, phase(units, "enter"), lambda u: u.inst.enter_initialization_mode())
-
-    sweeps = {}
-    t0 = scenario.start
-    try:
-        comps = dependency_order([u.name for u in units],
-                                 [(c.src_unit, c.dst_unit) for c in scenario.connections])
-        for comp in comps:
-            members = [system.unit(n) for n in comp]
-            loop = len(comp) > 1 or any(c.src_unit == c.dst_unit == comp[0] for c in scenario.connections)
-            for sweep in range(1, (INIT_MAX_SWEEPS if loop else 1) + 1):
-                before = [system.out_bank[k].copy() for k in ("real", "int", "bool")] if loop else None
-                for u in members:
-                    system.gather_unit(u)
-                    system.set_inputs(u, t0)
-                    system.get_outputs(u, t0)
-                if not loop:
-                    break
-                after = [system.out_bank[k] for k in ("real", "int", "bool")]
-                if all(np.allclose(a, b, rtol=INIT_RTOL, atol=0.0) for a, b in zip(after, before)):
-                    break
-            if loop:
-                sweeps["+".join(comp)] = sweep
-    except FmiError as exc:
-        raise RunError("initialisation (propagating outputs to inputs)", [exc])
-    _exit_initialization(system, comps, t0)
-    # loop members that exited before their upstream units see the final values too
-    system.gather()
-    _each(units, "setting inputs after initialisation", lambda u: system.set_inputs(u, t0))
-    return sweeps
-
-
-def _exit_initialization(system: System, comps, t0: float) -> None:
-    """Step 7: exit in dependency order, each unit's inputs taken from the outputs of the
-    units that exited before it: FMUs that compute outputs on exit (our pythonfmu units
-    do) then hand consistent values downstream (e.g. the arm starts on the path's first
-    command). Failures are gathered and raised together."""
-    units = system.units
-    errors = []
-    for comp in comps:
-        for u in (system.unit(n) for n in comp):
-            if u.info.path in _fatal_fmus(units):
-                continue
-            try:
-                system.gather_unit(u)
-                system.set_inputs(u, t0)
-                u.inst.exit_initialization_mode()
-                system.get_outputs(u, t0)
-            except FmiError as exc:
-                errors.append(exc)
-    if errors:
-        raise RunError(phase(units, "exit"), errors)
-
-
-def shutdown(system: System, terminate: bool = True) -> List[Exception]:
-    """fmi2Terminate every initialised unit that has not failed (also after another unit's
-    error or an interrupt: FMI 2.0 allows it in every state after initialisation but
-    Error and Fatal), then fmi2FreeInstance; errors returned. Instances of an FMU that
-    returned fmi2Fatal get no call at all."""
-    errors: List[Exception] = []
-    dead = _fatal_fmus(system.units)
-    for u in system.units:
-        if (terminate and u.inst.component is not None and u.inst.initialized and not u.inst.failed
-                and u.info.path not in dead):
-            try:
-                u.inst.terminate()
-            except FmiError as exc:
-                errors.append(exc)
-    for u in system.units:
-        if u.info.path in dead:
-            continue  # freeing an instance after fmi2Fatal is not allowed (and crashed pythonfmu)
-        try:
-            u.inst.free()
-        except Exception as exc:  # a crashing free must not hide the run's own error
-            errors.append(exc)
-    return errors
-
-
-def _error_record(exc: Exception) -> dict:
-    """The report's ``error`` entry for a failure (phase, unit, function, time, FMU log)."""
-    if isinstance(exc, RunError):
-        error = {"message": str(exc), "phase": exc.phase,
-                 "errors": [e.to_dict() if isinstance(e, FmiCallError) else {"message": str(e)} for e in exc.errors]}
-        if len(exc.errors) == 1 and isinstance(exc.errors[0], FmiCallError):
-            error.update({k: v for k, v in exc.errors[0].to_dict().items() if k != "message"})
-        return error
-    if isinstance(exc, FmiCallError):
-        return {**exc.to_dict(), "phase": "stepping"}
-    return {"message": str(exc), "phase": "loading"}
 
 
 def rollback_units(scenario: Scenario) -> List[str]:
@@ -355,8 +173,8 @@ class _Run:
                     raise
                 self._halves(k, start, half, inner, depth + 1)
 
-    def _non_finite(self, t: float) -> dict:
-        """The report's error entry for the first non-finite exchanged output at t."""
+    def _non_finite(self, t: float) -> Failure:
+        """The record of the non-finite exchanged outputs at t (the first one named)."""
         bad = []
         for u in self.system.units:
             for var, (kind, i) in u.outputs.items():
@@ -364,10 +182,10 @@ class _Run:
                     bad.append((u.name, var, float(self.system.out_real[i])))
         unit, var, value = bad[0]
         more = f" ({len(bad)} exchanged outputs in all)" if len(bad) > 1 else ""
-        return {"message": f"unit '{unit}': output '{var}' is {value} at t = {t:.9g} s{more}; results are kept "
-                           "to the last finite step (set allow_non_finite: true in the scenario to record it)",
-                "phase": "stepping", "unit": unit, "variable": var, "time": t,
-                "non_finite": [f"{a}.{b}" for a, b, _ in bad]}
+        return Failure(FailureKind.NON_FINITE,
+                       f"unit '{unit}': output '{var}' is {value} at t = {t:.9g} s{more}; results are kept to "
+                       "the last finite step (set allow_non_finite: true in the scenario to record it)",
+                       "stepping", unit, time=t, variable=var, variables=tuple(f"{a}.{b}" for a, b, _ in bad))
 
     def ended(self, inside: Optional[float] = None) -> None:
         """A unit completed a step asking to end the run (FMI 3.0 terminateSimulation with
@@ -379,45 +197,55 @@ class _Run:
         at = t if inside is None else inside
         where = ("results end there" if inside is None
                  else f"inside a communication step: results end at the last communication point, t = {t:.9g} s")
-        self.result.status = "terminated"
-        self.result.error = {"message": f"unit '{unit}' asked to terminate at t = {at:.9g} s (terminateSimulation "
-                                        f"after a completed step); {where}",
-                             "phase": "stepping", "unit": unit, "function": self.system.unit(unit).inst.DO_STEP,
-                             "time": t, "last_successful_time": at}
+        self.result.end(RunStatus.UNIT_ENDED, Failure(
+            FailureKind.TERMINATE_REQUEST,
+            f"unit '{unit}' asked to terminate at t = {at:.9g} s (terminateSimulation after a completed step); "
+            f"{where}", "stepping", unit, self.system.unit(unit).inst.DO_STEP, time=t, last_successful_time=at))
 
-    def discarded(self, exc: Exception) -> None:
-        """After fmi2Discard from fmi2DoStep (FMI 2.0 sec. 4.2.3): ask the unit whether it
-        wants to terminate. If so the run ends cleanly (status 'terminated') at the last
-        communication point every unit completed; otherwise it stays an error, with the
-        unit's last successful time in the report."""
+    def failed(self, exc: Exception) -> None:
+        """An FMI failure ends the run as an error; after fmi2Discard from fmi2DoStep (FMI
+        2.0 sec. 4.2.3) the unit is asked whether it wants to terminate. If so the run ends
+        cleanly (status 'terminated') at the last communication point every unit
+        completed; otherwise it stays an error, with the unit's last successful time."""
+        failure = failure_of(exc)
         if not (isinstance(exc, FmiCallError) and exc.status == 2 and exc.function in DO_STEP_FUNCTIONS):
+            self.result.end(RunStatus.ERROR, failure)
             return
         inst = self.system.unit(exc.unit).inst
         ends, last = inst.asks_to_terminate(), inst.last_successful_time()
-        error = self.result.error
-        error["last_successful_time"] = last
         if ends:
-            self.result.status = "terminated"
             how = ("fmi2Discard with fmi2Terminated" if exc.function == "fmi2DoStep"
                    else "fmi3DoStep with terminateSimulation")
-            error["message"] = (f"unit '{exc.unit}' asked to terminate at t = {last:.9g} s ({how}); "
-                                f"results end at the last communication point, "
-                                f"t = {self.scenario.time(self.result.steps_taken):.9g} s")
+            message = (f"unit '{exc.unit}' asked to terminate at t = {last:.9g} s ({how}); results end at the "
+                       f"last communication point, t = {self.scenario.time(self.result.steps_taken):.9g} s")
+            self.result.end(RunStatus.UNIT_ENDED, failure.but(kind=FailureKind.TERMINATE_REQUEST, message=message,
+                                                              last_successful_time=last))
         else:
             why = "it did not ask to terminate" if ends is False else "it cannot say whether it asks to terminate"
-            error["message"] = (f"{error['message']}; {why}"
-                                + (f" (last successful time {last:.9g} s)" if last is not None else "")
-                                + "; the step was not repeated")
+            message = (f"{failure.message}; {why}" + (f" (last successful time {last:.9g} s)" if last is not None
+                                                      else "") + "; the step was not repeated")
+            self.result.end(RunStatus.ERROR, failure.but(message=message, last_successful_time=last))
+
+    def finalise(self, result: RunResult) -> None:
+        """The measured numbers of ``result``, on every exit path (the normal one and the
+        abort from the watcher thread): time reached, stepping and wall time, the time
+        inside each unit's doStep and exchange."""
+        now = time.perf_counter()
+        result.time_reached = self.scenario.time(result.steps_taken)
+        if self.loop0 is not None and not result.stepping_time:
+            result.stepping_time = now - self.loop0
+        if self.system is not None:
+            result.dostep_ns = {u.name: u.step_ns for u in self.system.units}
+            result.io_ns = {u.name: u.io_ns for u in self.system.units}
+        result.wall_time = now - self.wall0
 
     def close(self) -> None:
         """Step 10 and the observers' finish, on every exit path."""
         result, system = self.result, self.system
-        if self.loop0 is not None and not result.stepping_time:
-            result.stepping_time = time.perf_counter() - self.loop0
-        if self.control.stop_requested and result.status == "error":  # the FMU saw the signal first
-            result.status = "interrupted"
-            result.error["signal"] = signal.Signals(self.control.stop_signals[0]).name
-        result.time_reached = self.scenario.time(result.steps_taken)
+        self.finalise(result)
+        if self.control.stop_requested and result.status is RunStatus.ERROR:  # the FMU saw the signal first
+            result.end(RunStatus.INTERRUPTED,
+                       result.failure.but(signal=signal.Signals(self.control.stop_signals[0]).name))
         if self.between_steps:
             for obs in self.started:  # between two steps: every unit holds t_k and can be read
                 obs.stopped(result.steps_taken, result.time_reached)
@@ -429,59 +257,92 @@ class _Run:
         if self.snapshot is not None:
             self.snapshot.free()
         if system is not None:
-            result.dostep_ns = {u.name: u.step_ns for u in system.units}
-            result.io_ns = {u.name: u.io_ns for u in system.units}
             result.fmu_warnings = {u.name: u.inst.warnings for u in system.units if u.inst.warnings}
             errors = shutdown(system)
-            result.terminated = [u.name for u in system.units if u.inst.terminated]
-            if errors and result.status == "ok":
-                result.status = "error"
-                result.error = {"message": "; ".join(str(e) for e in errors), "phase": "fmi2Terminate"}
+            result.terminate_called = [u.name for u in system.units if u.inst.terminated]
+            if errors and result.status is RunStatus.OK:
+                result.end(RunStatus.ERROR, Failure(FailureKind.SHUTDOWN, "; ".join(str(e) for e in errors),
+                                                    "fmi2Terminate"))
             elif errors:  # the run's own error comes first; these are reported beside it
                 result.warnings += [f"while shutting down: {e}" for e in errors]
         result.wall_time = time.perf_counter() - self.wall0
-        for obs in self.started:
+        for obs in self.started + [o for o in self.observers if o not in self.started]:
             obs.finish(result)
-        for obs in self.observers:
-            if obs not in self.started:
-                obs.finish(result)
+
+    def abandon(self, signum: int) -> str:
+        """A second stop signal while a unit is inside an FMU call (called by the watcher
+        thread of :mod:`master.engine.interrupts`): a copy of the result, status
+        interrupted, handed to every observer's ``abort``; no FMI call is made (one unit is
+        inside one). Returns the message."""
+        result = copy.copy(self.result)  # the main thread may still write into its own
+        name = signal.Signals(signum).name
+        t = self.scenario.time(result.steps_taken)
+        result.end(RunStatus.INTERRUPTED, Failure(
+            FailureKind.ABORTED,
+            f"aborted by a second {'Ctrl-C' if name == 'SIGINT' else name} inside an FMU call after t = {t:.9g} s; "
+            f"results end at t = {t:.9g} s; the units were neither terminated nor freed (one was inside a call)",
+            "stepping" if self.loop0 is not None else "initialisation", time=t, signal=name))
+        self.finalise(result)
+        for obs in self.started + [o for o in self.observers if o not in self.started]:
+            try:
+                obs.abort(result)
+            except Exception as exc:  # noqa: BLE001 - the others still write theirs
+                print(f"while aborting: {type(obs).__name__}: {exc}", file=sys.stderr)
+        return result.failure.message
+
+    def interrupted(self) -> None:
+        """A stop signal between two steps (or a second one in Python code)."""
+        stops = self.control.stop_signals
+        name = signal.Signals(stops[0]).name if stops else "SIGINT"
+        self.result.end(RunStatus.INTERRUPTED, Failure(
+            FailureKind.INTERRUPTED, f"interrupted ({'Ctrl-C' if name == 'SIGINT' else name})",
+            time=self.scenario.time(self.result.steps_taken), signal=name))
+
+    def stuck(self, exc: AlgorithmError) -> None:
+        """The algorithm cannot advance the system."""
+        sc = self.scenario
+        self.result.end(RunStatus.ERROR, Failure(
+            FailureKind.ALGORITHM, f"{type(exc).__name__}: {exc}", "stepping",
+            time=sc.time(self.result.steps_taken), algorithm=sc.algorithm.name))
 
 
 def run(scenario: Scenario, observers: Sequence = (), logging_on: bool = True) -> RunResult:
     """Run a checked scenario. Never raises for FMU failures or Ctrl-C: the returned
-    :class:`RunResult` has status error/interrupted and the error details; observers have
-    been finished (results flushed)."""
+    :class:`RunResult` has its status (error, interrupted, terminated) and failure record;
+    observers have been finished (results flushed)."""
     state = _Run(scenario, observers, logging_on)
     previous = _catch_signals(state.control)
-    watch = AbortWatch(state)  # a second signal while a unit is inside a long call
+    watch = AbortWatch(_ender(state))  # a second signal while a unit is inside a long call
     try:
         state.prepare()
         state.loop()
     except UnitEnded as exc:
         state.ended(exc.time)
     except KeyboardInterrupt:
-        stops = state.control.stop_signals
-        name = signal.Signals(stops[0]).name if stops else "SIGINT"
-        state.result.status = "interrupted"
-        state.result.error = {"message": f"interrupted ({'Ctrl-C' if name == 'SIGINT' else name})", "signal": name,
-                              "time": scenario.time(state.result.steps_taken)}
+        state.interrupted()
     except (RunError, FmiError) as exc:  # gathered failures, one FMI call, loading
-        state.result.status = "error"
-        state.result.error = _error_record(exc)
-        state.discarded(exc)
+        state.failed(exc)
     except NonFiniteOutput as exc:
-        state.result.status = "error"
-        state.result.error = exc.record
+        state.result.end(RunStatus.ERROR, exc.failure)
     except AlgorithmError as exc:
-        state.result.status = "error"
-        state.result.error = {"message": f"{type(exc).__name__}: {exc}", "phase": "stepping",
-                              "algorithm": scenario.algorithm.name, "time": scenario.time(state.result.steps_taken)}
+        state.stuck(exc)
     finally:
         with watch.closing():
             for signum, handler in previous.items():
                 signal.signal(signum, handler)
             state.close()
     return state.result
+
+
+def _ender(state: _Run):
+    """What the abort watch does on a second signal inside an FMU call: write out what the
+    observers hold, remove the output locks, end the process with 128 + signal."""
+    def end(signum: int) -> None:
+        message = state.abandon(signum)
+        release_locks()
+        print(message, file=sys.stderr, flush=True)
+        os._exit(128 + signum)
+    return end
 
 
 #: the signals that end a run with its results kept: Ctrl-C, and what a batch scheduler or
@@ -492,8 +353,8 @@ STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 def _catch_signals(control: RunControl) -> Dict[int, Any]:
     """Handlers for STOP_SIGNALS (main thread only); returns the previous handlers.
 
-    The first signal is the run control's stop request, checked between steps, so the step in progress ends
-    and everything is flushed: a KeyboardInterrupt raised inside a pythonfmu unit's
+    The first signal is the run control's stop request, checked between steps, so the step
+    in progress ends and everything is flushed: a KeyboardInterrupt raised inside a pythonfmu unit's
     Python code would come back as an fmi2Fatal status. A second signal raises
     KeyboardInterrupt at once (what was recorded is still written out); inside a long
     C call, :mod:`master.engine.interrupts` ends the run instead.

@@ -12,7 +12,8 @@ second is meant to end the run now. :class:`AbortWatch` makes that possible:
 * on the second stop signal the watcher gives the main thread ``GRACE`` seconds to take
   it itself (it does at once when it is running Python code: the run then ends through
   its ordinary path, which marks the watch ``closing``);
-* if it does not, the main thread is stuck in a C call: the watcher writes out what the
+* if it does not, the main thread is stuck in a C call: the watcher calls the run's
+  ``on_abort(signum)``, which (in :mod:`master.engine.execution`) writes out what the
   observers hold (:meth:`Observer.abort`: the recorded rows, the report with status
   ``interrupted``) and ends the process with ``128 + signal`` (130 for Ctrl-C, 143 for
   SIGTERM), its output locks removed. The units get no fmi2Terminate or
@@ -23,15 +24,11 @@ Active only for a run in the main thread (where its signal handlers are installe
 """
 from __future__ import annotations
 
-import copy
 import os
 import signal
-import sys
 import threading
-import time
 from contextlib import contextmanager
-
-from master.engine.results import release_locks
+from typing import Callable
 
 #: seconds the main thread has to take the second signal itself before the watcher ends
 #: the process
@@ -40,11 +37,11 @@ _STOP_NUMBERS = {int(signal.SIGINT), int(signal.SIGTERM)}
 
 
 class AbortWatch:
-    """Watches the stop signals of one run (``run``: execution's run state, with
-    ``result``, ``scenario``, ``system``, ``observers``, ``started``, ``wall0``, ``loop0``)."""
+    """Watches the stop signals of one run; ``on_abort(signum)`` ends it from the watcher
+    thread (it does not return: the process ends)."""
 
-    def __init__(self, run, grace: float = GRACE):
-        self.run, self.grace = run, grace
+    def __init__(self, on_abort: Callable[[int], None], grace: float = GRACE):
+        self.on_abort, self.grace = on_abort, grace
         self._handled = threading.Event()   # the main thread is ending the run itself
         self._lock = threading.Lock()       # held while the run's observers finish
         self._thread = None
@@ -74,7 +71,7 @@ class AbortWatch:
                 return
             with self._lock:
                 if not self._handled.is_set():
-                    abandon(self.run, data[-1] if data[-1] in _STOP_NUMBERS else int(signal.SIGINT))
+                    self.on_abort(data[-1] if data[-1] in _STOP_NUMBERS else int(signal.SIGINT))
 
     @contextmanager
     def closing(self):
@@ -96,34 +93,3 @@ class AbortWatch:
         os.close(self._r)
         os.close(self._w)
         self._thread = None
-
-
-def abandon(run, signum: int) -> None:
-    """Write out what the observers hold and end the process (see the module doc)."""
-    result = copy.copy(run.result)  # the main thread may still write into its own
-    sc = result.scenario
-    name = signal.Signals(signum).name
-    label = "Ctrl-C" if name == "SIGINT" else name
-    t = sc.time(result.steps_taken)
-    result.status = "interrupted"
-    result.error = {"message": f"aborted by a second {label} inside an FMU call after t = {t:.9g} s; results "
-                               f"end at t = {t:.9g} s; the units were neither terminated nor freed "
-                               "(one was inside a call)",
-                    "signal": name, "time": t, "phase": "stepping" if run.loop0 is not None else "initialisation",
-                    "aborted": True}
-    result.time_reached = t
-    now = time.perf_counter()
-    result.wall_time = now - run.wall0
-    if run.loop0 is not None:
-        result.stepping_time = now - run.loop0
-    if run.system is not None:
-        result.dostep_ns = {u.name: u.step_ns for u in run.system.units}
-        result.io_ns = {u.name: u.io_ns for u in run.system.units}
-    for obs in run.started + [o for o in run.observers if o not in run.started]:
-        try:
-            obs.abort(result)
-        except Exception as exc:  # noqa: BLE001 - the others still write theirs
-            print(f"while aborting: {type(obs).__name__}: {exc}", file=sys.stderr)
-    release_locks()
-    print(f"{result.error['message']}", file=sys.stderr, flush=True)
-    os._exit(128 + signum)

@@ -215,7 +215,7 @@ class JsonReport(Observer):
         self.data = {
             "scenario": {"file": str(sc.source), "name": sc.name, "description": sc.description},
             "status": result.status,
-            "error": result.error,
+            "error": result.failure.to_report() if result.failure is not None else None,
             "versions": versions(),
             "created": datetime.now(timezone.utc).isoformat(timespec="seconds"),
             "algorithm": {"name": sc.algorithm.name, "options": dict(sc.algorithm.options),
@@ -232,7 +232,7 @@ class JsonReport(Observer):
             "master_own_time": max(stepping - sum(dostep.values()) - sum(exchange.values()), 0.0),
             "init_sweeps": result.init_sweeps,
             "fmu_warnings": result.fmu_warnings,
-            "terminated_units": result.terminated,
+            "terminated_units": result.terminate_called,
             "discarded_steps": result.discarded_steps,
             "warnings": result.warnings + ([self.plotter.error] if self.plotter and self.plotter.error else []),
             "units": {u.name: {"fmu": str(u.fmu), "parameters": dict(u.parameters), "start": dict(u.start),

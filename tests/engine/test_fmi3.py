@@ -107,7 +107,7 @@ def test_strong_coupling_loop_of_fmi2_integrator_and_fmi3_gain(tmp_path, fmus, h
                                                     "connections": {"g.u": {"hold": "end"}}}},
         "recording": {"variables": ["integ.x", "g.y"]}})
     result, report, col = run(path)
-    assert result.status == "ok", result.error
+    assert result.status == "ok", result.failure
     x = x0 * factor(ki * gain * H) ** np.arange(11)
     assert np.allclose(col["integ.x"], x, rtol=1e-10)
     assert np.allclose(col["g.y"], gain * x, rtol=1e-10)
@@ -123,7 +123,7 @@ def test_fmi3_unit_fed_by_the_projects_fmi2_path_matches_fmpy(tmp_path, fmus, fm
         "connections": ["path.theta2_cmd -> g.u"], "algorithm": {"name": "gauss-seidel", "order": ["path", "g"]},
         "stop": stop, "step": h, "recording": {"variables": ["path.theta2_cmd", "g.y"]}})
     result, report, col = run(path)
-    assert result.status == "ok", result.error
+    assert result.status == "ok", result.failure
     ref = fmpy.simulate_fmu(str(fmu_dir / "path_c.fmu"), stop_time=stop, step_size=h, output_interval=h,
                             output=["theta2_cmd"], start_values={"dwell": 0.0})
     assert np.allclose(ref["time"], col["time"], atol=1e-12)
@@ -216,7 +216,7 @@ def test_discarded_fmi3_steps_are_repeated_from_saved_fmi3_states(tmp_path, fmus
                   "d": {"fmu": str(fmus / "fmi3_dahlquist.fmu"), "parameters": {"lambda": lam}}},
         "on_discard": "retry", "stop": 0.5, "recording": {"variables": ["stop.y", "d.x", "d.n_steps"]}})
     result, report, col = run(path)
-    assert result.status == "ok", result.error
+    assert result.status == "ok", result.failure
     k = np.arange(6)
     assert np.allclose(col["d.x"], euler(1.0, lam, 0.025, 1, 4 * k), rtol=1e-13)
     assert np.array_equal(col["d.n_steps"], 4 * k)   # the discarded attempts were undone

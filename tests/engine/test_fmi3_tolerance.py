@@ -43,7 +43,7 @@ def scenario_file(folder, fmus, **top):
 
 def run(path):
     result, report, columns = run_recorded(path)
-    assert result.status == "ok", result.error
+    assert result.status == "ok", result.failure
     return report, columns
 
 

@@ -41,9 +41,9 @@ def test_first_non_finite_output_stops_the_run_and_keeps_the_finite_rows(tmp_pat
     rec = observers.CsvRecorder(sc.output)
     result = execution.run(sc, [rec])
     assert result.status == "error"
-    assert result.error["unit"] == "ramp" and result.error["variable"] == "y"
-    assert t_inf < result.error["time"] <= t_inf + H
-    assert result.steps_taken == round(result.error["time"] / H) - 1  # the steps with finite outputs
+    assert result.non_finite and result.failure.unit == "ramp" and result.failure.variable == "y"
+    assert t_inf < result.failure.time <= t_inf + H
+    assert result.steps_taken == round(result.failure.time / H) - 1  # the steps with finite outputs
     data = np.loadtxt(rec.path, delimiter=",", skiprows=1)
     assert np.all(np.isfinite(data)) and data[-1, 0] == pytest.approx(result.steps_taken * H)
     # refused, not silently recorded, through the command too
@@ -175,7 +175,7 @@ def test_discarded_steps_are_repeated_in_halves_with_on_discard_retry(tmp_path, 
     rec = observers.CsvRecorder(sc.output)
     rep = observers.JsonReport(sc.output, rec)
     result = execution.run(sc, [rec, rep])
-    assert result.status == "ok", result.error
+    assert result.status == "ok", result.failure
     assert len(result.discarded_steps) == 3 * 10  # per 10 ms step: 10 ms once, 5 ms twice
     assert {d["unit"] for d in result.discarded_steps} == {"stop"}
     t, y, x, stop_y = np.loadtxt(rec.path, delimiter=",", skiprows=1).T

@@ -59,7 +59,7 @@ def master_trajectories(sc, folder, names=RECORDED, every=1):
     """Recorded columns after each recorded step (the scenario records every `every` steps)."""
     assert sc.recording.interval == every
     result = execution.run(sc, observers=[CsvRecorder(folder)], logging_on=False)
-    assert result.status == "ok", result.error
+    assert result.status == "ok", result.failure
     with open(folder / "results.csv") as f:
         rows = list(csv.DictReader(f))
     return {k: [float(r[k]) for r in rows[1:]] for k in names}  # rows after t0

@@ -101,7 +101,7 @@ def write_ssp(path: Path, ssd_text: str, fmus, files=None) -> Path:
 
 def run_columns(sc, folder):
     result = execution.run(sc, observers=[CsvRecorder(folder)], logging_on=False)
-    assert result.status == "ok", result.error
+    assert result.status == "ok", result.failure
     with open(folder / "results.csv") as f:
         rows = list(csv.DictReader(f))
     return {k: [float(r[k]) for r in rows] for k in rows[0]}

@@ -33,7 +33,7 @@ def observed_order(fmus, tmp_path, algorithm, **options):
     errors = []
     for h in STEPS:
         t, x, result = run_two_mass(fmus["mass"], tmp_path, algorithm, h, STOP, P, **options)
-        assert result.status == "ok", result.error
+        assert result.status == "ok", result.failure
         errors.append(max_error(t, x))
     slope = np.polyfit(np.log(STEPS), np.log(errors), 1)[0]
     return slope, errors
@@ -132,7 +132,7 @@ def test_jacobi_diverges_beyond_the_step_map_limit_and_strong_coupling_does_not(
     predicted = np.array(predicted)[:, [0, 2]]
     for options in ({"method": "newton"}, {"method": "fixed_point", "relaxation": "aitken"}):
         t, x, result = run_two_mass(fmus["mass"], tmp_path, "strong", h, n * h, P, **options)
-        assert result.status == "ok", result.error
+        assert result.status == "ok", result.failure
         assert np.max(np.abs(x[-20:])) < 0.5 * np.max(np.abs(x[:20])), options
         # the run is the converged implicit scheme the step map describes (solver rtol 1e-8)
         assert np.max(np.abs(x - predicted)) < 1e-6 * abs(P.x1_0), options
@@ -154,8 +154,8 @@ def test_strong_coupling_reports_non_convergence(fmus, tmp_path):
     import re
     t, x, result = run_two_mass(fmus["mass"], tmp_path, "strong", 0.004, 0.04, P, method="fixed_point",
                                 relaxation=0.05, max_iter=2)
-    assert result.status == "error" and result.error["phase"] == "stepping"
-    assert re.search(r"NotConverged: .*did not converge at t = 0 s .* in 2 iterations", result.error["message"])
+    assert result.status == "error" and result.failure.phase == "stepping" and result.failure.kind == "algorithm"
+    assert re.search(r"NotConverged: .*did not converge at t = 0 s .* in 2 iterations", result.failure.message)
     assert result.steps_taken == 0 and len(t) == 1  # the start point is kept
 
 
@@ -168,7 +168,7 @@ def test_adaptive_step_error_follows_the_tolerance(fmus, tmp_path):
     errors, steps = [], []
     for tol in tols:
         t, x, result = run_two_mass(fmus["mass"], tmp_path, "adaptive", 0.008, stop, P, rtol=tol)
-        assert result.status == "ok", result.error
+        assert result.status == "ok", result.failure
         assert np.allclose(np.diff(t), 0.008)
         errors.append(max_error(t, x))
         steps.append(result.algorithm_stats["accepted_steps"])

@@ -55,7 +55,7 @@ def test_flow_loop_reaches_its_closed_loop_fixed_point_and_overrides_count(fmu_d
 def _run(sc):
     rec = observers.CsvRecorder(sc.output)
     result = execution.run(sc, [rec])
-    assert result.status == "ok", result.error
+    assert result.status == "ok", result.failure
     return read_results(rec.path)
 
 

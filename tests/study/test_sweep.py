@@ -143,7 +143,7 @@ def _run_preset(scenario_file, tmp_path, label, h, n):
     assert sc.n_steps == n
     rec = observers.CsvRecorder(sc.output)
     result = execution.run(sc, [rec])
-    assert result.status == "ok", result.error
+    assert result.status == "ok", result.failure
     c = read_results(rec.path)
     return np.column_stack([c["m1.x"], c["m2.x"]]), result
 

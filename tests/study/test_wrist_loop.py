@@ -60,7 +60,7 @@ def run_loop(fmu_dir, tmp_path, K, algorithm, n=60, **options):
     sc = scenario.parse(data, tmp_path / "loop.yaml")
     obs = Theta8()
     result = execution.run(sc, [obs])
-    assert result.status == "ok", result.error
+    assert result.status == "ok", result.failure
     return np.array(obs.values)
 
 

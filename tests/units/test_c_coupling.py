@@ -178,7 +178,7 @@ def closed_loop(tmp_path, fmu_dir, coupling_fmu: str):
     path.write_text(yaml.safe_dump(data, sort_keys=False))
     out = tmp_path / coupling_fmu
     result = execution.run(load(path), observers=[CsvRecorder(out)], logging_on=False)
-    assert result.status == "ok", result.error
+    assert result.status == "ok", result.failure
     with open(out / "results.csv") as f:
         rows = list(csv.DictReader(f))
     return {k: [float(r[k]) for r in rows] for k in ["time", *RECORDED]}
@@ -212,7 +212,7 @@ def paper_case(tmp_path, fmu_dir, coupling_fmu: str, stop, step=None):
     sc = load(path, LoadOptions(stop=stop, step=step, output=str(tmp_path / coupling_fmu)))
     out = tmp_path / f"out_{coupling_fmu}"
     result = execution.run(sc, observers=[CsvRecorder(out)], logging_on=False)
-    assert result.status == "ok", result.error
+    assert result.status == "ok", result.failure
     with open(out / "results.csv") as f:
         rows = list(csv.DictReader(f))
     return sc, {k: [float(r[k]) for r in rows] for k in rows[0]}

@@ -144,7 +144,7 @@ def run_wrist(fmu_dir, tmp_path, stop, compensator=None, sensor=None, K_arm=K):
     obs = Columns("arm.theta8", "arm.theta9", "path.theta8_cmd", "path.theta9_cmd",
                   "path.theta8_dot_cmd", "path.theta9_dot_cmd")
     result = execution.run(scenario.parse(data, tmp_path / "wrist.yaml"), [obs], logging_on=False)
-    assert result.status == "ok", result.error
+    assert result.status == "ok", result.failure
     return obs.table()
 
 

@@ -569,7 +569,7 @@ def _case4(tmp_path: Path, suffix: str, stop: float) -> Dict[str, np.ndarray]:
     out = tmp_path / f"out{suffix}"
     result = execution.run(load(path, LoadOptions(stop=stop, output=str(tmp_path / f"o{suffix}"))),
                            observers=[CsvRecorder(out)], logging_on=False)
-    assert result.status == "ok", result.error
+    assert result.status == "ok", result.failure
     with open(out / "results.csv") as f:
         rows = list(csv.DictReader(f))
     return {k: np.array([float(r[k]) for r in rows]) for k in rows[0]}
