@@ -86,7 +86,7 @@ class _Run:
         self.started: List = []
         self.loop0: Optional[float] = None
         self.control = RunControl(rollback_units(scenario))
-        self.between_steps = False  # stopped by the flag between two steps: the units hold t_k
+        self.between_steps = False  # stopped by a request between two steps: the units hold t_k
         self.snapshot: Optional[Snapshot] = None
         self.wall0 = time.perf_counter()
 

@@ -308,11 +308,7 @@ def test_own_algorithm_through_the_public_system_api(tmp_path, test_fmus):
 
         def step(self, k, t, h):
             s = self.system
-            for u in reversed([s.unit(n) for n in ("ramp", "integ")]):
-                s.gather_unit(u)
-                s.set_inputs(u, t)
-                s.step_unit(u, t, h)
-                s.get_outputs(u, t + h)
+            s.step_in_order([s.unit(n) for n in ("integ", "ramp")], t, h)
             self.calls += 1
 
         def stats(self):
