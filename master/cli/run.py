@@ -79,6 +79,7 @@ def what_exists(sc, recorder, result) -> str:
     elif results.exists():
         parts.append(f"no results rows: the run failed before its first recorded point ({results} has the header only)")
     else:
-        parts.append(f"no results were written (the run failed before recording started, at {(result.failure.phase if result.failure else None) or 'start'})")
+        phase = (result.failure.phase if result.failure else None) or "start"
+        parts.append(f"no results were written (the run failed before recording started, at {phase})")
     parts.append(f"report: {report}" if report.exists() else "no report was written")
     return "; ".join(parts)

@@ -46,7 +46,8 @@ def md_fmu(path: Path, variables, variable_step=True, default_step=None, defs=Tr
     xml = (f'<?xml version="1.0" encoding="UTF-8"?><fmiModelDescription fmiVersion="2.0" '
            f'modelName="{path.stem}" guid="{{0}}" variableNamingConvention="structured">'
            f'<CoSimulation modelIdentifier="{path.stem}" canHandleVariableCommunicationStepSize='
-           f'"{str(variable_step).lower()}" canGetAndSetFMUstate="{str(state).lower()}"/>{udefs}{de}<ModelVariables>{"".join(svs)}</ModelVariables>'
+           f'"{str(variable_step).lower()}" canGetAndSetFMUstate="{str(state).lower()}"/>'
+           f'{udefs}{de}<ModelVariables>{"".join(svs)}</ModelVariables>'
            f'<ModelStructure>' + (f'<Outputs>{"".join(outs)}</Outputs><InitialUnknowns>{"".join(outs)}'
                                   f'</InitialUnknowns>' if outs else "") + '</ModelStructure></fmiModelDescription>')
     with zipfile.ZipFile(path, "w") as z:

@@ -180,7 +180,8 @@ class AdaptiveStep(Algorithm):
                 self.at_min += err > 1.0
                 self.steps.append(h)
                 s += h
-                if self.system.control.terminate_requests and end - s > 1e-12 * H:  # terminateSimulation inside [t, t + H]
+                ending = self.system.control.terminate_requests  # terminateSimulation inside [t, t + H]
+                if ending and end - s > 1e-12 * H:
                     raise UnitEnded(s)
             else:
                 self.rejected += 1
