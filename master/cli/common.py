@@ -1,4 +1,5 @@
-"""What the commands share: exit codes, the scenario arguments, the figures a run can draw."""
+"""What the commands share: exit codes, the scenario arguments and their run request, the
+figures a run can draw."""
 from __future__ import annotations
 
 import argparse
@@ -7,7 +8,7 @@ from pathlib import Path
 
 from master.endo_am.figures import FIGURES
 from master.engine import loading
-from master.engine.scenario import LoadOptions, single
+from master.engine.request import RunRequest, parse_set
 
 #: exit codes (stable, for scripts)
 EXIT_OK, EXIT_USAGE, EXIT_FMU, EXIT_INTERRUPTED, EXIT_TERMINATED = 0, 2, 3, 130, 143
@@ -20,6 +21,24 @@ def err(msg: str) -> None:
     print(msg, file=sys.stderr)
 
 
+def set_argument(text: str):
+    """``--set unit.var=value`` read once into a typed value (argparse: exit 2 when malformed)."""
+    try:
+        return parse_set(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def add_set_argument(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--set", action="append", type=set_argument, metavar="UNIT.VAR=VALUE",
+                   help="parameter or start value override (repeatable), FMU units (SI)")
+
+
+def add_fmu_dir_argument(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--fmu-dir", type=Path, metavar="DIR",
+                   help="take every unit whose FMU file name is in DIR from there")
+
+
 def add_run_arguments(p: argparse.ArgumentParser) -> None:
     """The scenario and its overrides, shared by run and the commands built on it."""
     p.add_argument("scenario", type=Path, help="scenario file (YAML, or SSP 1.0 .ssp), or one FMU (.fmu) run "
@@ -28,23 +47,23 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--stop", type=float, help="stop time [s]")
     p.add_argument("--start", type=float, help="start time [s]")
     p.add_argument("--algorithm", help="master algorithm (jacobi, gauss-seidel, ...)")
-    p.add_argument("--set", action="append", metavar="UNIT.VAR=VALUE",
-                   help="parameter or start value override (repeatable), FMU units (SI)")
+    add_set_argument(p)
+    add_fmu_dir_argument(p)
     p.add_argument("--out", type=Path, help="output folder (relative to the current directory)")
     p.add_argument("--strict", action="store_true",
                    help="refuse an SSP archive that breaks the SSP 1.0 schemas (default: warn)")
 
 
-def load_options(args) -> LoadOptions:
-    """The LoadOptions of the arguments added by :func:`add_run_arguments`."""
-    return LoadOptions(step=args.step, stop=args.stop, start=getattr(args, "start", None), sets=args.set or (),
-                       output=getattr(args, "out", None), algorithm=getattr(args, "algorithm", None),
-                       figures=tuple(FIGURES), strict=getattr(args, "strict", False))
+def run_request(args, source=None) -> RunRequest:
+    """The run request of the arguments added by :func:`add_run_arguments` (or some of them)."""
+    return RunRequest(source=Path(source if source is not None else args.scenario), sets=tuple(getattr(args, "set", None) or ()),
+                      step=getattr(args, "step", None), stop=getattr(args, "stop", None),
+                      start=getattr(args, "start", None), algorithm=getattr(args, "algorithm", None),
+                      fmu_dir=getattr(args, "fmu_dir", None), output=getattr(args, "out", None),
+                      strict=getattr(args, "strict", False), figures=tuple(FIGURES))
 
 
 def load_scenario(args):
     """The scenario named by args.scenario (a scenario file, or a single FMU) with the
     command-line overrides (may raise ScenarioError)."""
-    if single.is_fmu(args.scenario):
-        return single.load(args.scenario, load_options(args))
-    return loading.load(args.scenario, load_options(args))
+    return loading.load(run_request(args))

@@ -8,10 +8,10 @@ from typing import List
 
 import fmpy
 
-from master.cli.common import EXIT_OK, EXIT_USAGE, FIGURES, err
+from master.cli.common import EXIT_OK, EXIT_USAGE, add_fmu_dir_argument, err, run_request
 from master.engine import loading
 from master.engine.fmi import FmiLoadError, FmuInfo
-from master.engine.scenario import LoadOptions, ScenarioError
+from master.engine.scenario import ScenarioError
 
 NAME = "info"
 HELP = "an FMU's version, tool, platforms, capabilities and variables; a scenario's units and connections"
@@ -34,6 +34,7 @@ def add_arguments(p) -> None:
     p.add_argument("target", help="scenario file (YAML or SSP) or FMU file")
     p.add_argument("--strict", action="store_true",
                    help="refuse an SSP archive that breaks the SSP 1.0 schemas (default: warn)")
+    add_fmu_dir_argument(p)
 
 
 def _variables_table(info, lines: List[str], indent: str = "  "):
@@ -119,7 +120,7 @@ def handle(args) -> int:
         print("\n".join(lines))
         return EXIT_OK
     try:
-        sc = loading.load(path, LoadOptions(figures=tuple(FIGURES), strict=args.strict))
+        sc = loading.load(run_request(args, path))
     except ScenarioError as exc:
         err(str(exc))
         return EXIT_USAGE

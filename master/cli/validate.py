@@ -9,9 +9,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from master.cli.common import EXIT_OK, EXIT_USAGE, FIGURES
-from master.engine import validation
-from master.engine.scenario import LoadOptions, single
+from master.cli.common import EXIT_OK, EXIT_USAGE, add_fmu_dir_argument, run_request
+from master.engine import loading, validation
 
 NAME = "validate"
 HELP = "check FMUs, scenarios and SSP archives: every problem at once (exit 2), nothing run"
@@ -22,21 +21,15 @@ def add_arguments(p) -> None:
                    help="FMU (.fmu), scenario file (YAML) or SSP archive (.ssp)")
     p.add_argument("--strict", action="store_true",
                    help="warnings count as problems, and the loaders read strictly where they can "
-                        "(LoadOptions.strict: an SSP archive against the SSP schema)")
-
-
-def strict_options(strict: bool) -> LoadOptions:
-    """The LoadOptions of a (strict) validation: ``LoadOptions.strict`` is the loaders' own
-    strict reading (for an SSP: its schema)."""
-    return LoadOptions(figures=tuple(FIGURES), strict=strict)
+                        "(RunRequest.strict: an SSP archive against the SSP schema)")
+    add_fmu_dir_argument(p)
 
 
 def handle(args) -> int:
-    options = strict_options(args.strict)
     failed = False
     for target in args.targets:
-        found = (validation.validate_fmu(target) if single.is_fmu(target)
-                 else validation.validate_scenario(target, options))
+        found = (validation.validate_fmu(target) if loading.is_fmu(target)
+                 else validation.validate_scenario(run_request(args, target)))
         problems = found.problems + (found.warnings if args.strict else [])
         warnings = [] if args.strict else found.warnings
         failed = failed or bool(problems)

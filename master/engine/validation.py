@@ -8,7 +8,7 @@
   variables without a unit (a connection to them cannot be checked or converted) and a
   DefaultExperiment without stop time or step (``master run FMU`` then needs
   ``--stop``/``--step``).
-* :func:`validate_scenario(path, options)`: the whole scenario check of
+* :func:`validate_scenario(request)`: the whole scenario check of
   :func:`master.engine.loading.load` (YAML or SSP), every problem and warning listed.
 
 Both return a :class:`Findings`; nothing is instantiated.
@@ -23,7 +23,8 @@ from fmpy.validation import validate_fmu as fmpy_validate
 
 from master.engine import loading
 from master.engine.fmi import FmiLoadError, FmuInfo
-from master.engine.scenario import LoadOptions, ScenarioError
+from master.engine.request import RunRequest
+from master.engine.scenario import ScenarioError
 
 
 @dataclass
@@ -77,12 +78,13 @@ def validate_fmu(path) -> Findings:
     return found
 
 
-def validate_scenario(path, options: LoadOptions = LoadOptions()) -> Findings:
-    """The scenario check of a YAML or SSP scenario, every problem and warning listed."""
-    path = Path(path)
+def validate_scenario(request: RunRequest) -> Findings:
+    """The scenario check of a YAML or SSP scenario (the request's source), every problem
+    and warning listed."""
+    path = Path(request.source)
     found = Findings(path, "SSP" if loading.is_ssp(path) else "scenario")
     try:
-        sc = loading.load(path, options)
+        sc = loading.load(request)
     except ScenarioError as exc:
         found.problems += [str(p) for p in exc.problems]
         found.warnings += [str(w) for w in exc.warnings]

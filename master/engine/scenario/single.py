@@ -1,7 +1,7 @@
 """One FMU as a scenario, the way ``fmpy simulate`` runs it.
 
-:func:`load(path, options)` builds the scenario mapping of a single FMU and checks it
-with :func:`master.engine.scenario.parse` like any scenario file:
+:func:`scenario_data(info, options)` builds the scenario mapping of a single FMU, which
+the loader (:mod:`master.engine.loading`) checks like any scenario file:
 
 * one unit, named after the FMU file (letters, digits and ``_``; ``integrator.fmu`` ->
   ``integrator``); a ``--set`` may name the variable alone (``k=2``, as for the FMU
@@ -17,13 +17,11 @@ with :func:`master.engine.scenario.parse` like any scenario file:
 from __future__ import annotations
 
 import re
-from dataclasses import replace
 from pathlib import Path
 from typing import Any, Dict, List
 
-from master.engine.fmi import FmiLoadError, FmuInfo
-from master.engine.scenario.check import parse
-from master.engine.scenario.model import LoadOptions, Problem, Scenario, ScenarioError
+from master.engine.fmi import FmuInfo
+from master.engine.scenario.model import LoadOptions, Problem, ScenarioError
 
 
 def is_fmu(path) -> bool:
@@ -68,19 +66,3 @@ def scenario_data(info: FmuInfo, options: LoadOptions = LoadOptions()) -> dict:
             "description": info.md.description or "",
             "units": {unit_name(info.path): {"fmu": str(info.path.resolve())}},
             "connections": [], "start": start, "stop": stop, "step": step}
-
-
-def load(path, options: LoadOptions = LoadOptions()) -> Scenario:
-    """The checked scenario of one FMU (see the module doc); every problem raised together
-    as ScenarioError."""
-    path = Path(path)
-    try:
-        info = FmuInfo(path)
-    except FmiLoadError as exc:
-        raise ScenarioError([Problem(str(path), "", str(exc))]) from exc
-    data = scenario_data(info, options)
-    # the overrides are in the mapping already; the time options must not apply twice
-    name = unit_name(path)
-    sets = tuple(f"{name}.{item}" if str(item).partition("=")[0] in info.variables else item
-                 for item in options.sets)
-    return parse(data, path, Path.cwd(), replace(options, start=None, stop=None, step=None, sets=sets))

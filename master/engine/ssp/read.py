@@ -57,9 +57,23 @@ def extract_ssp(path: Path) -> Path:
     return folder
 
 
-def load_ssp(path: Path, options: LoadOptions = LoadOptions()) -> scenario_mod.Scenario:
-    """Read an SSP archive (or unpacked folder) into a checked Scenario (options: the
-    overrides, as for :func:`master.engine.scenario.load`)."""
+@dataclasses.dataclass
+class SspMapping:
+    """An SSP archive read into the scenario mapping a YAML file would give (data, origins:
+    key path -> where in the archive), the folder its relative paths resolve from, the
+    SSP 1.0 schema problems (warnings unless strict) and notes on what was ignored."""
+
+    path: Path
+    data: dict
+    origins: Dict[str, str]
+    folder: Path
+    schema: List[Problem]
+    notes: List[str]
+
+
+def read_ssp(path: Path, options: LoadOptions = LoadOptions()) -> SspMapping:
+    """The scenario mapping of an SSP archive (or unpacked folder); ``options.step`` is the
+    communication step when given, ``options.strict`` refuses schema problems."""
     path = Path(path)
     archive = Archive(path, extract_ssp(path))
     root = archive.parse(SSD_NAME, "ssd")
@@ -80,11 +94,22 @@ def load_ssp(path: Path, options: LoadOptions = LoadOptions()) -> scenario_mod.S
         raise ScenarioError(schema)
     origins = {f"units.{name}": archive.where(SSD_NAME, c.element) for name, c in flat.components.items()}
     origins["connections"] = archive.where(SSD_NAME)
+    return SspMapping(path, data, origins, archive.folder, schema, notes)
+
+
+def checked(read: SspMapping, options: LoadOptions = LoadOptions()) -> scenario_mod.Scenario:
+    """The checked Scenario of a read archive, its schema problems and notes as warnings."""
     try:
-        sc = scenario_mod.parse(data, path, archive.folder, options, origins)
+        sc = scenario_mod.parse(read.data, read.path, read.folder, options, read.origins)
     except ScenarioError as exc:
-        raise ScenarioError(exc.problems, [*schema, *exc.warnings]) from None
-    return dataclasses.replace(sc, warnings=(*(str(p) for p in schema), *notes, *sc.warnings))
+        raise ScenarioError(exc.problems, [*read.schema, *exc.warnings]) from None
+    return dataclasses.replace(sc, warnings=(*(str(p) for p in read.schema), *read.notes, *sc.warnings))
+
+
+def load_ssp(path: Path, options: LoadOptions = LoadOptions()) -> scenario_mod.Scenario:
+    """Read an SSP archive (or unpacked folder) into a checked Scenario (options: the
+    overrides, as for :func:`master.engine.scenario.load`)."""
+    return checked(read_ssp(path, options), options)
 
 
 def _infos(flat: Flat, archive: Archive) -> Dict[str, FmuInfo]:
