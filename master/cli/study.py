@@ -1,11 +1,11 @@
 """``master study STUDY.yaml``: a base scenario run over a grid of parameter values on
-dask.distributed, with the Endo AM metrics; the file format is in docs/study.md."""
+dask.distributed, with the Endo AM metrics; the file format is in docs/design-study.md."""
 from __future__ import annotations
 
 from pathlib import Path
 
-from master.cli.common import EXIT_OK, EXIT_USAGE, err
-from master.endo_am.study_profile import ENDO_AM_STUDY
+from master.cli.common import EXIT_OK, EXIT_USAGE, add_fmu_dir_argument, err
+from master.endo_am.profile import ENDO_AM
 from master.engine.scenario import ScenarioError
 from master.engine.study import StudyOptions, load_study, study
 from master.engine.study.table import TableHeaderError
@@ -15,7 +15,7 @@ HELP = "parameter study: a scenario over a grid of parameter values, on dask.dis
 
 
 def add_arguments(p) -> None:
-    p.add_argument("study", type=Path, help="study YAML file (docs/study.md)")
+    p.add_argument("study", type=Path, help="study YAML file (docs/design-study.md)")
     p.add_argument("--workers", type=int, help="worker processes of the local cluster (default: every core)")
     p.add_argument("--scheduler", metavar="ADDRESS",
                    help="use an existing Dask scheduler (e.g. tcp://host:8786) instead of a local cluster")
@@ -25,18 +25,20 @@ def add_arguments(p) -> None:
     p.add_argument("--output", type=Path, help="output folder (overrides the study file's output)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--check", action="store_true", help="check the study file and list its runs; run nothing")
+    add_fmu_dir_argument(p)
 
 
 def handle(args) -> int:
     opts = StudyOptions(workers=args.workers, scheduler=args.scheduler, resume=args.resume,
-                        ship_fmus=args.ship_fmus, progress=not args.no_progress, output=args.output)
+                        ship_fmus=args.ship_fmus, progress=not args.no_progress, output=args.output,
+                        fmu_dir=args.fmu_dir)
     if args.workers is not None and args.workers < 1:
         err("--workers must be at least 1")
         return EXIT_USAGE
     try:
         if args.check:
             return _check(args)
-        summary = study(args.study, ENDO_AM_STUDY, opts)
+        summary = study(args.study, ENDO_AM, opts)
     except (ScenarioError, TableHeaderError) as exc:
         err(str(exc))
         return EXIT_USAGE
@@ -47,7 +49,8 @@ def handle(args) -> int:
 
 
 def _check(args) -> int:
-    st = load_study(args.study, ENDO_AM_STUDY, {"output": str(args.output.resolve())} if args.output else None)
+    st = load_study(args.study, ENDO_AM, {"output": str(args.output.resolve())} if args.output else None,
+                    args.fmu_dir)
     print(f"study {st.name}: {len(st.points)} runs of {st.scenario} -> {st.output}")
     print(f"  metrics: {', '.join(st.metrics)}")
     for p in st.points:

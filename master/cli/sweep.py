@@ -4,8 +4,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from master.cli.common import EXIT_FMU, EXIT_OK, EXIT_USAGE, err
-from master.endo_am.sweep_profile import ENDO_AM
+from master.cli.common import EXIT_FMU, EXIT_OK, EXIT_USAGE, add_fmu_dir_argument, add_set_argument, err
+from master.endo_am.profile import ENDO_AM
 from master.engine.scenario import ScenarioError
 from master.engine.sweep import SweepOptions, sweep
 
@@ -14,7 +14,7 @@ HELP = "coupling step-size study: steps x algorithms against a reference"
 
 
 def add_arguments(p) -> None:
-    p.add_argument("scenario", type=Path, help="scenario YAML file")
+    p.add_argument("scenario", type=Path, help="scenario file (YAML or SSP)")
     p.add_argument("--steps", type=float, nargs="+", required=True, help="communication steps [s]")
     p.add_argument("--algorithms", nargs="+", default=["jacobi", "gauss-seidel"],
                    help="presets (jacobi, gauss-seidel, jacobi-x1, jacobi-x2, jacobi-x1-loop, strong, strong-fp), "
@@ -22,7 +22,8 @@ def add_arguments(p) -> None:
     p.add_argument("--jobs", type=int, default=None, help="worker processes of the local Dask cluster (default: every core)")
     p.add_argument("--scheduler", metavar="ADDRESS", help="use an existing Dask scheduler (e.g. tcp://host:8786)")
     p.add_argument("--stop", type=float, help="stop time [s] (overrides the scenario)")
-    p.add_argument("--set", action="append", metavar="UNIT.VAR=VALUE", help="parameter override (repeatable)")
+    add_set_argument(p)
+    add_fmu_dir_argument(p)
     p.add_argument("--out", type=Path, help="output folder (default: the scenario's output + '_sweep')")
     p.add_argument("--compare-interval", type=float, help="comparison grid [s] (default: the largest step)")
     p.add_argument("--compare", nargs="+", default=list(ENDO_AM.compare),
@@ -52,7 +53,7 @@ def handle(args) -> int:
                             sets=args.set or (), out=args.out, compare_interval=args.compare_interval,
                             compare=args.compare, use_reference=not args.no_reference, timeout=args.timeout,
                             min_step=_min_steps(args.min_step), resume=args.resume,
-                            scheduler=args.scheduler)
+                            scheduler=args.scheduler, fmu_dir=args.fmu_dir)
         summary = sweep(args.scenario, opts, ENDO_AM)
     except (ScenarioError, ValueError) as exc:
         err(str(exc))

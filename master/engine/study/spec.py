@@ -3,13 +3,13 @@
 :func:`load_study` reads and checks it before anything runs: every key, every grid
 parameter against the FMU's model description (exists, is a parameter, values of its
 type), every metric against the profile and the scenario's recorded columns, and every
-combination of the grid as a scenario of its own (:func:`master.engine.scenario.parse`
-with the combination's ``sets``). All problems are raised together as
-:class:`StudyError`, each with the file and the key path. The format: docs/study.md.
+combination of the grid as the run request of its own (:meth:`Study.request_of`, checked
+by the loader :func:`master.engine.loading.load`). All problems are raised together as
+:class:`StudyError`, each with the file and the key path. The base scenario is a YAML
+file or an SSP archive. The format: docs/design-study.md.
 """
 from __future__ import annotations
 
-import copy
 import hashlib
 import itertools
 import json
@@ -19,9 +19,10 @@ from typing import Any, Dict, List, Optional, Sequence, Tuple
 
 import yaml
 
-from master.engine import scenario
+from master.engine import loading
 from master.engine.algorithms import REGISTRY, canonical_names
-from master.engine.scenario import LoadOptions, Problem, ScenarioError, coerce_value, split_ref
+from master.engine.request import RunRequest, SetValue, parse_algorithm
+from master.engine.scenario import Problem, ScenarioError, coerce_value, compose, split_ref
 from master.engine.scenario.names import as_number, hint, is_number, positive_number
 
 TOP_KEYS = ("name", "description", "scenario", "grid", "steps", "algorithms", "metrics", "stop", "output",
@@ -49,8 +50,13 @@ class Point:
     algorithm: str
 
     @property
-    def sets(self) -> List[str]:
-        return [f"{k}={format_value(v)}" for k, v in self.values]
+    def sets(self) -> Tuple[SetValue, ...]:
+        """The grid values as typed set values (a dotted unit name is resolved by the loader)."""
+        out = []
+        for k, v in self.values:
+            unit, _, var = k.partition(".")
+            out.append(SetValue(unit, var, v, f"{k}={format_value(v)}"))
+        return tuple(out)
 
     @property
     def id(self) -> str:
@@ -63,7 +69,7 @@ class Point:
 
 
 def format_value(v) -> str:
-    """A grid value as the text of a ``unit.variable=value`` set (floats round-trip)."""
+    """A grid value as shown in labels and problems (floats round-trip)."""
     if isinstance(v, bool):
         return "true" if v else "false"
     if isinstance(v, float):
@@ -91,6 +97,12 @@ class Study:
     timeout: Optional[float]
     points: Tuple[Point, ...] = ()
     base: Any = field(default=None, compare=False, repr=False)   # the base Scenario
+    #: the base run request (scenario, stop, FMU folder) every point adds its values to
+    request: Optional[RunRequest] = field(default=None, compare=False, repr=False)
+
+    def request_of(self, point: Point, output) -> RunRequest:
+        """The run request of one point, recording into ``output``."""
+        return point_request(self.request, point, output)
 
     @property
     def axes(self) -> List[str]:
@@ -110,16 +122,11 @@ class _Checker:
             self.problems.append(p)
 
 
-def _algorithm(text: str) -> Tuple[str, dict]:
-    """'name' or 'name:key=value;key=value' -> (name, options)."""
-    name, _, rest = str(text).partition(":")
-    options = {}
-    for item in filter(None, rest.split(";")):
-        k, eq, v = item.partition("=")
-        if not eq:
-            raise ValueError(f"expected key=value, got '{item}'")
-        options[k.strip()] = yaml.safe_load(v)
-    return name.strip(), options
+def point_request(base: RunRequest, point: Point, output) -> RunRequest:
+    """The base request with the point's values, step and algorithm, recording into output."""
+    name, options = parse_algorithm(point.algorithm)
+    return base.but(more_sets=point.sets, step=point.step, algorithm=name, algorithm_options=options or None,
+                    output=output)
 
 
 def _positive_list(ck: _Checker, raw, key: str) -> List[float]:
@@ -147,7 +154,7 @@ def _check_grid(ck: _Checker, raw, base) -> List[Tuple[str, Tuple[Any, ...]]]:
     for ref, values in raw.items():
         key = f"grid.{ref}"
         try:
-            uname, var = split_ref(str(ref))
+            uname, var = split_ref(str(ref), units)
         except ValueError as exc:
             ck.error(key, str(exc))
             continue
@@ -204,15 +211,12 @@ def _check_metrics(ck: _Checker, raw, profile, base) -> List[str]:
     return names
 
 
-def _check_points(ck: _Checker, data, origins, path: Path, points: List[Point], stop, options_of) -> None:
-    """Every combination parsed as a scenario; its problems, once each, under the point."""
+def _check_points(ck: _Checker, base: RunRequest, points: List[Point], output: str) -> None:
+    """Every combination loaded as a scenario; its problems, once each, under the point."""
     seen = set()
     for p in points:
-        name, options = _algorithm(p.algorithm)
         try:
-            scenario.parse(copy.deepcopy(data), path, None,
-                           LoadOptions(step=p.step, stop=stop, sets=p.sets, algorithm=name,
-                                       algorithm_options=options or None, output=options_of), origins)
+            loading.load(point_request(base, p, output))
         except ScenarioError as exc:
             for q in exc.problems:
                 if (q.key, q.message) in seen:
@@ -224,7 +228,7 @@ def _check_points(ck: _Checker, data, origins, path: Path, points: List[Point], 
 
 def _read_raw(path: Path, ck, overrides) -> dict:
     try:
-        raw = scenario.compose.load_yaml(path.read_text())
+        raw = compose.load_yaml(path.read_text())
     except (OSError, yaml.YAMLError) as exc:
         raise StudyError([Problem(str(path), "", f"cannot read the study file: {exc}")])
     if not isinstance(raw, dict):
@@ -252,7 +256,7 @@ def _check_algorithms(ck, raw: dict, base) -> List[str]:
         return []
     for i, a in enumerate(algorithms):
         try:
-            name, _ = _algorithm(a)
+            name, _ = parse_algorithm(a)
         except ValueError as exc:
             ck.error(f"algorithms[{i}]", str(exc))
             continue
@@ -289,17 +293,18 @@ def _check_maps(ck, raw: dict, grid, profile, base) -> list:
     return maps
 
 
-def load_study(path, profile, overrides: Optional[Dict[str, Any]] = None) -> Study:
+def load_study(path, profile, overrides: Optional[Dict[str, Any]] = None, fmu_dir: Optional[Path] = None) -> Study:
     """Read and check a study file; ``overrides``: top-level keys replacing the file's
-    (the command line's ``--output``, tests). Raises :class:`StudyError`."""
+    (the command line's ``--output``, tests); fmu_dir: a folder whose FMU files replace
+    the base scenario's of the same name. Raises :class:`StudyError`."""
     path = Path(path).resolve()
     ck = _Checker(path)
     raw = _read_raw(path, ck, overrides)
     scenario_path = (path.parent / raw["scenario"]).resolve()
     stop = _positive_number(ck, raw, "stop", "")
+    request = RunRequest(scenario_path, stop=stop, fmu_dir=fmu_dir)
     try:
-        data, origins = scenario.compose.read(scenario_path)
-        base = scenario.parse(copy.deepcopy(data), scenario_path, None, LoadOptions(stop=stop), origins)
+        base = loading.load(request)
     except FileNotFoundError:
         ck.error("scenario", f"no such file: {scenario_path}")
         raise StudyError(ck.problems)
@@ -322,10 +327,10 @@ def load_study(path, profile, overrides: Optional[Dict[str, Any]] = None) -> Stu
         raise StudyError(ck.problems)
     combos = itertools.product(*[[(k, v) for v in values] for k, values in grid])
     points = [Point(tuple(c), h, a) for c in combos for h in steps for a in algorithms]
-    _check_points(ck, data, origins, scenario_path, points, stop, str(out))
+    _check_points(ck, request, points, str(out))
     if ck.problems:
         raise StudyError(ck.problems)
     return Study(source=path, name=str(raw.get("name") or path.stem), description=str(raw.get("description") or ""),
                  scenario=scenario_path, grid=tuple(grid), steps=tuple(steps), algorithms=tuple(algorithms),
                  metrics=tuple(metrics), stop=stop, output=out, keep_results=bool(raw.get("keep_results", False)),
-                 maps=tuple(maps), timeout=timeout, points=tuple(points), base=base)
+                 maps=tuple(maps), timeout=timeout, points=tuple(points), base=base, request=request)

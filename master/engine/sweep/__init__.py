@@ -1,8 +1,7 @@
-"""Step-size and algorithm sweeps of one scenario: :func:`sweep` with :class:`SweepOptions`,
-runs in :mod:`.jobs`, comparison in :mod:`.compare`, tables and plots in :mod:`.report`,
-and what a study adds in a :class:`Profile` (:mod:`.profile`)."""
-from master.engine.sweep.jobs import Variant, load_variant, new_row
-from master.engine.sweep.profile import Profile
-from master.engine.sweep.run import SweepOptions, sweep
+"""The step-size sweep of one scenario, a preset of the batch layer: :func:`sweep` with
+:class:`SweepOptions` (:mod:`.preset`: axes step x algorithm, one task per pair),
+comparison maths in :mod:`.compare`, tables and plots in :mod:`.report`; what a system
+adds (presets, compared outputs, a reference) is a :class:`master.engine.batch.Profile`."""
+from master.engine.sweep.preset import SweepOptions, sweep, variant_task
 
-__all__ = ["Profile", "SweepOptions", "Variant", "load_variant", "new_row", "sweep"]
+__all__ = ["SweepOptions", "sweep", "variant_task"]

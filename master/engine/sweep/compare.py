@@ -1,17 +1,26 @@
 """Comparing the runs of a sweep: errors against a reference table, observed orders,
 stability, and the finest-step comparison with a Richardson estimate when there is no
-reference. The profile (:class:`master.engine.sweep.profile.Profile`) says how a compared
+reference. The profile (:class:`master.engine.batch.Profile`) says how a compared
 output is computed from a results table and when an error means "unstable"."""
 from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Dict, List, Tuple
+from typing import Dict, Iterable, List, Tuple
 
 import numpy as np
 
 from master.engine.results import read_results
-from master.engine.sweep.jobs import by_algorithm
+
+
+def by_algorithm(rows: Iterable[dict]) -> Dict[str, List[dict]]:
+    """Rows grouped by algorithm label (first-seen order), each group sorted by step."""
+    groups: Dict[str, List[dict]] = {}
+    for r in rows:
+        groups.setdefault(r["algorithm"], []).append(r)
+    for group in groups.values():
+        group.sort(key=lambda r: r["step"])
+    return groups
 
 
 def errors_against(run: Dict[str, np.ndarray], ref: Dict[str, np.ndarray], names, profile) -> Dict[str, Tuple[float, float]]:

@@ -10,7 +10,7 @@ from typing import List, Tuple
 import numpy as np
 
 from master.engine.plotting import headless_pyplot, save_figure
-from master.engine.sweep.jobs import by_algorithm
+from master.engine.sweep.compare import by_algorithm
 
 
 def write_tables(out: Path, rows: List[dict], names, reference_kind: str, profile) -> Tuple[Path, Path]:
@@ -79,7 +79,7 @@ def summary_lines(rows: List[dict], names, profile) -> List[str]:
     return lines
 
 
-def write_plots(out: Path, rows: List[dict], names, profile, prefix: str = "study") -> List[Path]:
+def write_plots(out: Path, rows: List[dict], names, profile, prefix: str = "sweep") -> List[Path]:
     plt = headless_pyplot()
     algs = list(dict.fromkeys(r["algorithm"] for r in rows))
     made = []

@@ -1,9 +1,10 @@
-"""The study: every point of the grid as a Dask task, one tidy table, a summary and plots.
+"""The study: every point of the grid as a task of the batch layer, one tidy table, a
+summary and plots.
 
 :func:`study` checks the study file (:func:`.spec.load_study`; nothing runs if it has a
-problem), copies the base scenario's FMUs into ``<output>/fmus`` (every run uses that
-snapshot, even if fmus/ is rebuilt meanwhile), submits one :func:`.runs.run_point` task
-per point (skipping, with ``resume``, the runs already in the table), appends each
+problem), copies the base scenario's FMUs into ``<output>/fmus``
+(:func:`master.engine.batch.snapshot`), submits one :class:`master.engine.batch.Task` per
+point (skipping, with ``resume``, the runs already in the table), appends each
 finished row to ``study.csv``, then draws the plots and the chosen workspace maps and
 writes ``study.md`` and ``study.json``.
 """
@@ -11,19 +12,16 @@ from __future__ import annotations
 
 import json
 import math
-import shutil
 import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Dict, List, Optional
 
+from master.engine.batch import Profile, Task, TaskRunner, ship, snapshot, submit
 from master.engine.results import RESULTS, read_results
 from master.engine.study.report import fmt, plot_metrics, write_summary
-from master.engine.study.cluster import TaskRunner, ship
-from master.engine.study.profile import StudyProfile
-from master.engine.study.runs import new_row, run_point
-from master.engine.study.spec import Point, Study, _algorithm, load_study
+from master.engine.study.spec import Point, Study, load_study
 from master.engine.study.table import StudyTable, columns
 
 
@@ -33,7 +31,8 @@ class StudyOptions:
     existing Dask scheduler (then workers is ignored); resume: skip the runs already in the
     output folder's study.csv; ship_fmus: send the FMU files with the tasks (workers that do
     not see the study's files); progress: a progress bar on a terminal; dashboard: serve the
-    LocalCluster's dashboard; output: replaces the study file's output folder."""
+    LocalCluster's dashboard; output: replaces the study file's output folder; fmu_dir: a
+    folder whose FMU files replace the base scenario's of the same file name."""
 
     workers: Optional[int] = None
     scheduler: Optional[str] = None
@@ -42,27 +41,15 @@ class StudyOptions:
     progress: bool = True
     dashboard: bool = True
     output: Optional[Path] = None
+    fmu_dir: Optional[Path] = None
 
 
-def _snapshot(study: Study, out: Path) -> Dict[str, str]:
-    folder = out / "fmus"
-    folder.mkdir(parents=True, exist_ok=True)
-    fmus = {}
-    for spec in study.base.units:
-        target = folder / f"{spec.name}.fmu"
-        shutil.copy2(spec.fmu, target)
-        fmus[spec.name] = str(target)
-    return fmus
-
-
-def task_of(study: Study, point: Point, profile, fmus, folder: Optional[Path], shipped=None) -> dict:
+def task_of(study: Study, point: Point, profile, fmus, folder: Optional[Path], shipped=None) -> Task:
     """The task of one point; fmus: unit -> FMU path, or shipped: unit -> (name, bytes)."""
-    name, options = _algorithm(point.algorithm)
-    return {"id": point.id, "values": [list(kv) for kv in point.values], "sets": point.sets, "step": point.step,
-            "algorithm": point.algorithm, "algorithm_name": name, "algorithm_options": options,
-            "scenario": str(study.scenario), "stop": study.stop, "fmus": None if shipped else fmus,
-            "shipped": shipped, "folder": str(folder) if folder else "", "metrics": list(study.metrics),
-            "profile": profile, "timeout": study.timeout}
+    request = study.request_of(point, folder).but(fmus={} if shipped else fmus)
+    return Task(id=point.id, request=request, algorithm=point.algorithm, values=point.values,
+                metrics=tuple(study.metrics), profile=profile, keep=folder is not None, timeout=study.timeout,
+                report={"study": {"run": point.id, "values": dict(point.values)}}, shipped=shipped)
 
 
 def _chosen(study: Study, rows: List[dict], profile) -> List[dict]:
@@ -99,9 +86,9 @@ def _maps(study: Study, rows: List[dict], profile, runner: TaskRunner, fmus, shi
         log(f"  re-running {len(need)} run(s) for their workspace maps")
         tasks = [task_of(study, points[r["run"]], profile, fmus, out / "maps" / r["run"], shipped) for r in need
                  if r["run"] in points]
-        for job, result in runner.map(run_point, tasks, label="maps", key=lambda j: f"map-{j['id']}"):
-            if result.get("status") == "ok":
-                folders[job["id"]] = Path(job["folder"])
+        for task, row in submit(runner, tasks, label="map"):
+            if row.get("status") == "ok":
+                folders[task.id] = Path(task.folder)
     paths = []
     for r in chosen:
         if r["run"] not in folders:
@@ -114,18 +101,18 @@ def _maps(study: Study, rows: List[dict], profile, runner: TaskRunner, fmus, shi
     return paths
 
 
-def study(path, profile: StudyProfile = StudyProfile(), opts: StudyOptions = StudyOptions(), log=print) -> dict:
+def study(path, profile: Profile = Profile(), opts: StudyOptions = StudyOptions(), log=print) -> dict:
     """Run the study file ``path``; returns {'rows', 'csv', 'markdown', 'plots', 'maps',
     'wall_time', 'runs_wall', 'ran', 'task_time'} (rows: every row of the table; ran: runs
     done now; task_time: their summed wall time; runs_wall: from the first submission to
     the last row). Raises :class:`.spec.StudyError` before anything runs if the file has
     problems, :class:`.table.TableHeaderError` if ``resume`` finds a table of another study."""
     overrides = {"output": str(Path(opts.output).resolve())} if opts.output else None
-    st = load_study(path, profile, overrides)
+    st = load_study(path, profile, overrides, opts.fmu_dir)
     out = st.output
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
-    fmus = _snapshot(st, out)
+    fmus = snapshot(st.base, out)
     table = StudyTable(out, columns([k for k, _ in st.grid], st.metrics), opts.resume)
     todo = [p for p in st.points if p.id not in table.rows]
     shipped = ship(fmus) if opts.ship_fmus else None
@@ -139,16 +126,13 @@ def study(path, profile: StudyProfile = StudyProfile(), opts: StudyOptions = Stu
         with TaskRunner(opts.workers, opts.scheduler, log=log, dashboard=opts.dashboard) as runner:
             where = opts.scheduler or f"a LocalCluster of {runner.workers} worker process(es)"
             t_runs = time.perf_counter()
-            for job, result in runner.map(run_point, tasks, label=st.name, progress=opts.progress,
-                                          key=lambda j: f"run-{j['id']}"):
-                if "run" not in result:  # the task itself was lost (KilledWorker)
-                    result = new_row(job, reason=result.get("reason", "task lost"))
+            for task, result in submit(runner, tasks, label=st.name, progress=opts.progress):
                 table.append(result)
                 ran += 1
                 task_time += result["wall_time"] if not math.isnan(result["wall_time"]) else 0.0
                 if quiet or result["status"] != "ok":
-                    log(f"  {result['run']} {', '.join(f'{k}={v}' for k, v in job['values'])} h={job['step']:g} "
-                        f"{job['algorithm']}: {result['status']} ({result['wall_time']:.1f} s)"
+                    log(f"  {result['run']} {', '.join(f'{k}={v}' for k, v in task.values)} h={task.step:g} "
+                        f"{task.algorithm}: {result['status']} ({result['wall_time']:.1f} s)"
                         + (f" {result['reason'][:160]}" if result["reason"] else ""))
             runs_wall = time.perf_counter() - t_runs
             rows = table.close([p.id for p in st.points])

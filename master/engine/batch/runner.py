@@ -1,4 +1,4 @@
-"""Independent tasks on dask.distributed: the executor of studies and sweeps.
+"""Independent tasks on dask.distributed: the one executor of studies, sweeps and paper cases.
 
 :class:`TaskRunner` opens a Dask client, either on a :class:`distributed.LocalCluster` it
 starts itself (``workers`` worker processes, one thread each: a run loads FMUs into its
