@@ -47,7 +47,7 @@ def main(argv=None) -> int:
 
     from distributed import Client, LocalCluster
 
-    from master.endo_am.study_profile import ENDO_AM_STUDY
+    from master.endo_am.profile import ENDO_AM
     from master.engine.study import StudyOptions, study
     from units import build
 
@@ -63,7 +63,7 @@ def main(argv=None) -> int:
             with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=":0",
                               memory_limit=0, silence_logs=40) as cluster:
                 t0 = time.perf_counter()
-                summary = study(spec, ENDO_AM_STUDY, StudyOptions(scheduler=cluster.scheduler_address,
+                summary = study(spec, ENDO_AM, StudyOptions(scheduler=cluster.scheduler_address,
                                                                   progress=False, output=Path(tmp) / f"w{workers}"),
                                 log=lambda *_: None)
                 wall = time.perf_counter() - t0

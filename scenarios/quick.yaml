@@ -32,7 +32,7 @@ connections:                             # docs/interfaces.md
 algorithm:
   name: gauss-seidel
   # arm first: it takes the path's commands of the step START (it extrapolates them itself);
-  # the coupling then sees the new wrist angles and the new P_2 (docs/study.md, section 4)
+  # the coupling then sees the new wrist angles and the new P_2 (docs/step-size-sweep.md, section 4)
   order: [arm, path, flow_controller, extruder, coupling]
 
 start: 0.0

@@ -1,5 +1,5 @@
 # Spring constant x nozzle-2 radius on case II (compliant wrist, constant flow), first 20 s.
-# Run:  master study studies/case2_K_R2.yaml        (format: docs/study.md)
+# Run:  master study studies/case2_K_R2.yaml        (format: docs/design-study.md)
 name: case2_K_R2
 description: "Wrist spring constant K against nozzle-2 radius on the first 20 s of case II: where does the nozzle stay clear of the surface?"
 scenario: ../scenarios/case2.yaml

@@ -1,5 +1,5 @@
 # Robustness of the wrist compensator on case II: K_hat off by -30 .. +30 % x pressure-sensor noise, first 20 s.
-# Run:  master study studies/case2_compensated_K_noise.yaml        (format: docs/study.md)
+# Run:  master study studies/case2_compensated_K_noise.yaml        (format: docs/design-study.md)
 # The first 20 s hold the dwell (the flow rises from rest) and the first rows of the raster, where
 # the uncompensated case II already reaches 96 % of its worst stand-off error (-0.709 of -0.737 mm).
 name: case2_compensated_K_noise

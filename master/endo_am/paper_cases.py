@@ -4,7 +4,8 @@ cases II and IV with the wrist compensator.
     master paper-cases [--step H] [--jobs N] [--out results/paper] [--docs docs]
 
 Runs ``scenarios/case1.yaml`` .. ``case4.yaml`` and ``case2_compensated.yaml``,
-``case4_compensated.yaml`` (in parallel worker processes), computes the figures the paper
+``case4_compensated.yaml`` (tasks of the batch layer, :mod:`master.engine.batch`, on a
+local Dask cluster of ``--jobs`` worker processes), computes the figures the paper
 reports from each results.csv (:func:`case_metrics`) and writes ``docs/results.md`` (the
 table against the paper, the compensated cases, and the robustness tables of the studies
 in :data:`ROBUSTNESS_STUDIES` when their ``study.csv`` exists) with the Fig. 4 / Fig. 5 PNGs
@@ -14,17 +15,16 @@ to ``docs/img/caseN_compensation.png``.
 from __future__ import annotations
 
 import shutil
-import subprocess
-import sys
-from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
-from typing import Dict, List, Union
+from typing import Dict, Iterable, List, Optional, Union
 
 import numpy as np
 
 from master.endo_am.compensation import COMPENSATION_DISCUSSION, ROBUSTNESS_STUDIES, robustness_lines
-from master.endo_am.figures import fig5_comparison
+from master.endo_am.figures import FIGURES, fig5_comparison
 from master.endo_am.metrics import STANDOFF, flow_error, orientation_error, standoff_error
+from master.engine.batch import Task, TaskRunner, run_task, submit
+from master.engine.request import RunRequest
 from master.engine.results import RESULTS, read_results
 
 PROJECT = Path(__file__).resolve().parents[2]
@@ -45,7 +45,7 @@ FAR = 20e-3            # m, "far from the centre": more than this from the raste
 
 DISCUSSION = """## What agrees and what does not
 
-* **Stiff below compliant** holds in every measure (tested in `tests/study/test_paper_cases.py`):
+* **Stiff below compliant** holds in every measure (tested in `tests/endo_am/test_paper_cases.py`):
   the same torque deflects K = 0.003 N m/rad 83 times more than K = 0.249 N m/rad.
 * **Compliant cases hit the surface** (II and IV), as the paper reports.
 * **Case I does not hit the surface here**: its worst stand-off error is a few per cent of
@@ -66,7 +66,7 @@ DISCUSSION = """## What agrees and what does not
   (`docs/arm-kinematics-and-path.md`). The largest bends, and so the largest errors, are
   on the far edge, outside the unprinted square, which also limits what pulsing can gain.
 * Errors depend on the communication step (the arm-coupling loop is an algebraic loop
-  across two FMUs): `docs/study.md`.
+  across two FMUs): `docs/step-size-sweep.md`.
 """
 
 
@@ -110,18 +110,36 @@ def base_case(case: Case) -> int:
     return case if isinstance(case, int) else next(k for k, v in COMPENSATED.items() if v == case)
 
 
-def run_case(case: Case, out: Path, step: float | None) -> Path:
-    """`master run scenarios/<case>.yaml` in its own process (case: N for caseN, or a
-    scenario name); returns its output folder."""
-    folder = out / scenario_name(case)
-    cmd = [sys.executable, "-m", "master", "run", str(PROJECT / "scenarios" / f"{scenario_name(case)}.yaml"),
-           "--out", str(folder), "--quiet"]
-    if step:
-        cmd += ["--step", repr(step)]
-    done = subprocess.run(cmd, capture_output=True, text=True)
-    if done.returncode != 0:
-        raise RuntimeError(f"case {case} failed (exit {done.returncode}):\n{done.stderr[-2000:]}")
-    return folder
+def case_task(case: Case, out: Path, step: Optional[float]) -> Task:
+    """The batch task of one case (N for caseN, or a scenario name): its scenario run as
+    ``master run`` runs it, with its figures and report, into ``out/<scenario>``."""
+    name = scenario_name(case)
+    request = RunRequest(PROJECT / "scenarios" / f"{name}.yaml", step=step, output=out / name,
+                         figures=tuple(FIGURES))
+    return Task(id=name, request=request, algorithm="", keep=True, report={}, figures=FIGURES)
+
+
+def _folder(case: Case, row: dict) -> Path:
+    if row["status"] != "ok":
+        raise RuntimeError(f"case {case} failed: {row['reason']}")
+    return Path(row["folder"])
+
+
+def run_case(case: Case, out: Path, step: Optional[float]) -> Path:
+    """Run one case in this process; returns its output folder (RuntimeError if it failed)."""
+    return _folder(case, run_task(case_task(case, out, step)))
+
+
+def run_cases(cases: Iterable[Case], out: Path, step: Optional[float], jobs: int = 2, log=print) -> Dict[Case, Path]:
+    """Run the cases as tasks of the batch layer, ``jobs`` at once; case -> output folder."""
+    tasks = {scenario_name(c): (c, case_task(c, out, step)) for c in cases}
+    if not tasks:
+        return {}
+    folders = {}
+    with TaskRunner(jobs, log=log, dashboard=False) as runner:
+        for task, row in submit(runner, [t for _, t in tasks.values()], label="paper-cases"):
+            folders[tasks[task.id][0]] = _folder(tasks[task.id][0], row)
+    return {c: folders[c] for c, _ in tasks.values()}
 
 
 def _row(case: Case, m: Dict[str, float]) -> str:
@@ -183,13 +201,9 @@ def run_all(out: Path, docs: Path, step: float | None = None, jobs: int = 2, log
     whose results.csv is already in ``out`` is not run again), write docs/results.md and the
     figures; returns the metrics per case."""
     cases: List[Case] = [*CASES, *COMPENSATED.values()]
-
-    def one(case: Case) -> Path:
-        done = out / scenario_name(case) / RESULTS
-        return done.parent if reuse and done.exists() else run_case(case, out, step)
-
-    with ThreadPoolExecutor(jobs) as pool:
-        folders = dict(zip(cases, pool.map(one, cases)))
+    done = {c: out / scenario_name(c) for c in cases if reuse and (out / scenario_name(c) / RESULTS).exists()}
+    ran = run_cases([c for c in cases if c not in done], out, step, jobs, log)
+    folders = {c: done[c] if c in done else ran[c] for c in cases}
     metrics = {c: case_metrics(read_results(f / RESULTS)) for c, f in folders.items()}
     img = docs / "img"
     img.mkdir(parents=True, exist_ok=True)

@@ -1,6 +1,6 @@
 """The four paper cases end to end, and the physical orderings the paper reports.
 
-Each case runs whole (112 s simulated) through `master run` at a 5 ms communication step
+Each case runs whole (112 s simulated) as a task of the batch layer at a 5 ms communication step
 to keep the suite short; the orderings are physics, not numbers copied from a run:
 
 * stiff below compliant: at the same flow, the disturbance torque deflects a spring of
@@ -11,11 +11,9 @@ to keep the suite short; the orderings are physics, not numbers copied from a ru
 """
 from __future__ import annotations
 
-from concurrent.futures import ThreadPoolExecutor
-
 import pytest
 
-from master.endo_am.paper_cases import CASES, case_metrics, run_case
+from master.endo_am.paper_cases import CASES, case_metrics, run_cases
 from master.engine.results import read_results
 
 STEP = 0.005
@@ -24,8 +22,7 @@ STEP = 0.005
 @pytest.fixture(scope="module")
 def metrics(tmp_path_factory, fmu_dir):
     out = tmp_path_factory.mktemp("paper")
-    with ThreadPoolExecutor(2) as pool:
-        folders = dict(zip(CASES, pool.map(lambda c: run_case(c, out, STEP), CASES)))
+    folders = run_cases(CASES, out, STEP, jobs=2, log=lambda *_: None)
     return {c: case_metrics(read_results(f / "results.csv")) for c, f in folders.items()}
 
 

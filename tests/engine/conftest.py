@@ -1,6 +1,6 @@
-"""Fixtures of the study tests: the two-mass scenario file of the sweep and study tests, and
-a real dask.distributed LocalCluster (2 worker processes, 1 thread each) shared by the
-tests of a module (they hand its address to the study as ``scheduler``)."""
+"""Fixtures of the batch tests (studies, sweeps): the two-mass scenario file, and a real
+dask.distributed LocalCluster (2 worker processes, 1 thread each) shared by the tests of
+a module (they hand its address to the study as ``scheduler``)."""
 from __future__ import annotations
 
 import pytest

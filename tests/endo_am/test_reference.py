@@ -8,8 +8,9 @@ import pytest
 import yaml
 
 from master.endo_am import reference
-from master.endo_am.sweep_profile import ENDO_AM
-from master.engine import execution, observers, scenario, sweep
+from master.endo_am.profile import ENDO_AM
+from master.engine import execution, loading, observers, sweep
+from master.engine.request import RunRequest, parse_set
 from master.engine.results import read_results
 from master.engine.sweep.compare import errors_against
 
@@ -17,9 +18,8 @@ QUICK = Path(__file__).resolve().parents[2] / "scenarios" / "quick.yaml"
 
 
 def quick(tmp, step, stop, sets=(), recording_interval=1):
-    data = yaml.safe_load(QUICK.read_text())
-    data["recording"]["interval"] = recording_interval
-    return scenario.parse(data, QUICK, None, scenario.LoadOptions(step=step, stop=stop, sets=sets, output=str(tmp)))
+    return loading.load(RunRequest(QUICK, sets=tuple(map(parse_set, sets)), step=step, stop=stop,
+                                   recording_interval=recording_interval, output=tmp))
 
 
 @pytest.mark.parametrize("K", [0.249, 0.003])
@@ -68,7 +68,8 @@ def test_cosimulation_converges_to_the_reference(fmu_dir, tmp_path):
     for label in ("gauss-seidel", "jacobi-x1", "strong"):
         variant = ENDO_AM.variant(label, sc)
         for h in steps:
-            run_sc = sweep.load_variant(QUICK, variant, h, tmp_path / f"{label}{h}", grid, scenario.LoadOptions(stop=stop))
+            run_sc = loading.load(sweep.variant_task(RunRequest(QUICK, stop=stop), variant, h, tmp_path / f"{label}{h}",
+                                                     grid).request)
             errors[label, h] = errors_against(_run(run_sc), ref, ["standoff", "arm.theta8", "extruder.P_2"], ENDO_AM)
 
     def order(label, name):

@@ -1,5 +1,5 @@
 """master sweep on the two-mass system (no monolithic counterpart: Richardson fallback);
-runs on the module's LocalCluster (tests/study/conftest.py) or, for the relative-folder
+runs on the module's LocalCluster (tests/engine/conftest.py) or, for the relative-folder
 test, on a LocalCluster of its own."""
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from master.endo_am.sweep_profile import ENDO_AM
+from master.endo_am.profile import ENDO_AM
 from master.engine import sweep
 from tests.helpers.fmus.two_mass import TwoMassParameters
 
@@ -48,7 +48,7 @@ def test_sweep_orders_failures_and_files(scenario_file, tmp_path, dask_cluster):
     with open(tmp_path / "sweep.csv") as f:
         table = list(csv.DictReader(f))
     assert len(table) == len(steps) * len(algorithms)
-    for name in ("study_error.png", "study_walltime.png"):
+    for name in ("sweep_error.png", "sweep_walltime.png"):
         assert (tmp_path / name).stat().st_size > 1000
     assert all(math.isfinite(float(r["wall_time"])) for r in table)
 
@@ -118,7 +118,7 @@ def test_sweep_command_line(scenario_file, tmp_path, capsys):
     diff = runs[0.004]["m1.x"] - runs[0.002]["m1.x"]
     assert float(table[1]["max_m1.x"]) == pytest.approx(np.max(np.abs(diff)), rel=1e-9)
     assert float(table[1]["rms_m1.x"]) == pytest.approx(np.sqrt(np.mean(diff ** 2)), rel=1e-9)
-    for name in ("sweep.md", "sweep.json", "study_error.png", "study_walltime.png"):
+    for name in ("sweep.md", "sweep.json", "sweep_error.png", "sweep_walltime.png"):
         assert (out / name).stat().st_size > 0
     # usage errors: exit 2, nothing run
     bad = tmp_path / "bad"
@@ -135,11 +135,12 @@ def _run_preset(scenario_file, tmp_path, label, h, n):
     """The preset `label` run by name, as the sweep loads it, every step recorded."""
     import numpy as np
 
-    from master.engine import execution, observers, scenario
+    from master.engine import execution, loading, observers, scenario
+    from master.engine.request import RunRequest
     from master.engine.results import read_results
 
     variant = ENDO_AM.variant(label, scenario.load(scenario_file))
-    sc = sweep.load_variant(scenario_file, variant, h, tmp_path / label, h, scenario.LoadOptions(stop=n * h))
+    sc = loading.load(sweep.variant_task(RunRequest(scenario_file, stop=n * h), variant, h, tmp_path / label, h).request)
     assert sc.n_steps == n
     rec = observers.CsvRecorder(sc.output)
     result = execution.run(sc, [rec])

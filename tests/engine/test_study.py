@@ -15,11 +15,12 @@ import pytest
 import yaml
 
 from master.cli.main import main
-from master.endo_am.study_profile import ENDO_AM_STUDY
-from master.engine import execution, observers, scenario
+from master.endo_am.profile import ENDO_AM
+from master.engine import execution, loading, observers
+from master.engine.batch import Profile, compute_metrics
+from master.engine.request import RunRequest, parse_set
 from master.engine.results import RESULTS, read_results
-from master.engine.study import StudyError, StudyOptions, StudyProfile, load_study, study
-from master.engine.study.runs import compute_metrics
+from master.engine.study import StudyError, StudyOptions, load_study, study
 from master.engine.study.table import TableHeaderError
 from tests.helpers.fmus.two_mass import TwoMassParameters
 
@@ -40,7 +41,7 @@ def test_study_file_problems_are_reported_together_before_anything_runs(tmp_path
         "steps": [0.001, -1], "algorithms": ["jacobbi"], "metrics": ["standoff_min", "standof_rms"],
         "colour": "red"})
     with pytest.raises(StudyError) as info:
-        load_study(bad, ENDO_AM_STUDY)
+        load_study(bad, ENDO_AM)
     keys = {p.key for p in info.value.problems}
     assert {"grid.arm.KK", "grid.armm.K", "grid.arm.theta8", "grid.extruder.radius2[1]", "steps[1]",
             "algorithms[0]", "metrics[1]", "colour"} <= keys, keys
@@ -51,7 +52,7 @@ def test_study_file_problems_are_reported_together_before_anything_runs(tmp_path
     combo = write(tmp_path / "combo.yaml", {"scenario": str(QUICK), "grid": {"arm.K": [0.1, 0.2]},
                                            "steps": [0.0007], "stop": 1.0})
     with pytest.raises(StudyError) as info:
-        load_study(combo, ENDO_AM_STUDY)
+        load_study(combo, ENDO_AM)
     assert len(info.value.problems) == 1 and "run (arm.K=0.1, step 0.0007" in str(info.value)
     assert main(["study", str(bad)]) == 2
     assert "problem(s) in study" in capsys.readouterr().err
@@ -61,8 +62,8 @@ def test_study_file_problems_are_reported_together_before_anything_runs(tmp_path
     assert "4 runs of" in capsys.readouterr().out and not (PROJECT / "results" / "study_good").exists()
 
 
-def single_run_metrics(path: Path, sets, stop: float, folder: Path, names, profile=ENDO_AM_STUDY) -> dict:
-    sc = scenario.load(path, scenario.LoadOptions(stop=stop, sets=sets, output=str(folder)))
+def single_run_metrics(path: Path, sets, stop: float, folder: Path, names, profile=ENDO_AM) -> dict:
+    sc = loading.load(RunRequest(path, sets=tuple(map(parse_set, sets)), stop=stop, output=folder))
     result = execution.run(sc, [observers.CsvRecorder(sc.output)])
     assert result.status == "ok"
     return compute_metrics(profile, names, read_results(folder / RESULTS))
@@ -73,7 +74,7 @@ def test_endo_am_metrics_equal_single_runs_and_files(tmp_path, fmu_dir, dask_clu
     spec = write(tmp_path / "k_r2.yaml", {
         "scenario": str(QUICK), "grid": {"arm.K": [0.003, 0.249], "extruder.radius2": [0.000205, 0.000305]},
         "metrics": metrics, "stop": 1.0, "output": "out", "maps": ["worst"]})
-    summary = study(spec, ENDO_AM_STUDY, StudyOptions(scheduler=dask_cluster.scheduler_address, progress=False),
+    summary = study(spec, ENDO_AM, StudyOptions(scheduler=dask_cluster.scheduler_address, progress=False),
                     log=lambda *_: None)
     out = tmp_path / "out"
     rows = summary["rows"]
@@ -109,7 +110,7 @@ def test_failed_and_diverged_runs_are_rows(tmp_path, two_mass, dask_cluster):
         "scenario": str(two_mass), "grid": {"m1.k": [P.k1, -4.0e6]},
         "algorithms": ["jacobi", "strong:method=fixed_point;relaxation=0.05;max_iter=2"],
         "metrics": ["absmax:m1.x", "final:m2.x"], "stop": 1.0, "output": "out", "keep_results": True})
-    summary = study(spec, StudyProfile(), StudyOptions(scheduler=dask_cluster.scheduler_address, progress=False),
+    summary = study(spec, Profile(), StudyOptions(scheduler=dask_cluster.scheduler_address, progress=False),
                     log=lambda *_: None)
     rows = {(r["m1.k"], r["algorithm"].split(":")[0]): r for r in summary["rows"]}
     assert rows[(P.k1, "jacobi")]["status"] == "ok" and rows[(P.k1, "jacobi")]["absmax:m1.x"] == pytest.approx(
@@ -133,7 +134,7 @@ def test_killed_worker_costs_one_retry_and_nothing_else(tmp_path, two_mass, dask
                                           "metrics": ["max:m1.x", "min:m2.x"], "stop": 16.0, "output": "out"})
     result = {}
     runner = threading.Thread(target=lambda: result.update(study(
-        spec, StudyProfile(), StudyOptions(scheduler=dask_cluster.scheduler_address, progress=False),
+        spec, Profile(), StudyOptions(scheduler=dask_cluster.scheduler_address, progress=False),
         log=lambda *_: None)))
     with Client(dask_cluster) as client:
         pids = client.run(os.getpid)
@@ -162,7 +163,7 @@ def test_killed_worker_costs_one_retry_and_nothing_else(tmp_path, two_mass, dask
     with open(tmp_path / "out" / "study.csv") as f:
         assert len(list(csv.DictReader(f))) == 3  # nothing lost, nothing twice
     single = single_run_metrics(two_mass, [f"m1.k={P.k1!r}"], 16.0, tmp_path / "single", ["max:m1.x", "min:m2.x"],
-                                StudyProfile())
+                                Profile())
     assert {m: rows[0][m] for m in single} == single
 
 
@@ -170,7 +171,7 @@ def test_resume_skips_finished_rows_and_checks_the_header(tmp_path, two_mass, da
     opts = StudyOptions(scheduler=dask_cluster.scheduler_address, progress=False)
     data = {"scenario": str(two_mass), "grid": {"m1.k": [P.k1, 2 * P.k1]}, "steps": [0.001, 0.002],
             "metrics": ["max:m1.x"], "stop": 0.5, "output": "out"}
-    first = study(write(tmp_path / "s.yaml", data), StudyProfile(), opts, log=lambda *_: None)
+    first = study(write(tmp_path / "s.yaml", data), Profile(), opts, log=lambda *_: None)
     assert first["ran"] == 4
     # an interrupted study: the table keeps the rows it finished (here: the first two)
     table = tmp_path / "out" / "study.csv"
@@ -178,7 +179,7 @@ def test_resume_skips_finished_rows_and_checks_the_header(tmp_path, two_mass, da
     table.write_text("\n".join(lines[:3]) + "\n")
     bigger = copy.deepcopy(data)
     bigger["grid"]["m1.k"].append(3 * P.k1)
-    again = study(write(tmp_path / "s.yaml", bigger), StudyProfile(),
+    again = study(write(tmp_path / "s.yaml", bigger), Profile(),
                   StudyOptions(scheduler=dask_cluster.scheduler_address, progress=False, resume=True),
                   log=lambda *_: None)
     assert again["ran"] == 4 and len(again["rows"]) == 6  # 2 kept, 2 lost ones and 2 new ones run
@@ -188,7 +189,7 @@ def test_resume_skips_finished_rows_and_checks_the_header(tmp_path, two_mass, da
     other = copy.deepcopy(data)
     other["metrics"] = ["min:m1.x"]
     with pytest.raises(TableHeaderError, match="other columns"):
-        study(write(tmp_path / "s.yaml", other), StudyProfile(),
+        study(write(tmp_path / "s.yaml", other), Profile(),
               StudyOptions(scheduler=dask_cluster.scheduler_address, progress=False, resume=True),
               log=lambda *_: None)
 
@@ -207,7 +208,7 @@ def test_cli_study_on_its_own_local_cluster_with_shipped_fmus(tmp_path, two_mass
 def test_timeout_stops_a_run_between_steps(tmp_path, two_mass, dask_cluster):
     spec = write(tmp_path / "slow.yaml", {"scenario": str(two_mass), "grid": {"m1.k": [P.k1]}, "stop": 30.0,
                                           "metrics": ["max:m1.x"], "timeout": 0.3})
-    summary = study(spec, StudyProfile(), StudyOptions(scheduler=dask_cluster.scheduler_address, progress=False,
+    summary = study(spec, Profile(), StudyOptions(scheduler=dask_cluster.scheduler_address, progress=False,
                                                        output=tmp_path / "out"), log=lambda *_: None)
     (row,) = summary["rows"]
     assert row["status"] == "failed" and "timed out after 0.3 s" in row["reason"]
