@@ -25,7 +25,8 @@ sys.path.insert(0, str(ROOT))  # run as a script from anywhere
 
 from master.endo_am.metrics import standoff_error  # noqa: E402
 from master.endo_am.reference import reference  # noqa: E402
-from master.engine import execution, observers, scenario  # noqa: E402
+from master.engine import execution, loading, observers  # noqa: E402
+from master.engine.request import RunRequest  # noqa: E402
 from master.engine.results import read_results  # noqa: E402
 
 CASE = ROOT / "scenarios" / "case2_native.yaml"
@@ -36,10 +37,10 @@ ATOL = {"coupling.tau_dis*": 1e-7, "arm.*": 1e-7, "extruder.*": 1.0}
 
 def case(folder: Path, stop: float, step: float, algorithm: dict):
     """Case II at this step and algorithm, recorded on the GRID."""
-    data, origins = scenario.compose.read(CASE)
-    data.update(algorithm=algorithm, step=step, recording={**data["recording"], "interval": round(GRID / step)})
-    data.pop("plots", None)
-    return scenario.parse(data, CASE, None, scenario.LoadOptions(stop=stop, output=str(folder)), origins)
+    options = {k: v for k, v in algorithm.items() if k != "name"}
+    return loading.load(RunRequest(CASE, step=step, stop=stop, algorithm=algorithm["name"],
+                                   algorithm_options=options or None, recording_interval=round(GRID / step),
+                                   output=folder))
 
 
 def run(folder: Path, stop: float, step: float, algorithm: dict) -> dict:

@@ -9,7 +9,9 @@ Layers, each importing only those below it:
   over a step), :mod:`.execution` (the FMI call order and the step loop);
 * :mod:`.results` (the results files: the one reader and writer), :mod:`.observers`
   (everything a run writes or shows), :mod:`.plotting` (figure helpers);
-* :mod:`.loading` (scenario files by format), :mod:`.ssp` (SSP 1.0 import and export),
-  :mod:`.sweep` (step-size and algorithm studies), :mod:`.study` (parameter grids on
-  dask.distributed; its task runner also runs the sweeps).
+* :mod:`.request` (a run request) and :mod:`.loading` (the one loader of a request, for
+  YAML, SSP and single-FMU scenarios), :mod:`.ssp` (SSP 1.0 import and export);
+* :mod:`.batch` (lists of runs on dask.distributed: one runner, one worker, one row
+  schema, one profile type), :mod:`.study` (design studies over parameter grids),
+  :mod:`.sweep` (the step-size sweep, a preset of the batch layer).
 """

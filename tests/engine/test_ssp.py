@@ -174,10 +174,11 @@ def test_command_line_export_and_run(scenario, tmp_path):
     """`master export-ssp` writes the archive; `master run x.ssp` runs it."""
     from master.cli.main import main
     from master.engine.loading import load as load_any
+    from master.engine.request import RunRequest
 
     target = tmp_path / "cli.ssp"
     assert main(["export-ssp", str(scenario.source), "-o", str(target), "--stop", "0.2"]) == 0
-    back = load_any(target)  # by its suffix
+    back = load_any(RunRequest(target))  # by its suffix
     assert back.stop == 0.2 and back.n_steps == 20
     assert main(["run", str(target), "--quiet", "--no-plots", "--out", str(tmp_path / "run")]) == 0
     with open(tmp_path / "run" / "results.csv") as f:

@@ -19,7 +19,7 @@ so that a problem names the file in which the bad key stands.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any, Dict, List, Mapping, Optional, Tuple
+from typing import Any, Dict, List, Tuple
 
 import yaml
 
@@ -91,17 +91,6 @@ def _record(origins: Dict[str, str], data: Any, prefix: str, source: str) -> Non
         path = f"{prefix}{key}"
         origins[path] = source
         _record(origins, value, path + ".", source)
-
-
-def with_fmus(data: dict, fmus: Optional[Mapping[str, str]]) -> dict:
-    """The scenario mapping with the named units' FMU files replaced (unit -> path)."""
-    for unit, path in (fmus or {}).items():
-        spec = data["units"][unit]
-        if isinstance(spec, str):
-            data["units"][unit] = {"fmu": path}
-        else:
-            spec["fmu"] = path
-    return data
 
 
 def merge(base: Any, over: Any) -> Any:

@@ -1,5 +1,5 @@
 """The checked scenario as frozen objects, the problems found while checking it, and the
-options a caller can override (command line, sweeps, studies)."""
+options the check applies (the loader's, from a run request)."""
 from __future__ import annotations
 
 import os
@@ -137,8 +137,10 @@ class CheckContext:
 class LoadOptions:
     """What a caller overrides in a scenario file, and what it is checked against.
 
-    step, stop, start [s]; sets: ``unit.variable=value`` strings (value parsed as YAML; a
-    parameter goes to the unit's parameters, anything else to its start values); output:
+    step, stop, start [s]; sets: ``unit.variable=value`` text for the scenario check
+    (value parsed as YAML; a parameter goes to the unit's parameters, anything else to its
+    start values); the loader (:mod:`master.engine.loading`) applies a run request's typed
+    values itself and passes none; output:
     the output folder, relative to the current directory; algorithm (a registered name)
     and algorithm_options replace the file's; algorithms: the registry names are looked
     up in; figures: the figure names ``plots:`` may list (None: not checked here);
