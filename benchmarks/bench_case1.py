@@ -42,7 +42,7 @@ def main(argv=None) -> int:
         obs = [observers.CsvRecorder(sc.output)] if args.record else []
         result = execution.run(sc, obs)
     if result.status != "ok":
-        print(f"run failed: {result.error}")
+        print(f"run failed: {result.message}")
         return 3
     simulated = result.time_reached - sc.start
     loop = result.stepping_time

@@ -61,7 +61,7 @@ def run_master(folder, fmu, n, steps, algorithm) -> float:
     from master.engine import execution, scenario
     sc = scenario.load(ring_scenario(folder, fmu, n, steps, algorithm))
     result = execution.run(sc, [])
-    assert result.status == "ok", result.error
+    assert result.status == "ok", result.message
     return result.stepping_time
 
 

@@ -35,7 +35,7 @@ CASES = {"python": ROOT / "scenarios" / "case1.yaml", "native": ROOT / "scenario
 def timed(path: Path, stop, folder: Path):
     sc = scenario.load(path, scenario.LoadOptions(stop=stop, output=str(folder)))
     result = execution.run(sc, [])
-    assert result.status == "ok", result.error
+    assert result.status == "ok", result.message
     return sc, result
 
 
