@@ -19,8 +19,8 @@ from master.engine import scenario, ssp
 from master.engine.fmi import FmiLoadError, FmuInfo
 from master.engine.request import RunRequest, SetValue
 from master.engine.scenario import LoadOptions, Problem, Scenario, ScenarioError, compose, single, split_ref
-from master.engine.scenario.check_units import set_value
-from master.engine.scenario.names import hint
+from master.engine.scenario.check_instances import set_value
+from master.engine.patterns import hint
 
 __all__ = ["is_fmu", "is_ssp", "load", "source_kind"]
 

@@ -13,6 +13,8 @@ import fmpy
 import pytest
 import yaml
 
+from master.engine import loading
+from master.engine.request import RunRequest, parse_set
 from master.engine.scenario import LoadOptions, ScenarioError, dependency_order, load
 
 _UNIT_DEFS = {
@@ -252,7 +254,8 @@ def test_gauss_seidel_order_default_and_errors(tmp_path, fmus):
 
 def test_recording_overrides_and_sets(tmp_path, fmus):
     data = base(recording={"variables": ["arm.theta*", "coupling.tau_dis8", "arm.R11"], "interval": 5})
-    sc = load(write(tmp_path, data), LoadOptions(step=0.001, stop=2.0, sets=["arm.K=0.003", "coupling.p8=1e5"]))
+    sc = loading.load(RunRequest(write(tmp_path, data), step=0.001, stop=2.0,
+                                 sets=(parse_set("arm.K=0.003"), parse_set("coupling.p8=1e5"))))
     assert sc.recording.variables == (("arm", "theta8"), ("arm", "theta9"), ("coupling", "tau_dis8"),
                                       ("arm", "R11"))
     assert sc.recording.interval == 5 and sc.n_steps == 2000
@@ -266,10 +269,11 @@ def test_recording_overrides_and_sets(tmp_path, fmus):
     assert "recording.variables[1]: unknown unit 'nope'" in joined
     path = write(tmp_path, base())
     with pytest.raises(ScenarioError) as info:
-        load(path, LoadOptions(sets=["arm.Kk=1", "arm.K"]))
+        loading.load(RunRequest(path, sets=(parse_set("arm.Kk=1"),)))
     joined = "\n".join(str(p) for p in info.value.problems)
     assert "--set[0] 'arm.Kk=1': unit 'arm' has no variable 'Kk'; did you mean 'K'?" in joined
-    assert "--set[1] 'arm.K': expected unit.variable=value" in joined
+    with pytest.raises(ValueError, match="--set 'arm.K': expected unit.variable=value"):
+        parse_set("arm.K")
 
 
 def test_missing_fmu_file_and_bad_yaml(tmp_path, fmus):

@@ -16,7 +16,8 @@ import pytest
 import yaml
 from fmpy.ssp.ssd import read_ssd
 
-from master.engine import execution, ssp
+from master.engine import execution, loading, ssp
+from master.engine.request import RunRequest, parse_set
 from master.engine.observers import CsvRecorder
 from master.engine.scenario import LoadOptions, Recording, load
 from units.arm_parameters import ARM_GEOMETRY
@@ -259,7 +260,8 @@ def test_case1_round_trip_fmpy_libcosim_and_master_elsewhere(tmp_path, fmu_dir, 
     from master.cli.main import main
 
     case = build.PROJECT_DIR / "scenarios" / "case1.yaml"
-    sc = load(case, LoadOptions(stop=1.0, algorithm="jacobi", sets=["arm.K=0.1"], output=str(tmp_path / "m")))
+    sc = loading.load(RunRequest(case, stop=1.0, algorithm="jacobi", sets=(parse_set("arm.K=0.1"),),
+                                 output=str(tmp_path / "m")))
     sc = dataclasses.replace(sc, recording=Recording(tuple(tuple(n.split(".")) for n in ROUND_TRIP), 1))
     path = ssp.export_ssp(sc, tmp_path / "export" / "case1.ssp")
     ours = master_trajectories(sc, tmp_path / "m", ROUND_TRIP)

@@ -16,7 +16,7 @@ from master.engine.patterns import hint
 from master.engine.scenario.check_connections import check_connections, check_unconnected
 from master.engine.scenario.check_run import (check_algorithm, check_on_discard, check_output, check_plots,
                                               check_recording, check_time)
-from master.engine.scenario.check_instances import apply_sets, check_tolerance, check_units, resolve_tolerance
+from master.engine.scenario.check_instances import check_tolerance, check_units, resolve_tolerance
 from master.engine.scenario.graph import dependency_order
 from master.engine.scenario.model import CheckContext, LoadOptions, Problem, Scenario, ScenarioError, UnitSpec
 
@@ -69,7 +69,6 @@ def parse(data: Any, source: Path, base_dir: Optional[Path] = None, options: Loa
             ck.error(str(key), f"unknown key{hint(str(key), TOP_KEYS)} (known: {', '.join(TOP_KEYS)})")
     tolerance = check_tolerance(ck, "tolerance", data.get("tolerance"))
     units = check_units(ck, data.get("units"))
-    apply_sets(ck, units, options.sets)
     connections = check_connections(ck, data.get("connections") or [], units)
     check_unconnected(ck, units, connections)
     t0, t1, h, n = check_time(ck, data, options.step, options.stop, options.start)

@@ -4,13 +4,12 @@ from __future__ import annotations
 
 import re
 from pathlib import Path
-from typing import List, Sequence
+from typing import List
 
-import yaml
 
 from master.engine.fmi import FmiLoadError, FmuInfo
 from master.engine.patterns import hint as _hint
-from master.engine.scenario.names import coerce_value, positive_number, split_ref
+from master.engine.scenario.names import coerce_value, positive_number
 
 UNIT_KEYS = ("fmu", "parameters", "start", "description", "tolerance")
 
@@ -107,31 +106,3 @@ def set_value(ck, unit: dict, info: FmuInfo, section: str, var: str, value, key:
         ck.error(key, reason)
         return
     unit[section][var] = coerced
-
-
-
-def apply_sets(ck, units: List[dict], sets: Sequence[str]):
-    by_name = {u["name"]: u for u in units}
-    for i, item in enumerate(sets):
-        key = f"--set[{i}] {item!r}"
-        ref, eq, text = str(item).partition("=")
-        try:
-            uname, var = split_ref(ref, set(by_name) | ck.failed_units)
-        except ValueError as exc:
-            ck.error(key, f"{exc}; expected unit.variable=value")
-            continue
-        if not eq:
-            ck.error(key, "expected unit.variable=value")
-            continue
-        if uname not in by_name:
-            if uname not in ck.failed_units:  # those are reported already
-                ck.error(key, f"unknown unit '{uname}'{_hint(uname, by_name)}")
-            continue
-        try:
-            value = yaml.safe_load(text)
-        except yaml.YAMLError:
-            value = text
-        info = ck.infos[uname]
-        v = info.variables.get(var)
-        section = "parameters" if v is not None and v.causality == "parameter" else "start"
-        set_value(ck, by_name[uname], info, section, var, value, key)

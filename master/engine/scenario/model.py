@@ -137,11 +137,8 @@ class CheckContext:
 class LoadOptions:
     """What a caller overrides in a scenario file, and what it is checked against.
 
-    step, stop, start [s]; sets: ``unit.variable=value`` text for the scenario check
-    (value parsed as YAML; a parameter goes to the unit's parameters, anything else to its
-    start values); the loader (:mod:`master.engine.loading`) applies a run request's typed
-    values itself and passes none; output:
-    the output folder, relative to the current directory; algorithm (a registered name)
+    step, stop, start [s] (parameter and start values are a run request's, applied by the
+    loader, :mod:`master.engine.loading`); output: the output folder, relative to the current directory; algorithm (a registered name)
     and algorithm_options replace the file's; algorithms: the registry names are looked
     up in; figures: the figure names ``plots:`` may list (None: not checked here);
     strict: an SSP archive that breaks the SSP 1.0 schemas is refused (else warned about).
@@ -150,7 +147,6 @@ class LoadOptions:
     step: Optional[float] = None
     stop: Optional[float] = None
     start: Optional[float] = None
-    sets: Sequence[str] = ()
     output: Optional[os.PathLike] = None
     algorithm: Optional[str] = None
     algorithm_options: Optional[Mapping[str, Any]] = None

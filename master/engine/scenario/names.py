@@ -1,13 +1,11 @@
 """Names in a scenario: ``unit.variable`` references and values checked against an FMI
-type. Patterns and did-you-mean hints are those of :mod:`master.engine.patterns` (the
-scenario checks import them from there; ``hint`` is importable here too)."""
+type. Patterns and did-you-mean hints are those of :mod:`master.engine.patterns`."""
 from __future__ import annotations
 
 import math
 from typing import Any, Iterable, Optional, Tuple
 
 from master.engine.fmi import Variable
-from master.engine.patterns import hint  # noqa: F401 - the did-you-mean of every scenario name
 
 
 def is_number(x) -> bool:

@@ -23,7 +23,8 @@ from master.engine import loading
 from master.engine.algorithms import REGISTRY, canonical_names
 from master.engine.request import RunRequest, SetValue, parse_algorithm
 from master.engine.scenario import Problem, ScenarioError, coerce_value, compose, split_ref
-from master.engine.scenario.names import as_number, hint, is_number, positive_number
+from master.engine.patterns import hint
+from master.engine.scenario.names import as_number, is_number, positive_number
 
 TOP_KEYS = ("name", "description", "scenario", "grid", "steps", "algorithms", "metrics", "stop", "output",
             "keep_results", "maps", "timeout")
