@@ -22,7 +22,7 @@ import numpy as np
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 
-from units import build
+from tests.helpers import unit_fmus
 from units.arm_kinematics import inverse_kinematics
 from units.arm_parameters import ARM_GEOMETRY, JOINT_NAMES
 
@@ -31,7 +31,7 @@ SETTLE = 0.5  # [s] start transient excluded from the tracking-error figure
 
 
 def _open(unit: str):
-    path = build.fmu_path(unit)
+    path = unit_fmus.fmu_path(unit)
     md = read_model_description(str(path))
     unzipdir = extract(str(path))
     slave = FMU2Slave(guid=md.guid, unzipDirectory=unzipdir,
@@ -153,7 +153,7 @@ def main(argv=None) -> None:
     parser.add_argument("--steps", type=int, default=6000, help="communication steps of 1 ms (default 6000)")
     parser.add_argument("--blocks", type=int, default=6, help="timed blocks; the first is a warm-up (default 6)")
     args = parser.parse_args(argv)
-    build.build(["arm", "coupling"], log=lambda *_: None)
+    unit_fmus.build(["arm", "coupling"], log=lambda *_: None)
     peer = bench_peer(args.steps, args.blocks)
     costs, err, saturated = bench_arm(args.steps, args.blocks)
     rk4_costs, rk4_err, _ = bench_arm(args.steps // 2, max(2, args.blocks // 2), "rk4")

@@ -33,8 +33,8 @@ def main(argv=None) -> int:
     p.add_argument("--record", action="store_true", help="keep the scenario's recording (CSV I/O)")
     args = p.parse_args(argv)
 
-    from units import build
-    build.build(log=lambda *_: None)
+    from tests.helpers import unit_fmus
+    unit_fmus.build(log=lambda *_: None)
     from master.engine import execution, observers, scenario
 
     with tempfile.TemporaryDirectory(prefix="bench_case1_") as tmp:

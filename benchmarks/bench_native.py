@@ -27,7 +27,7 @@ sys.path.insert(0, str(ROOT))  # run as a script from anywhere
 from master.endo_am.metrics import standoff_error  # noqa: E402
 from master.engine import execution, observers, scenario  # noqa: E402
 from master.engine.results import read_results  # noqa: E402
-from units import build  # noqa: E402
+from tests.helpers import unit_fmus  # noqa: E402
 
 CASES = {"python": ROOT / "scenarios" / "case1.yaml", "native": ROOT / "scenarios" / "case1_native.yaml"}
 
@@ -58,7 +58,7 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--stop", type=float, default=None, help="stop time [s] (default: the whole raster)")
     args = parser.parse_args()
-    build.build(log=lambda *_: None)
+    unit_fmus.build(log=lambda *_: None)
     rtf = {}
     with tempfile.TemporaryDirectory(prefix="bench_native_") as tmp:
         for label, path in CASES.items():

@@ -49,9 +49,9 @@ def main(argv=None) -> int:
 
     from master.endo_am.study_profile import ENDO_AM_STUDY
     from master.engine.study import StudyOptions, study
-    from units import build
+    from tests.helpers import unit_fmus
 
-    build.build(log=lambda *_: None)
+    unit_fmus.build(log=lambda *_: None)
     walls, runs_walls = {}, {}
     with tempfile.TemporaryDirectory(prefix="bench_study_") as tmp:
         spec = Path(tmp) / "bench.yaml"

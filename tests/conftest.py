@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from tests import helpers
-from units import build
+from tests.helpers import unit_fmus
 
 
 @pytest.fixture(autouse=True)
@@ -41,8 +41,8 @@ _LIVE_LOGGER = None  # the ctypes callback the proxy calls between tests (kept a
 @pytest.fixture(scope="session")
 def fmu_dir():
     """fmus/ with every unit's FMU built from the current sources (stale ones rebuilt)."""
-    build.build(log=lambda *_: None)
-    return build.FMU_DIR
+    unit_fmus.build(log=lambda *_: None)
+    return unit_fmus.FMU_DIR
 
 
 class OpenedFmu:

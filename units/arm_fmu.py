@@ -16,10 +16,11 @@ from operator import attrgetter
 import numpy as np
 from pythonfmu.enums import Fmi2Status
 
+from fmukit.slave import Port
 from units import arm_dynamics as dyn
 from units.arm_kinematics import dh_table, forward_kinematics, link_transforms
 from units.arm_parameters import ARM_DYNAMICS, ARM_GEOMETRY, JOINT_NAMES, dynamics_from_ports, wrist_stiffness
-from units.fmu_base import Port, UnitSlave
+from units.adapter_base import EndoAmUnit
 from units.path import START_COMMAND
 
 _RIGID = JOINT_NAMES[:dyn.N_RIGID]            # theta1..theta5, d6
@@ -85,7 +86,7 @@ def _ports():
     return tuple(ports)
 
 
-class Arm(UnitSlave):
+class ArmUnit(EndoAmUnit):
     """Endo AM arm: theta1..d6 rigid under computed torque, theta7..theta9 cable springs."""
 
     description = "Endo AM 9-joint arm: Euler-Lagrange extracorporeal joints, spring wrist (Sec. II-A)"

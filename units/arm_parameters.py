@@ -23,7 +23,7 @@ from typing import Tuple
 
 import numpy as np
 
-from units.ports import replace_from_ports
+from units.fmu_parameters import replace_from_ports
 
 #: joint names in chain order (FMI names of the arm outputs)
 JOINT_NAMES: Tuple[str, ...] = ("theta1", "theta2", "theta3", "theta4", "theta5", "d6",

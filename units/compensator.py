@@ -50,7 +50,7 @@ from dataclasses import dataclass
 
 from units.arm_parameters import ARM_DYNAMICS
 from units.coupling import COUPLING, bend_bracket
-from units.ports import replace_from_ports
+from units.fmu_parameters import replace_from_ports
 
 
 #: below this |theta| [rad] b' is summed as its series (the closed form cancels to O(theta^2))

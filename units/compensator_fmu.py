@@ -12,11 +12,12 @@ fmi2DoStep (and at initialisation), never on fmi2SetReal: no direct feedthrough.
 from typing import Dict, Tuple
 
 
+from fmukit.slave import Port
 from units.compensator import (COMPENSATOR, PressureEstimate, feedforward_command, feedforward_rate,
                                parameters_from_ports, reached_angle)
 from units.coupling import bend_bracket
 from units.extruder import START_OUTPUTS
-from units.fmu_base import Port, UnitSlave
+from units.adapter_base import EndoAmUnit
 from units.path import START_COMMAND
 
 _START = {8: START_COMMAND[7], 9: START_COMMAND[8]}
@@ -52,7 +53,7 @@ def _ports():
     return tuple(ports)
 
 
-class Compensator(UnitSlave):
+class CompensatorUnit(EndoAmUnit):
     """Feedforward (and optional integral feedback) correction of the wrist commands."""
 
     description = ("Endo AM wrist compensator: theta_cmd = theta_des - tau_hat(theta_des, P_hat) / K_hat "

@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from units.ports import replace_from_ports
+from units.fmu_parameters import replace_from_ports
 
 #: below this |theta| [rad] the bracket is evaluated by its Taylor series (no 0/0)
 SERIES_THRESHOLD = 0.1

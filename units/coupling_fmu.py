@@ -5,15 +5,16 @@ at the path's start angles and the channel at the extruder's start pressure (at 
 so its torques are 0 until a pressure is set.
 """
 
+from fmukit.slave import Port
 from units.coupling import COUPLING, disturbance_torque
 from units.extruder import START_OUTPUTS
-from units.fmu_base import Port, UnitSlave
+from units.adapter_base import EndoAmUnit
 from units.path import START_COMMAND
 
 _THETA8, _THETA9 = START_COMMAND[7], START_COMMAND[8]  # chain order theta1..theta5, d6, theta7..theta9
 
 
-class Coupling(UnitSlave):
+class CouplingUnit(EndoAmUnit):
     """Disturbance torques on theta8 and theta9 from the pressurised fluid channel."""
 
     description = "Endo AM coupling: tau_dis on theta8, theta9 from channel pressure (Sec. II-C)"

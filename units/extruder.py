@@ -44,7 +44,7 @@ from typing import Dict
 from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 
-from units.ports import replace_from_ports
+from units.fmu_parameters import replace_from_ports
 
 RESISTANCE_MODELS = ("linear", "nonlinear")
 

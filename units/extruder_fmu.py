@@ -4,11 +4,12 @@ Alone with its defaults it starts at rest (``units.extruder.START_STATE``) with 
 nominal flow pushed in: the open-loop charge of the instrument, Q_out rising towards Q_in.
 """
 
+from fmukit.slave import Port
 from units.extruder import EXTRUDER, START_STATE, Extruder, parameters_from_ports
-from units.fmu_base import Port, UnitSlave
+from units.adapter_base import EndoAmUnit
 
 
-class ExtruderUnit(UnitSlave):
+class ExtruderUnit(EndoAmUnit):
     """Microextrusion instrument: reservoir, nozzle 1, nozzle 2 (Sec. II-B, Table III)."""
 
     description = ("Endo AM microextrusion instrument: states P_r, P_1, V_in; Herschel-Bulkley "

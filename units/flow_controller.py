@@ -43,7 +43,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from units.extruder import EXTRUDER, ExtruderParameters, linearised_resistances
-from units.ports import replace_from_ports
+from units.fmu_parameters import replace_from_ports
 
 MODES = ("flow", "observer")
 MEASURED = ("P_2", "P_r")

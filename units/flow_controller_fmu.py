@@ -13,13 +13,14 @@ scenarios' order) holds over the same step; no output then changes on fmi2SetRea
 """
 from typing import Dict, Tuple
 
+from fmukit.slave import Port
 from units.extruder import START_OUTPUTS
 from units.flow_controller import FLOW_CONTROLLER, FlowObserver, control_flow, parameters_from_ports
-from units.fmu_base import Port, UnitSlave
+from units.adapter_base import EndoAmUnit
 from units.path import START_Q_REF
 
 
-class FlowController(UnitSlave):
+class FlowControllerUnit(EndoAmUnit):
     """Proportional feedback of Q_out (or of its estimate from a pressure) to Q_ref producing Q_in."""
 
     description = ("Endo AM flow controller: Q_in = f Q_ref + gain (Q_ref - Q_out), Q_out measured or "

@@ -52,7 +52,7 @@ import numpy as np
 
 from units.arm_kinematics import inverse_kinematics
 from units.arm_parameters import ARM_GEOMETRY, ArmGeometry
-from units.ports import replace_from_ports
+from units.fmu_parameters import replace_from_ports
 
 FLOW_CONSTANT = 0
 FLOW_PULSED = 1

@@ -4,8 +4,9 @@ It has no inputs: alone with its defaults it runs the paper's raster (the dwell 
 start pose, then the rows), over the whole path in its DefaultExperiment.
 """
 
+from fmukit.slave import Port
 from units.arm_parameters import JOINT_NAMES
-from units.fmu_base import Port, UnitSlave
+from units.adapter_base import EndoAmUnit
 from units.path import (PATH_PARAMETERS, FLOW_CONSTANT, flow_schedule, parameters_from_ports,
                         planned_path)
 
@@ -20,7 +21,7 @@ def _unit(name: str, order: int) -> str:
     return ("m", "m/s", "m/s2")[order] if linear else ("rad", "rad/s", "rad/s2")[order]
 
 
-class Path(UnitSlave):
+class PathUnit(EndoAmUnit):
     """Raster over the dome: joint commands (IK spline), desired tip pose, normal, Q_ref."""
 
     description = "Endo AM path: 50 mm raster over a 5 mm dome, joint commands by IK, flow reference"
@@ -58,7 +59,7 @@ class Path(UnitSlave):
     # the precomputed plan derives from the (frozen) parameters, which are state; keeping it
     # out of the FMU state keeps save/restore cheap, and holding it here spares the hot path
     # two lru_cache lookups (hashing the parameters, ~7 us each) per step
-    _NOT_STATE = UnitSlave._NOT_STATE | {"_plan"}
+    _NOT_STATE = EndoAmUnit._NOT_STATE | {"_plan"}
 
     def initialize(self):
         self._path_params = parameters_from_ports(self.parameter_values())

@@ -33,7 +33,7 @@ from typing import List, Sequence
 
 import numpy as np
 
-from units.ports import replace_from_ports
+from units.fmu_parameters import replace_from_ports
 
 PRESSURE_SOURCES = ("P_2", "P_r")
 

@@ -11,15 +11,16 @@ step), never on fmi2SetReal, so a sensor in a feedback loop breaks any algebraic
 from typing import Dict, Tuple
 
 
+from fmukit.slave import Port
 from units.extruder import START_OUTPUTS, START_STATE
-from units.fmu_base import Port, UnitSlave
+from units.adapter_base import EndoAmUnit
 from units.path import START_COMMAND
 from units.sensor import SENSOR, Sensor, parameters_from_ports
 
 _THETA8, _THETA9 = START_COMMAND[7], START_COMMAND[8]
 
 
-class SensorUnit(UnitSlave):
+class SensorUnit(EndoAmUnit):
     """Pressure and wrist-angle sensor: lag, sample and hold, Gaussian noise, quantisation."""
 
     description = ("Endo AM sensor: a pressure (P_2 or P_r) and the wrist angles theta8, theta9 through a "

@@ -4,7 +4,8 @@
                             [--set unit.var=value ...] [--out DIR] [--no-plots] [--quiet]
     master validate FMU|SCENARIO|SSP ... [--strict]
     master info SCENARIO|FMU
-    master build [--force] [UNIT ...]
+    master build [--force] [--out DIR] [UNIT ...]
+    master --version
     master reference SCENARIO ...      master sweep SCENARIO --steps ...
     master study STUDY.yaml [--workers N] [--scheduler ADDRESS] [--resume]
     master export-ssp SCENARIO -o FILE master paper-cases ...
@@ -14,6 +15,7 @@ Exit codes: see :mod:`master.cli.common`.
 from __future__ import annotations
 
 import argparse
+import importlib.metadata
 import signal
 import sys
 import threading
@@ -22,18 +24,29 @@ from typing import List, Optional
 from master.cli import build, export_ssp, info, paper_cases, reference, run, study, sweep, validate
 from master.cli.common import EXIT_HELP, EXIT_INTERRUPTED, EXIT_OK, EXIT_TERMINATED, err
 
+#: the distribution that installs the master command
+DISTRIBUTION = "endo-am-cosim"
 COMMANDS = (run, validate, info, build, reference, sweep, study, export_ssp, paper_cases)
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="master", description="FMI 2.0 co-simulation master (fmpy based)",
+    parser = argparse.ArgumentParser(prog="master", description="FMI 2.0 and 3.0 co-simulation master (fmpy based)",
                                      epilog=EXIT_HELP)
+    parser.add_argument("--version", action="version", version=f"%(prog)s {_version()}")
     sub = parser.add_subparsers(dest="command", required=True)
     for command in COMMANDS:
         p = sub.add_parser(command.NAME, help=command.HELP)
         command.add_arguments(p)
         p.set_defaults(handler=command.handle)
     return parser
+
+
+def _version() -> str:
+    """The installed distribution's version (pyproject.toml)."""
+    try:
+        return importlib.metadata.version(DISTRIBUTION)
+    except importlib.metadata.PackageNotFoundError:
+        return "unknown (not installed)"
 
 
 def _interruptible(received: List[int]) -> dict:

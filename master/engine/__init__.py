@@ -1,8 +1,8 @@
-"""The generic FMI co-simulation engine: it knows FMUs and scenarios, not the Endo AM system.
+"""The generic FMI 2.0 and 3.0 co-simulation engine: it knows FMUs and scenarios, not the Endo AM system.
 
 Layers, each importing only those below it:
 
-* :mod:`.fmi` (FMI 2.0 layer over fmpy: model descriptions, instances, typed errors) and
+* :mod:`.fmi` (FMI 2.0 and 3.0 layer over fmpy: model descriptions, instances, typed errors) and
   :mod:`.units_of_measure` (unit conversion between connected variables);
 * :mod:`.scenario` (files, composition, checks, the frozen objects);
 * :mod:`.system` (instances and the exchange banks), :mod:`.algorithms` (how units advance

@@ -26,7 +26,7 @@ import yaml
 
 from master.cli.main import main
 from tests.helpers import C_DIR, build_c_test_fmu
-from units.cfmu import build_c_fmu
+from fmukit.c_slave import build_c_fmu
 
 PROJECT = Path(__file__).resolve().parents[2]
 
@@ -163,7 +163,7 @@ def test_info_shows_version_tool_platforms_capabilities_and_experiment(fmus, tmp
     """Expected values are those written in tests/helpers/c/integrator_mm.xml."""
     lines = info_lines(fmus / "integrator_mm.fmu", capsys)
     text = "\n".join(lines)
-    assert "FMI version: 2.0" in text and "generation tool: units/cfmu.py" in text
+    assert "FMI version: 2.0" in text and "generation tool: fmukit/c_slave.py" in text
     assert re.search(r"platforms: linux64 \(this machine: linux64, has a binary\)", text)
     caps = dict(item.split("=") for item in next(l for l in lines if "capabilities:" in l)
                 .split("capabilities:")[1].strip().split(", "))

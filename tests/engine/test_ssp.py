@@ -21,7 +21,7 @@ from master.engine.observers import CsvRecorder
 from master.engine.scenario import LoadOptions, Recording, load
 from units.arm_parameters import ARM_GEOMETRY
 from units.path import PATH_PARAMETERS, RasterPath
-from units import build
+from tests.helpers import unit_fmus
 
 RECORDED = ["arm.theta8", "arm.theta9", "coupling.tau_dis8", "extruder.P_2", "extruder.Q_out",
             "flow_controller.Q_in"]
@@ -199,7 +199,7 @@ CASE_NAMES = ["path.theta8_cmd", "path.Q_ref", "arm.theta8", "arm.x_tip", "coupl
 
 def case1_runs(tmp_path, stop=0.3):
     """Case I (Jacobi, every step recorded) run by the master and, exported, by libcosim."""
-    case = build.PROJECT_DIR / "scenarios" / "case1.yaml"
+    case = unit_fmus.PROJECT_DIR / "scenarios" / "case1.yaml"
     sc = load(case, LoadOptions(stop=stop, algorithm="jacobi", output=str(tmp_path / "case1")))
     sc = dataclasses.replace(sc, recording=Recording(tuple(tuple(n.split(".")) for n in CASE_NAMES), 1))
     path = ssp.export_ssp(sc, tmp_path / "case1.ssp")
@@ -257,7 +257,7 @@ def test_case1_round_trip_fmpy_libcosim_and_master_elsewhere(tmp_path, fmu_dir, 
 
     from master.cli.main import main
 
-    case = build.PROJECT_DIR / "scenarios" / "case1.yaml"
+    case = unit_fmus.PROJECT_DIR / "scenarios" / "case1.yaml"
     sc = load(case, LoadOptions(stop=1.0, algorithm="jacobi", sets=["arm.K=0.1"], output=str(tmp_path / "m")))
     sc = dataclasses.replace(sc, recording=Recording(tuple(tuple(n.split(".")) for n in ROUND_TRIP), 1))
     path = ssp.export_ssp(sc, tmp_path / "export" / "case1.ssp")

@@ -1,6 +1,6 @@
 """Test FMUs shared by the tests and the benchmarks, built on demand into a folder.
 
-* C FMUs (``helpers/c``, built with :func:`units.cfmu.build_c_fmu`): ``integrator``
+* C FMUs (``helpers/c``, built with :func:`fmukit.c_slave.build_c_fmu`): ``integrator``
   (x(t + h) = x(t) + k h u, u held over the step), ``integrator_mm`` (the same C code with
   a model description in mm), ``integrator_degC`` and ``integrator_K`` (the same C code
   as a temperature in degC, an offset unit, and fed a temperature in K), ``counter``
@@ -9,9 +9,9 @@
   with a substep from the tolerance it is given); ``host.c`` is the
   C host that loads FMUs without Python.
 * FMI 3.0 C FMUs (``helpers/c/fmi3_*``, built by :mod:`tests.helpers.fmi3_fmus`).
-* pythonfmu FMUs (``helpers/fmus``, one :class:`units.fmu_base.UnitSlave` adapter each,
-  built with :func:`units.build.package_fmu`): ``ramp``, ``latch``, ``ring``, and the
-  two-mass test problem ``mass`` (with state handling) and ``mass_nostate`` (without).
+* pythonfmu FMUs (``helpers/fmus``, one :class:`fmukit.slave.UnitSlave` adapter each,
+  built with :func:`fmukit.pack.package_fmu`; no DefaultExperiment): ``ramp``, ``latch``,
+  ``ring``, and the two-mass test problem ``mass`` (with state handling) and ``mass_nostate`` (without).
 
 The tests reach these through the fixtures of ``tests/conftest.py``; :func:`run_recorded`
 runs a scenario file with a recorder and a report.
@@ -45,7 +45,7 @@ def _importable(folder: Path):
 
 
 def _adapter_class(module: str):
-    from units.fmu_base import UnitSlave
+    from fmukit.slave import UnitSlave
 
     with _importable(PY_DIR):
         mod = importlib.import_module(module)
@@ -57,19 +57,20 @@ def build_python_fmu(module: str, dest_dir: Path, name: str = "", extra_files: S
                      **options) -> Path:
     """Build ``helpers/fmus/<module>.py`` into ``dest_dir/<name>.fmu`` (default: the module
     name without ``_fmu``) with our modelDescription fix-up; options go to pythonfmu."""
-    from units.build import package_fmu
+    from fmukit.pack import Packing, package_fmu
 
     options = {"canGetAndSetFMUstate": True, "canSerializeFMUstate": True, **options}
     target = Path(dest_dir) / f"{name or module.removesuffix('_fmu')}.fmu"
     cls = _adapter_class(module)
-    return package_fmu(PY_DIR / f"{module}.py", cls.PORTS, target, feedthrough=cls.FEEDTHROUGH,
-                       project_files=list(extra_files), **options)
+    return package_fmu(PY_DIR / f"{module}.py", target,
+                       Packing(ports=cls.PORTS, feedthrough=cls.FEEDTHROUGH, project_files=tuple(extra_files),
+                               model_options=options))
 
 
 def build_c_test_fmu(name: str, dest_dir: Path) -> Path:
     """Build the C test FMU ``name`` (integrator, integrator_mm, integrator_degC,
     integrator_K, counter, stopper, euler_tol) into dest_dir."""
-    from units.cfmu import build_c_fmu
+    from fmukit.c_slave import build_c_fmu
 
     source = {"integrator_mm": "integrator", "integrator_degC": "integrator",
               "integrator_K": "integrator"}.get(name, name)

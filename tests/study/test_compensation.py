@@ -11,9 +11,9 @@ from master.endo_am.metrics import STANDOFF, flow_error, standoff_error
 from master.endo_am.paper_cases import run_case
 from master.engine.results import read_results
 from master.engine.scenario import load
-from units import build
+from tests.helpers import unit_fmus
 
-SCENARIOS = build.PROJECT_DIR / "scenarios"
+SCENARIOS = unit_fmus.PROJECT_DIR / "scenarios"
 
 
 @pytest.mark.parametrize("case", [2, 4])

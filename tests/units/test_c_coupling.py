@@ -20,9 +20,9 @@ from fmpy.fmi2 import FMU2Slave
 from master.engine import execution
 from master.engine.observers import CsvRecorder
 from master.engine.scenario import LoadOptions, load
-from units import build
+from tests.helpers import unit_fmus
 from units.coupling import COUPLING, SERIES_THRESHOLD
-from units.coupling_fmu import Coupling
+from units.coupling_fmu import CouplingUnit
 
 OUTPUTS = ("tau_dis8", "tau_dis9")
 
@@ -84,8 +84,8 @@ def random_thetas(rng, n):
 ])
 def test_c_and_python_coupling_agree(parameters, fmu_dir, tmp_path):
     rng = random.Random(6)
-    py = Slave(build.fmu_path("coupling", fmu_dir), tmp_path / "py", parameters)
-    c = Slave(build.fmu_path("coupling_c", fmu_dir), tmp_path / "c", parameters)
+    py = Slave(unit_fmus.fmu_path("coupling", fmu_dir), tmp_path / "py", parameters)
+    c = Slave(unit_fmus.fmu_path("coupling_c", fmu_dir), tmp_path / "c", parameters)
     R8 = parameters.get("R8", COUPLING.radius8)
     L8 = parameters.get("L8", COUPLING.length8)
     worst = 0.0
@@ -111,7 +111,7 @@ def test_c_and_python_coupling_agree(parameters, fmu_dir, tmp_path):
 
 
 def test_c_coupling_is_odd_and_straightens(fmu_dir, tmp_path):
-    c = Slave(build.fmu_path("coupling_c", fmu_dir), tmp_path / "c", {})
+    c = Slave(unit_fmus.fmu_path("coupling_c", fmu_dir), tmp_path / "c", {})
     try:
         for theta in (1e-9, 0.07, 0.1, 0.8, 1.5):
             plus = c(theta8=theta, theta9=-theta, p8=2e5, p9=2e5)
@@ -126,14 +126,14 @@ def test_c_coupling_is_odd_and_straightens(fmu_dir, tmp_path):
 
 
 def test_c_coupling_interface_matches_python_ports(fmu_dir):
-    md_c = read_model_description(str(build.fmu_path("coupling_c", fmu_dir)))
-    md_py = read_model_description(str(build.fmu_path("coupling", fmu_dir)))
+    md_c = read_model_description(str(unit_fmus.fmu_path("coupling_c", fmu_dir)))
+    md_py = read_model_description(str(unit_fmus.fmu_path("coupling", fmu_dir)))
 
     def table(md):
         return {v.name: (v.causality, v.variability, v.unit, v.description, v.start) for v in md.modelVariables}
 
     assert table(md_c) == table(md_py)
-    ports = {p.name: p for p in Coupling.PORTS}
+    ports = {p.name: p for p in CouplingUnit.PORTS}
     assert set(table(md_c)) == set(ports)
     for v in md_c.modelVariables:
         assert v.unit == ports[v.name].unit
@@ -143,7 +143,7 @@ def test_c_coupling_interface_matches_python_ports(fmu_dir):
 
 def test_c_coupling_refuses_bad_parameter(fmu_dir, tmp_path):
     with pytest.raises(Exception, match="fmi2ExitInitializationMode failed"):
-        Slave(build.fmu_path("coupling_c", fmu_dir), tmp_path / "c", {"R8": -1e-3})
+        Slave(unit_fmus.fmu_path("coupling_c", fmu_dir), tmp_path / "c", {"R8": -1e-3})
 
 
 # -- swapped into a closed loop run by the master ---------------------------------------------
@@ -197,7 +197,7 @@ def test_c_coupling_swapped_in_gives_the_same_trajectories(tmp_path, fmu_dir):
 
 
 # -- a paper case with the C coupling swapped in ------------------------------------------------
-PAPER_CASE = build.PROJECT_DIR / "scenarios" / "case4.yaml"  # pulsed, compliant: most sensitive
+PAPER_CASE = unit_fmus.PROJECT_DIR / "scenarios" / "case4.yaml"  # pulsed, compliant: most sensitive
 
 
 def paper_case(tmp_path, fmu_dir, coupling_fmu: str, stop, step=None):

@@ -31,7 +31,7 @@ from scipy.optimize import brentq
 
 from master.engine import execution, scenario
 from master.engine.observers import Observer
-from units import build
+from tests.helpers import unit_fmus
 from units.compensator import (CompensatorParameters, bend_bracket_derivative, feedforward_command,
                                feedforward_rate, reached_angle)
 from units.coupling import COUPLING, bend_bracket, disturbance_torque
@@ -198,10 +198,10 @@ def test_angle_feedback_removes_the_steady_model_error(fmu_dir, tmp_path):
 
 
 def test_fmu_outputs_change_only_in_do_step(fmu_dir, open_fmu):
-    from units.compensator_fmu import Compensator
+    from units.compensator_fmu import CompensatorUnit
 
-    assert Compensator.FEEDTHROUGH == {}
-    o = open_fmu(build.fmu_path("compensator", fmu_dir), "comp_ft")
+    assert CompensatorUnit.FEEDTHROUGH == {}
+    o = open_fmu(unit_fmus.fmu_path("compensator", fmu_dir), "comp_ft")
     s = o.slave
     s.setReal(o.refs("K_hat"), [K])
     s.exitInitializationMode()

@@ -22,17 +22,17 @@ from scipy.integrate import solve_ivp
 
 from master.engine.scenario import load
 from units import arm_dynamics as dyn
-from units import build
+from tests.helpers import unit_fmus
 from units.arm_fmu import tool_frame
 from units.arm_kinematics import dh_table, forward_kinematics
 from units.arm_parameters import ARM_DYNAMICS, ARM_GEOMETRY, JOINT_NAMES
 from units.coupling import COUPLING, disturbance_torque
 from units.extruder import EXTRUDER, START_OUTPUTS, START_STATE, linearised_resistances
 from units.flow_controller import FLOW_CONTROLLER
-from units.fmu_base import DEFAULT_START, DEFAULT_STEP, DEFAULT_STOP
+from units.adapter_base import DEFAULT_START, DEFAULT_STEP, DEFAULT_STOP
 from units.path import PATH_DURATION, PATH_PARAMETERS, START_COMMAND, START_Q_REF, RasterPath, planned_path
 
-SCENARIO = build.PROJECT_DIR / "scenarios" / "quick.yaml"
+SCENARIO = unit_fmus.PROJECT_DIR / "scenarios" / "quick.yaml"
 FMI_WARNING = 1  # fmi2Status
 
 
@@ -40,7 +40,7 @@ def run_alone(fmu_dir, unit, **options):
     """fmpy.simulate_fmu of one unit over its DefaultExperiment (no inputs, no parameters
     unless options say), with the FMU's log messages as (status, category, message)."""
     messages = []
-    result = simulate_fmu(str(build.fmu_path(unit, fmu_dir)), debug_logging=True,
+    result = simulate_fmu(str(unit_fmus.fmu_path(unit, fmu_dir)), debug_logging=True,
                           logger=lambda env, name, status, category, message: messages.append(
                               (status, category.decode(), message.decode())), **options)
     return result, messages
@@ -48,7 +48,7 @@ def run_alone(fmu_dir, unit, **options):
 
 def start_values(fmu_dir, unit):
     """name -> start value of every input, as the FMU's modelDescription.xml declares it."""
-    md = read_model_description(str(build.fmu_path(unit, fmu_dir)))
+    md = read_model_description(str(unit_fmus.fmu_path(unit, fmu_dir)))
     return {v.name: float(v.start) for v in md.modelVariables if v.causality == "input"}
 
 
@@ -66,8 +66,8 @@ def test_every_fmu_has_the_papers_default_experiment(fmu_dir):
     """Every FMU we build (Python units and C twins): start 0, the paper's 1 ms step, and a
     stop that covers the paper's cases (the default raster, 111.08 s with its dwell)."""
     assert DEFAULT_STEP == 1e-3 and DEFAULT_START == 0.0 and DEFAULT_STOP >= PATH_DURATION
-    for unit in [*build.ADAPTERS, *build.native_twins.TWINS]:
-        de = read_model_description(str(build.fmu_path(unit, fmu_dir))).defaultExperiment
+    for unit in [*unit_fmus.ADAPTERS, *unit_fmus.TWINS]:
+        de = read_model_description(str(unit_fmus.fmu_path(unit, fmu_dir))).defaultExperiment
         assert de is not None, unit
         assert (float(de.startTime), float(de.stopTime), float(de.stepSize)) == (0.0, DEFAULT_STOP, 1e-3), unit
 
@@ -137,7 +137,7 @@ def test_arm_alone_holds_the_start_pose(fmu_dir, body, integrator):
     a_ref = 0 at every stage; the massless wrist sits at theta_cmd + 0 / K. So the joints
     stay at the command bit for bit, and the tip at its forward kinematics."""
     options = {} if integrator == "exact" else {"start_values": {"integrator": "rk4"}}
-    md = read_model_description(str(build.fmu_path("arm", fmu_dir)))
+    md = read_model_description(str(unit_fmus.fmu_path("arm", fmu_dir)))
     assert float(md.defaultExperiment.stopTime) == DEFAULT_STOP
     result, messages = run_alone(fmu_dir, "arm", **options)
     assert result["time"][-1] == pytest.approx(DEFAULT_STOP)
@@ -229,7 +229,7 @@ def test_extruder_alone_charges_from_rest(fmu_dir):
     the FMU solves each step exactly but for the reservoir capacitance, frozen at the
     step's mid volume, a second-order error (about 1.3e-7 Q at the 0.128 s communication
     step fmpy picks for the 112 s experiment)."""
-    md = read_model_description(str(build.fmu_path("extruder", fmu_dir)))
+    md = read_model_description(str(unit_fmus.fmu_path("extruder", fmu_dir)))
     assert float(md.defaultExperiment.stopTime) == DEFAULT_STOP
     result, messages = run_alone(fmu_dir, "extruder")
     assert_no_nan(result, "extruder")
@@ -271,7 +271,7 @@ def test_extruder_alone_charges_from_rest(fmu_dir):
 def test_path_alone_runs_the_raster(fmu_dir):
     """Its DefaultExperiment covers the whole default path; it dwells at the start pose, then
     moves, ends with path_done = 1 and Q_ref = 0."""
-    md = read_model_description(str(build.fmu_path("path", fmu_dir)))
+    md = read_model_description(str(unit_fmus.fmu_path("path", fmu_dir)))
     assert float(md.defaultExperiment.stopTime) == DEFAULT_STOP > PATH_DURATION
     result, messages = run_alone(fmu_dir, "path")
     assert_no_nan(result, "path")

@@ -17,11 +17,11 @@ from typing import Dict, List
 import pytest
 from fmpy import read_model_description
 
-from units import build, native_twins
-from units.adapters import ADAPTERS, adapter_class
+from tests.helpers import unit_fmus
+from units.catalogue import ADAPTERS, CATALOGUE
 
 FMUS = [(unit, unit) for unit in ADAPTERS] + [(f"{unit}_c", unit) for unit in ADAPTERS
-                                              if f"{unit}_c" in native_twins.TWINS]
+                                              if f"{unit}_c" in unit_fmus.TWINS]
 
 
 def _declared(md) -> Dict[str, List[str]]:
@@ -35,7 +35,7 @@ def test_every_output_declares_its_dependencies(fmu_dir):
     from xml.etree import ElementTree as ET
 
     for fmu, _ in FMUS:
-        with zipfile.ZipFile(build.fmu_path(fmu, fmu_dir)) as archive:
+        with zipfile.ZipFile(unit_fmus.fmu_path(fmu, fmu_dir)) as archive:
             root = ET.fromstring(archive.read("modelDescription.xml"))
         unknowns = root.findall("ModelStructure/Outputs/Unknown")
         assert unknowns, fmu
@@ -44,8 +44,8 @@ def test_every_output_declares_its_dependencies(fmu_dir):
 
 @pytest.mark.parametrize("fmu,unit", FMUS, ids=[f for f, _ in FMUS])
 def test_declared_dependencies_are_the_adapters_feedthrough(fmu, unit, fmu_dir):
-    md = read_model_description(str(build.fmu_path(fmu, fmu_dir)))
-    feedthrough = adapter_class(unit).FEEDTHROUGH
+    md = read_model_description(str(unit_fmus.fmu_path(fmu, fmu_dir)))
+    feedthrough = CATALOGUE.adapter_class(unit).FEEDTHROUGH
     assert _declared(md) == {o.variable.name: sorted(feedthrough.get(o.variable.name, ())) for o in md.outputs}
 
 
@@ -59,7 +59,7 @@ def _outputs(slave, outputs) -> Dict[str, object]:
 
 @pytest.mark.parametrize("fmu,unit", FMUS, ids=[f for f, _ in FMUS])
 def test_perturbing_one_input_changes_exactly_its_dependent_outputs(fmu, unit, fmu_dir, open_fmu):
-    opened = open_fmu(build.fmu_path(fmu, fmu_dir), f"{fmu}_feedthrough")
+    opened = open_fmu(unit_fmus.fmu_path(fmu, fmu_dir), f"{fmu}_feedthrough")
     md, slave = opened.md, opened.slave
     inputs = [v for v in md.modelVariables if v.causality == "input"]
     outputs = [o.variable for o in md.outputs]

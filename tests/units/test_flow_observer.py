@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from units import build
+from tests.helpers import unit_fmus
 from units.extruder import EXTRUDER, Extruder
 from units.flow_controller import FlowControllerParameters, FlowObserver, observer_gain
 
@@ -81,11 +81,11 @@ def test_bad_mode_is_named():
 def test_fmu_feedthrough_in_both_modes(fmu_dir, open_fmu):
     """Mode 'flow': Q_in follows Q_ref and Q_out as soon as they are set (declared). Mode
     'observer': no output changes on fmi2SetReal (a subset of the declaration)."""
-    from units.flow_controller_fmu import FlowController
+    from units.flow_controller_fmu import FlowControllerUnit
 
-    assert FlowController.FEEDTHROUGH == {"Q_in": ("Q_ref", "Q_out"), "Q_out_hat": ("Q_out",)}
+    assert FlowControllerUnit.FEEDTHROUGH == {"Q_in": ("Q_ref", "Q_out"), "Q_out_hat": ("Q_out",)}
     for mode in ("flow", "observer"):
-        o = open_fmu(build.fmu_path("flow_controller", fmu_dir), f"fc_{mode}")
+        o = open_fmu(unit_fmus.fmu_path("flow_controller", fmu_dir), f"fc_{mode}")
         s = o.slave
         s.setString(o.refs("mode"), [mode])
         s.exitInitializationMode()

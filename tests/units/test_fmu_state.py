@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from units import build
+from tests.helpers import unit_fmus
 
 #: a plausible nonzero input per SI unit, so the units do something during the steps
 INPUT_VALUE = {"rad": 0.3, "rad/s": 0.05, "rad/s2": 0.01, "m": 0.02, "m/s": 1e-3, "m/s2": 1e-4,
@@ -22,9 +22,9 @@ def _reals(md, causality):
     return [v for v in md.modelVariables if v.type == "Real" and v.causality == causality]
 
 
-@pytest.mark.parametrize("unit", sorted(build.ADAPTERS))
+@pytest.mark.parametrize("unit", sorted(unit_fmus.ADAPTERS))
 def test_save_restore_reproduces_steps_bit_for_bit(fmu_dir, open_fmu, unit):
-    opened = open_fmu(build.fmu_path(unit, fmu_dir), f"{unit}_state")
+    opened = open_fmu(unit_fmus.fmu_path(unit, fmu_dir), f"{unit}_state")
     md, slave = opened.md, opened.slave
     slave.exitInitializationMode()
     assert md.coSimulation.canGetAndSetFMUstate, f"{unit}.fmu must declare canGetAndSetFMUstate"
@@ -61,12 +61,12 @@ def test_save_restore_reproduces_steps_bit_for_bit(fmu_dir, open_fmu, unit):
             f"{[(v.name, x, y) for v, x, y in zip(observed, a, b) if x != y]}")
 
 
-@pytest.mark.parametrize("unit", sorted(build.ADAPTERS))
+@pytest.mark.parametrize("unit", sorted(unit_fmus.ADAPTERS))
 def test_restore_reverts_values_set_after_the_save(fmu_dir, open_fmu, unit):
     """The units without physics state too: a restore brings back the saved inputs and
     outputs (read without a step), and a step after it sees the saved inputs, not the
     ones set after the save."""
-    opened = open_fmu(build.fmu_path(unit, fmu_dir), f"{unit}_revert")
+    opened = open_fmu(unit_fmus.fmu_path(unit, fmu_dir), f"{unit}_revert")
     md, slave = opened.md, opened.slave
     if "dwell" in opened.vr:  # the path: move from the start, so its outputs change per step
         slave.setReal(opened.refs("dwell"), [0.0])

@@ -15,7 +15,7 @@ import math
 import numpy as np
 import pytest
 
-from units import build
+from tests.helpers import unit_fmus
 from units.sensor import ChannelParameters, Sensor, SensorParameters, lag_step, quantise
 
 H = 1e-3
@@ -107,7 +107,7 @@ def test_bad_parameters_are_named(bad, name):
 def test_fmu_rollback_repeats_the_noise(fmu_dir, open_fmu):
     """fmi2GetFMUstate / fmi2SetFMUstate: the generator is part of the state, so the noisy
     samples after a restore are the same, bit for bit."""
-    o = open_fmu(build.fmu_path("sensor", fmu_dir), "sensor_noise")
+    o = open_fmu(unit_fmus.fmu_path("sensor", fmu_dir), "sensor_noise")
     s = o.slave
     s.setReal(o.refs("pressure_noise", "angle_noise", "P_2"), [1e3, 1e-3, 2.3e5])
     s.exitInitializationMode()
@@ -133,7 +133,7 @@ def test_fmu_outputs_change_only_in_do_step(fmu_dir, open_fmu):
     from units.sensor_fmu import SensorUnit
 
     assert SensorUnit.FEEDTHROUGH == {}
-    o = open_fmu(build.fmu_path("sensor", fmu_dir), "sensor_ft")
+    o = open_fmu(unit_fmus.fmu_path("sensor", fmu_dir), "sensor_ft")
     s = o.slave
     s.setReal(o.refs("pressure_lag", "angle_lag"), [0.0, 0.0])
     s.exitInitializationMode()

@@ -505,7 +505,7 @@ fmi2Status cfmu_initialize(ModelInstance *m) {
     return fmi2OK;
 }
 
-fmi2Status cfmu_do_step(ModelInstance *m, double t, double h) {
+fmi2Status cfmu_advance(ModelInstance *m, double t, double h) {
     TwinState *s = &m->s.v.x;
     const double cmds[3] = {R(theta7_cmd), R(theta8_cmd), R(theta9_cmd)};
     const double rates[3] = {R(theta7_dot_cmd), R(theta8_dot_cmd), R(theta9_dot_cmd)};

@@ -207,7 +207,7 @@ fmi2Status cfmu_initialize(ModelInstance *m) {
     return set_state(m, R(P_r_start), R(P_1_start), R(V_in_start));
 }
 
-fmi2Status cfmu_do_step(ModelInstance *m, double t, double h) {
+fmi2Status cfmu_advance(ModelInstance *m, double t, double h) {
     const double q_in = R(Q_in), beta = R(beta), v1 = volume_v1(m);
     double v_end, free_volume, dv, ratio, hs, r11, rout, p1_ss, pr_ss, x, y, b, c;
     long nsub, k;

@@ -500,7 +500,7 @@ fmi2Status cfmu_initialize(ModelInstance *m) {
     return fmi2OK;
 }
 
-fmi2Status cfmu_do_step(ModelInstance *m, double t, double h) {
+fmi2Status cfmu_advance(ModelInstance *m, double t, double h) {
     PathKey key = key_of(m);
     const Plan *p = find_plan(&key);
     if (!p) {

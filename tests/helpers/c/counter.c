@@ -8,7 +8,7 @@ fmi2Status cfmu_initialize(ModelInstance *m) {
     return fmi2OK;
 }
 
-fmi2Status cfmu_do_step(ModelInstance *m, double t, double h) {
+fmi2Status cfmu_advance(ModelInstance *m, double t, double h) {
     (void)t; (void)h;
     I(count) += 1;
     B(odd) = (I(count) % 2) ? fmi2True : fmi2False;

@@ -1,6 +1,6 @@
 <?xml version="1.0" encoding="UTF-8"?>
 <fmiModelDescription fmiVersion="2.0" modelName="counter" guid="{5b1f7a20-3c1e-4d7a-9e55-c0c0a0c0a001}"
-  description="Test FMU in C (master tests): Integer and Boolean outputs and inputs" generationTool="units/cfmu.py"
+  description="Test FMU in C (master tests): Integer and Boolean outputs and inputs" generationTool="fmukit/c_slave.py"
   variableNamingConvention="flat" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="counter" canHandleVariableCommunicationStepSize="true"
     canGetAndSetFMUstate="true" canSerializeFMUstate="true" canNotUseMemoryManagementFunctions="true"/>

@@ -1,6 +1,6 @@
 <?xml version="1.0" encoding="UTF-8"?>
 <fmiModelDescription fmiVersion="2.0" modelName="euler_tol" guid="{5b1d7e4a-2c9f-4e61-8a37-0c6d9e2f7001}"
-  description="Test FMU in C: x' = lambda x by explicit Euler, substep from the tolerance" generationTool="units/cfmu.py"
+  description="Test FMU in C: x' = lambda x by explicit Euler, substep from the tolerance" generationTool="fmukit/c_slave.py"
   variableNamingConvention="flat" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="euler_tol" canHandleVariableCommunicationStepSize="true"
     canGetAndSetFMUstate="true" canSerializeFMUstate="true" canNotUseMemoryManagementFunctions="true"/>

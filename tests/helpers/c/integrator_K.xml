@@ -1,6 +1,6 @@
 <?xml version="1.0" encoding="UTF-8"?>
 <fmiModelDescription fmiVersion="2.0" modelName="integrator_K" guid="{8c4e810f-3df3-4a00-8276-176fa3c9f00k}"
-  description="Test FMU in C (master tests): the integrator fed a temperature in K: u in K, x in K.s" generationTool="units/cfmu.py"
+  description="Test FMU in C (master tests): the integrator fed a temperature in K: u in K, x in K.s" generationTool="fmukit/c_slave.py"
   variableNamingConvention="flat" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="integrator_K" canHandleVariableCommunicationStepSize="true"
     canGetAndSetFMUstate="true" canSerializeFMUstate="true" canNotUseMemoryManagementFunctions="true"/>

@@ -1,6 +1,6 @@
 <?xml version="1.0" encoding="UTF-8"?>
 <fmiModelDescription fmiVersion="2.0" modelName="integrator_degC" guid="{8c4e810f-3df3-4a00-8276-176fa3c9f0dc}"
-  description="Test FMU in C (master tests): the integrator as a temperature: x in degC (an offset unit), u in degC/s" generationTool="units/cfmu.py"
+  description="Test FMU in C (master tests): the integrator as a temperature: x in degC (an offset unit), u in degC/s" generationTool="fmukit/c_slave.py"
   variableNamingConvention="flat" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="integrator_degC" canHandleVariableCommunicationStepSize="true"
     canGetAndSetFMUstate="true" canSerializeFMUstate="true" canNotUseMemoryManagementFunctions="true"/>

@@ -1,6 +1,6 @@
 <?xml version="1.0" encoding="UTF-8"?>
 <fmiModelDescription fmiVersion="2.0" modelName="integrator_mm" guid="{8c4e810f-3df3-4a00-8276-176fa3c9f0mm}"
-  description="Test FMU in C (master tests): the integrator with its variables in mm and mm/s" generationTool="units/cfmu.py"
+  description="Test FMU in C (master tests): the integrator with its variables in mm and mm/s" generationTool="fmukit/c_slave.py"
   variableNamingConvention="flat" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="integrator_mm" canHandleVariableCommunicationStepSize="true"
     canGetAndSetFMUstate="true" canSerializeFMUstate="true" canNotUseMemoryManagementFunctions="true"/>

@@ -17,7 +17,7 @@ fmi2Status cfmu_initialize(ModelInstance *m) {
     return fmi2OK;
 }
 
-fmi2Status cfmu_do_step(ModelInstance *m, double t, double h) {
+fmi2Status cfmu_advance(ModelInstance *m, double t, double h) {
     double end = now() + (t >= R(slow_from) - 1e-12 ? R(seconds) : 0.0);
     while (now() < end) {
         struct timespec pause = {0, 10000000L};  /* 10 ms, resumed after EINTR */

@@ -1,7 +1,7 @@
 <?xml version="1.0" encoding="UTF-8"?>
 <fmiModelDescription fmiVersion="2.0" modelName="slow" guid="{5d0c3f3e-8f2a-4c1e-9a57-2f6f7c1e5d02}"
   description="Test FMU in C: y = t; every step from slow_from on takes `seconds` of wall time"
-  generationTool="units/cfmu.py" variableNamingConvention="flat" numberOfEventIndicators="0">
+  generationTool="fmukit/c_slave.py" variableNamingConvention="flat" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="slow" canHandleVariableCommunicationStepSize="true"
     canGetAndSetFMUstate="true" canSerializeFMUstate="true" canNotUseMemoryManagementFunctions="true"/>
   <UnitDefinitions>

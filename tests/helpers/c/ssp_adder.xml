@@ -1,6 +1,6 @@
 <?xml version="1.0" encoding="UTF-8"?>
 <fmiModelDescription fmiVersion="2.0" modelName="ssp_adder" guid="{5a1c0e52-8f0b-4f35-9d3e-2b1f6e0a5a02}"
-  description="Test FMU in C: y[1] = u[1] + u[2], y[2] = u[1] - u[2]" generationTool="units/cfmu.py"
+  description="Test FMU in C: y[1] = u[1] + u[2], y[2] = u[1] - u[2]" generationTool="fmukit/c_slave.py"
   variableNamingConvention="structured" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="ssp_adder" canHandleVariableCommunicationStepSize="true"
     canGetAndSetFMUstate="true" canSerializeFMUstate="true" canNotUseMemoryManagementFunctions="true"/>

@@ -6,7 +6,7 @@ fmi2Status cfmu_initialize(ModelInstance *m) {
     return fmi2OK;
 }
 
-fmi2Status cfmu_do_step(ModelInstance *m, double t, double h) {
+fmi2Status cfmu_advance(ModelInstance *m, double t, double h) {
     (void)t; (void)h;
     R(y) = R(k) * R(u);
     return fmi2OK;

@@ -7,7 +7,7 @@ fmi2Status cfmu_initialize(ModelInstance *m) {
     return fmi2OK;
 }
 
-fmi2Status cfmu_do_step(ModelInstance *m, double t, double h) {
+fmi2Status cfmu_advance(ModelInstance *m, double t, double h) {
     (void)t;
     R(x) = R(u) + (R(x) - R(u)) * exp(-h / R(T));
     return fmi2OK;

@@ -1,6 +1,6 @@
 <?xml version="1.0" encoding="UTF-8"?>
 <fmiModelDescription fmiVersion="2.0" modelName="ssp_lag" guid="{5a1c0e52-8f0b-4f35-9d3e-2b1f6e0a5a03}"
-  description="Test FMU in C: first-order lag T x' = u - x, exact for u held over a step" generationTool="units/cfmu.py"
+  description="Test FMU in C: first-order lag T x' = u - x, exact for u held over a step" generationTool="fmukit/c_slave.py"
   variableNamingConvention="structured" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="ssp_lag" canHandleVariableCommunicationStepSize="true"
     canGetAndSetFMUstate="true" canSerializeFMUstate="true" canNotUseMemoryManagementFunctions="true"/>

@@ -10,7 +10,7 @@ fmi2Status cfmu_initialize(ModelInstance *m) {
     return fmi2OK;
 }
 
-fmi2Status cfmu_do_step(ModelInstance *m, double t, double h) {
+fmi2Status cfmu_advance(ModelInstance *m, double t, double h) {
     if (R(max_step) > 0.0 && h > R(max_step) * (1.0 + 1e-12)) return fmi2Discard;
     if (t + h > R(t_end) + 1e-12) {
         if (B(discard)) return fmi2Discard;

@@ -1,5 +1,5 @@
 """Test unit: latches its input at initialisation, y = u(t0) forever (master init-order test)."""
-from units.fmu_base import Port, UnitSlave
+from fmukit.slave import Port, UnitSlave
 
 
 class Latch(UnitSlave):

@@ -7,7 +7,7 @@ so UnitSlave's whole-instance state save covers them.
 import numpy as np
 
 from two_mass import held_step, mass_matrices
-from units.fmu_base import Port, UnitSlave
+from fmukit.slave import Port, UnitSlave
 
 # spring and damper rates are not among the Endo AM units: the ports declare them
 N_PER_M = {"kg": 1, "s": -2}

@@ -1,5 +1,5 @@
 """Test unit: y(t) = c + s t, with an optional deliberate failure (master tests)."""
-from units.fmu_base import Port, UnitSlave
+from fmukit.slave import Port, UnitSlave
 
 
 class Ramp(UnitSlave):

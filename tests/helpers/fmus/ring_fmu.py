@@ -1,5 +1,5 @@
 """Benchmark unit: three inputs, three outputs, trivial algebra (cost = the FMI plumbing)."""
-from units.fmu_base import Port, UnitSlave
+from fmukit.slave import Port, UnitSlave
 
 
 class RingNode(UnitSlave):

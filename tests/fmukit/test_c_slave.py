@@ -11,7 +11,7 @@ from fmpy.fmi2 import FMU2Slave
 from fmpy.validation import validate_fmu
 
 from tests.helpers import C_DIR as HERE, build_c_test_fmu
-from units.cfmu import CFmuBuildError, build_c_fmu
+from fmukit.c_slave import CFmuBuildError, build_c_fmu
 
 
 @pytest.fixture(scope="module")

@@ -10,7 +10,7 @@ from __future__ import annotations
 import pytest
 
 from master.engine import units_of_measure as UOM
-from units.fmu_base import BASE_UNITS, UNIT_BASE
+from fmukit.slave import BASE_UNITS, UNIT_BASE
 
 
 def test_same_base_units_in_the_same_order():
@@ -27,7 +27,7 @@ def test_unit_resolves_to_the_same_si_base_exponents(unit):
 
 
 def test_port_declares_a_unit_outside_the_table():
-    from units.fmu_base import Port
+    from fmukit.slave import Port
 
     port = Port("k", "parameter", "N/m", "spring rate", 1.0, {"kg": 1, "s": -2})
     assert port.base_exponents == {"kg": 1, "s": -2}

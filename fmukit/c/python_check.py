@@ -1,4 +1,4 @@
-"""Run by the native shim (python_shim.c) in fmi2Instantiate, before pythonfmu imports the
+"""Run by the Python-host shim (python_shim.c) in fmi2Instantiate, before pythonfmu imports the
 FMU's code: can this interpreter run it?
 
 The shim compiles this text in and runs it with these globals:

@@ -1,5 +1,5 @@
-"""Our units' FMU adapters (one pythonfmu slave each) and what every build of one writes
-into its modelDescription.xml beyond what pythonfmu 0.7.0 does.
+"""What the kit writes into a pythonfmu adapter's modelDescription.xml beyond what
+pythonfmu 0.7.0 does.
 
 pythonfmu writes no units and an empty ModelStructure/InitialUnknowns (which ``fmpy
 validate`` rejects), so :func:`fix_model_description` adds:
@@ -11,37 +11,13 @@ validate`` rejects), so :func:`fix_model_description` adds:
   ``InitialUnknowns`` carry none: in initialization mode an output depends on every
   parameter and input (FMI 2.0: no attribute means all).
 
-Shared by the Python FMUs' build (:mod:`units.build`) and their C twins'
-(:mod:`units.native_twins`), so both declare the same variables.
+Shared by the Python FMUs' packer (:mod:`fmukit.pack`) and the C twins' builder
+(:mod:`fmukit.twins`), so both declare the same variables.
 """
 from __future__ import annotations
 
-import importlib
 from typing import Dict, Mapping, Tuple
 from xml.etree import ElementTree as ET
-
-from units.fmu_base import UnitSlave
-
-#: unit name -> adapter module in units/ (one FMU each)
-ADAPTERS: Dict[str, str] = {
-    "coupling": "coupling_fmu",
-    "path": "path_fmu",
-    "extruder": "extruder_fmu",
-    "flow_controller": "flow_controller_fmu",
-    "arm": "arm_fmu",
-    "sensor": "sensor_fmu",
-    "compensator": "compensator_fmu",
-}
-
-
-def adapter_class(unit: str) -> type:
-    module = importlib.import_module(f"units.{ADAPTERS[unit]}")
-    classes = [c for c in vars(module).values()
-               if isinstance(c, type) and issubclass(c, UnitSlave) and c is not UnitSlave
-               and c.__module__ == module.__name__]
-    if len(classes) != 1:
-        raise RuntimeError(f"units/{ADAPTERS[unit]}.py must define exactly one UnitSlave, found {classes}")
-    return classes[0]
 
 
 def _dependencies(feedthrough: Mapping[str, Tuple[str, ...]], index: Dict[str, int],

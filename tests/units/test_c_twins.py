@@ -32,12 +32,13 @@ from fmpy.fmi2 import FMU2Slave
 from fmpy.validation import validate_fmu
 
 from tests.helpers import HOST_SOURCE
-from units import build, cfmu, native_twins
+from fmukit import c_slave, twins
+from tests.helpers import unit_fmus
 
 RTOL, ATOL = 1e-12, 1e-300
 STEP = 1e-3
 CLEAN_ENV = {"PATH": "/usr/bin:/bin"}
-MINGW = shutil.which(native_twins.MINGW_GCC)
+MINGW = shutil.which(twins.MINGW_GCC)
 WINE = shutil.which("wine")
 
 
@@ -169,7 +170,7 @@ ROLES: Dict[str, List[Case]] = {
         Case({"integrator": "rk4", "substeps": 2, "ctrl_zeta": 0.7, "ctrl_omega": 30.0}, _arm_inputs(0.1), 600),
     ],
 }
-TWINS = [r for r in ROLES if f"{r}_c" in native_twins.TWINS]
+TWINS = [r for r in ROLES if f"{r}_c" in unit_fmus.TWINS]
 
 
 # -- driving an FMU through fmpy --------------------------------------------------------------
@@ -277,7 +278,7 @@ def compare(c: np.ndarray, py: np.ndarray, names, case: Case) -> Dict[str, float
 
 
 def fmu(unit: str, fmu_dir) -> Path:
-    return build.fmu_path(unit, fmu_dir)
+    return unit_fmus.fmu_path(unit, fmu_dir)
 
 
 # -- (1) the same numbers ---------------------------------------------------------------------
@@ -318,7 +319,7 @@ def test_c_twin_model_description(role, fmu_dir):
     assert f"binaries/linux64/{role}_c.so" in names
     if MINGW:
         assert f"binaries/win64/{role}_c.dll" in names
-    twin = native_twins.TWINS[f"{role}_c"]
+    twin = unit_fmus.TWINS[f"{role}_c"]
     for out in md.outputs:  # dependencies="" (no direct feedthrough) reads as []
         deps = sorted(d.name for d in (out.dependencies or []))
         assert deps == sorted(twin.feedthrough.get(out.variable.name, ())), out.variable.name
@@ -334,7 +335,7 @@ def test_c_twin_validates(role, fmu_dir):
 @pytest.fixture(scope="module")
 def host(tmp_path_factory):
     exe = tmp_path_factory.mktemp("twin_host") / "host"
-    subprocess.run([shutil.which("gcc"), "-O2", "-Wall", f"-I{cfmu.FMI2_HEADERS}", str(HOST_SOURCE),
+    subprocess.run([shutil.which("gcc"), "-O2", "-Wall", f"-I{c_slave.FMI2_HEADERS}", str(HOST_SOURCE),
                     "-o", str(exe), "-ldl"], check=True, capture_output=True, text=True)
     return exe
 
@@ -342,9 +343,9 @@ def host(tmp_path_factory):
 @pytest.fixture(scope="module")
 def host_exe(tmp_path_factory):
     if not (MINGW and WINE):
-        pytest.skip(f"needs {native_twins.MINGW_GCC} and wine")
+        pytest.skip(f"needs {twins.MINGW_GCC} and wine")
     exe = tmp_path_factory.mktemp("twin_host_win") / "host.exe"
-    subprocess.run([MINGW, "-O2", "-Wall", f"-I{cfmu.FMI2_HEADERS}", str(HOST_SOURCE), "-o", str(exe)],
+    subprocess.run([MINGW, "-O2", "-Wall", f"-I{c_slave.FMI2_HEADERS}", str(HOST_SOURCE), "-o", str(exe)],
                    check=True, capture_output=True, text=True)
     return exe
 
@@ -561,9 +562,9 @@ def _case4(tmp_path: Path, suffix: str, stop: float) -> Dict[str, np.ndarray]:
     from master.engine.observers import CsvRecorder
     from master.engine.scenario import LoadOptions, load
 
-    case = build.PROJECT_DIR / "scenarios" / "case4.yaml"
+    case = unit_fmus.PROJECT_DIR / "scenarios" / "case4.yaml"
     data = {"extends": str(case), "plots": None,   # only the FMUs change
-            "units": {u.name: {"fmu": str(build.FMU_DIR / f"{u.name}{suffix}.fmu")} for u in load(case).units}}
+            "units": {u.name: {"fmu": str(unit_fmus.FMU_DIR / f"{u.name}{suffix}.fmu")} for u in load(case).units}}
     path = tmp_path / f"case4{suffix}.yaml"
     path.write_text(yaml.safe_dump(data, sort_keys=False))
     out = tmp_path / f"out{suffix}"

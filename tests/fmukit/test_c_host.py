@@ -18,7 +18,8 @@ from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 
 from tests.helpers import HOST_SOURCE, hand_made_venv
-from units import build, cfmu, native, native_twins
+from fmukit import c_slave, python_host, twins
+from tests.helpers import unit_fmus
 from units.coupling import COUPLING, disturbance_torque
 
 STEP, N_STEPS = 1e-3, 3
@@ -28,7 +29,7 @@ CLEAN_ENV = {"PATH": "/usr/bin:/bin", "HOME": os.environ.get("HOME", "/tmp"), "L
 @pytest.fixture(scope="session")
 def host(tmp_path_factory):
     exe = tmp_path_factory.mktemp("c_host") / "host"
-    subprocess.run([shutil.which("gcc"), "-O2", "-Wall", f"-I{cfmu.FMI2_HEADERS}", str(HOST_SOURCE),
+    subprocess.run([shutil.which("gcc"), "-O2", "-Wall", f"-I{c_slave.FMI2_HEADERS}", str(HOST_SOURCE),
                     "-o", str(exe), "-ldl"], check=True, capture_output=True, text=True)
     return exe
 
@@ -90,9 +91,9 @@ HOST_INPUTS = {unit: {"theta8": 0.5, "theta9": -0.04, "p8": 3.1e5, "p9": 2.2e5,
                for unit in ("coupling", "coupling_c")}
 
 
-@pytest.mark.parametrize("unit", [*build.ADAPTERS, *native_twins.TWINS])
+@pytest.mark.parametrize("unit", [*unit_fmus.ADAPTERS, *unit_fmus.TWINS])
 def test_every_fmu_runs_in_c_host(unit, host, fmu_dir, tmp_path):
-    ex = Extracted(build.fmu_path(unit, fmu_dir), tmp_path / unit)
+    ex = Extracted(unit_fmus.fmu_path(unit, fmu_dir), tmp_path / unit)
     assert ex.outputs, f"{unit} has no Real outputs to read"
     inputs = HOST_INPUTS.get(unit, {})
     got = ex.parse(ex.run(host, inputs, ex.outputs), ex.outputs)
@@ -111,7 +112,7 @@ def test_every_fmu_runs_in_c_host(unit, host, fmu_dir, tmp_path):
 @pytest.mark.parametrize("unit", ["coupling", "coupling_c"])
 @pytest.mark.parametrize("theta8, theta9", [(0.5, -1.3), (0.03, 1e-6)])
 def test_coupling_physics_in_c_host(unit, theta8, theta9, host, fmu_dir, tmp_path):
-    ex = Extracted(build.fmu_path(unit, fmu_dir), tmp_path / unit)
+    ex = Extracted(unit_fmus.fmu_path(unit, fmu_dir), tmp_path / unit)
     inputs = {"theta8": theta8, "theta9": theta9, "p8": 3.1e5, "p9": 2.2e5}
     got = ex.parse(ex.run(host, inputs, ["tau_dis8", "tau_dis9"]), ["tau_dis8", "tau_dis9"])
     assert got["tau_dis8"] == pytest.approx(
@@ -123,7 +124,7 @@ def test_coupling_physics_in_c_host(unit, theta8, theta9, host, fmu_dir, tmp_pat
 
 def test_raw_pythonfmu_binary_fails_in_c_host(host, fmu_dir, tmp_path):
     """The problem the shim solves: pythonfmu's own library does not load outside Python."""
-    ex = Extracted(build.fmu_path("coupling", fmu_dir), tmp_path / "raw")
+    ex = Extracted(unit_fmus.fmu_path("coupling", fmu_dir), tmp_path / "raw")
     raw = ex.binary[:-3] + ".pythonfmu.so"
     proc = ex.run(host, {}, ["tau_dis8"], binary=raw)
     assert proc.returncode != 0 and "undefined symbol" in proc.stderr
@@ -131,10 +132,10 @@ def test_raw_pythonfmu_binary_fails_in_c_host(host, fmu_dir, tmp_path):
 
 def test_venv_packages_resolve_in_c_host(host, fmu_dir, tmp_path):
     """The embedded interpreter imports from the build venv's site-packages."""
-    unit = next((u for u in ("arm", "extruder") if u in build.ADAPTERS), None)
+    unit = next((u for u in ("arm", "extruder") if u in unit_fmus.ADAPTERS), None)
     if unit is None:
         pytest.skip("no unit importing numpy/scipy registered yet")
-    ex = Extracted(build.fmu_path(unit, fmu_dir), tmp_path / unit)
+    ex = Extracted(unit_fmus.fmu_path(unit, fmu_dir), tmp_path / unit)
     proc = ex.run(host, {}, ex.outputs[:1], env={**CLEAN_ENV, "PYTHONVERBOSE": "1"})
     ex.parse(proc, ex.outputs[:1])
     import sysconfig
@@ -142,7 +143,7 @@ def test_venv_packages_resolve_in_c_host(host, fmu_dir, tmp_path):
 
 
 def test_missing_libpython_is_a_clear_error(host, fmu_dir, tmp_path):
-    ex = Extracted(build.fmu_path("coupling", fmu_dir), tmp_path / "coupling")
+    ex = Extracted(unit_fmus.fmu_path("coupling", fmu_dir), tmp_path / "coupling")
     proc = ex.run(host, {}, ["tau_dis8"], env={**CLEAN_ENV, "ENDO_AM_LIBPYTHON": "/nonexistent/libpython3.so"})
     assert proc.returncode != 0
     assert "ENDO_AM_LIBPYTHON" in proc.stderr and "/nonexistent/libpython3.so" in proc.stderr
@@ -150,12 +151,12 @@ def test_missing_libpython_is_a_clear_error(host, fmu_dir, tmp_path):
 
 def test_shim_is_idempotent_and_refuses_foreign_binaries(fmu_dir, tmp_path):
     copy = tmp_path / "coupling.fmu"
-    shutil.copy(build.fmu_path("coupling", fmu_dir), copy)
+    shutil.copy(unit_fmus.fmu_path("coupling", fmu_dir), copy)
     before = copy.read_bytes()
-    native.make_host_independent(copy)
+    python_host.make_host_independent(copy)
     assert copy.read_bytes() == before
     with pytest.raises(ValueError, match="not pythonfmu"):
-        native.make_host_independent(build.fmu_path("coupling_c", fmu_dir))
+        python_host.make_host_independent(unit_fmus.fmu_path("coupling_c", fmu_dir))
 
 
 def test_endo_am_python_chooses_the_interpreter(host, fmu_dir, tmp_path):
@@ -163,7 +164,7 @@ def test_endo_am_python_chooses_the_interpreter(host, fmu_dir, tmp_path):
     site-packages holds a .pth file that announces itself when that venv is the one used."""
     venv = tmp_path / "venv"
     hand_made_venv(venv, True, {"announce.pth": "import sys; sys.stderr.write('venv site-packages of ENDO_AM_PYTHON\\n')\n"})
-    ex = Extracted(build.fmu_path("coupling", fmu_dir), tmp_path / "coupling")
+    ex = Extracted(unit_fmus.fmu_path("coupling", fmu_dir), tmp_path / "coupling")
     inputs = {"theta8": 0.5, "p8": 3.1e5}
 
     plain = ex.run(host, inputs, ["tau_dis8"])
@@ -176,7 +177,7 @@ def test_endo_am_python_chooses_the_interpreter(host, fmu_dir, tmp_path):
 @pytest.mark.parametrize("python", ["/nonexistent/bin/python3", "/tmp"])
 def test_unusable_endo_am_python_is_refused(python, host, fmu_dir, tmp_path):
     """No silent fallback to another interpreter: the FMU refuses to start and says which."""
-    ex = Extracted(build.fmu_path("coupling", fmu_dir), tmp_path / "coupling")
+    ex = Extracted(unit_fmus.fmu_path("coupling", fmu_dir), tmp_path / "coupling")
     proc = ex.run(host, {}, ["tau_dis8"], env={**CLEAN_ENV, "ENDO_AM_PYTHON": python})
     assert proc.returncode != 0 and "status ok" not in proc.stdout
     assert f"the Python executable {python} (from ENDO_AM_PYTHON)" in proc.stderr

@@ -28,10 +28,10 @@ from fmpy import read_model_description
 
 from tests.helpers import hand_made_venv
 from tests.units.test_c_host import CLEAN_ENV, Extracted, host  # noqa: F401  (fixture)
-from units import build
+from tests.helpers import unit_fmus
 from units.coupling import COUPLING, disturbance_torque
 
-PROJECT = build.PROJECT_DIR
+PROJECT = unit_fmus.PROJECT_DIR
 
 
 @pytest.fixture(scope="module")
@@ -71,7 +71,7 @@ _INSTANTIATE = """
 
 
 def test_missing_module_named_in_c_host(host, fmu_dir, tmp_path, venv_without_pinocchio):  # noqa: F811
-    ex = Extracted(build.fmu_path("arm", fmu_dir), tmp_path / "arm")
+    ex = Extracted(unit_fmus.fmu_path("arm", fmu_dir), tmp_path / "arm")
     proc = ex.run(host, {}, ex.outputs[:1], env={**CLEAN_ENV, "ENDO_AM_PYTHON": venv_without_pinocchio})
     assert proc.returncode != 0 and "status ok" not in proc.stdout
     assert "module 'pinocchio' is missing" in proc.stderr
@@ -81,7 +81,7 @@ def test_missing_module_named_in_c_host(host, fmu_dir, tmp_path, venv_without_pi
 
 
 def test_missing_module_named_in_python_host(fmu_dir, venv_without_pinocchio):
-    fmu = str(build.fmu_path("arm", fmu_dir))
+    fmu = str(unit_fmus.fmu_path("arm", fmu_dir))
     proc, out = _python_host(venv_without_pinocchio, _INSTANTIATE.format(fmu=fmu, guid="md.guid"))
     assert "INSTANTIATE FAILED" in out, out
     assert "[ERROR] cannot run this FMU's Python code with the interpreter" in out
@@ -90,7 +90,7 @@ def test_missing_module_named_in_python_host(fmu_dir, venv_without_pinocchio):
 
 
 def test_requirements_listed_in_the_fmu(fmu_dir):
-    with zipfile.ZipFile(build.fmu_path("arm", fmu_dir)) as fmu:
+    with zipfile.ZipFile(unit_fmus.fmu_path("arm", fmu_dir)) as fmu:
         requirements = fmu.read("resources/requirements.txt").decode()
         info = fmu.read("resources/native_host.txt").decode()
     lines = {line.split("#")[1].strip(): line.split("#")[0].strip()
@@ -101,7 +101,7 @@ def test_requirements_listed_in_the_fmu(fmu_dir):
 
 
 def test_configured_python_that_does_not_exist_is_refused_in_python_host(fmu_dir):
-    fmu = str(build.fmu_path("extruder", fmu_dir))
+    fmu = str(unit_fmus.fmu_path("extruder", fmu_dir))
     proc, out = _python_host(sys.executable, _INSTANTIATE.format(fmu=fmu, guid="md.guid"),
                              env={"ENDO_AM_PYTHON": "/nonexistent/bin/python3"})
     assert "INSTANTIATE FAILED" in out, out
@@ -109,12 +109,12 @@ def test_configured_python_that_does_not_exist_is_refused_in_python_host(fmu_dir
 
 
 def test_wrong_guid_is_refused(host, fmu_dir, tmp_path):  # noqa: F811
-    fmu = str(build.fmu_path("coupling", fmu_dir))
+    fmu = str(unit_fmus.fmu_path("coupling", fmu_dir))
     proc, out = _python_host(sys.executable, _INSTANTIATE.format(fmu=fmu, guid="'{00000000-0000-0000-0000-0}'"))
     guid = read_model_description(fmu).guid
     assert "INSTANTIATE FAILED" in out, out
     assert f"GUID {{00000000-0000-0000-0000-0}} does not match the FMU's {guid}" in out
-    ex = Extracted(build.fmu_path("coupling", fmu_dir), tmp_path / "coupling")
+    ex = Extracted(unit_fmus.fmu_path("coupling", fmu_dir), tmp_path / "coupling")
     ex.md.guid = "wrong"
     proc = ex.run(host, {}, ["tau_dis8"])
     assert proc.returncode != 0 and "GUID wrong does not match" in proc.stderr
@@ -126,13 +126,13 @@ def changed_coupling(tmp_path_factory):
     """coupling.fmu built from a copy of units/ whose torque law is doubled."""
     root = tmp_path_factory.mktemp("changed")
     source = root / "units"
-    shutil.copytree(build.UNITS_DIR, source, ignore=shutil.ignore_patterns("__pycache__"))
+    shutil.copytree(unit_fmus.UNITS_DIR, source, ignore=shutil.ignore_patterns("__pycache__"))
     law = source / "coupling.py"
     text = law.read_text()
     old = "    return 4.0 * radius * radius * length * pressure * bend_bracket(theta)"
     assert old in text
     law.write_text(text.replace(old, "    return 8.0 * radius * radius * length * pressure * bend_bracket(theta)"))
-    return build.build_unit("coupling", root / "fmus", units_dir=source)
+    return unit_fmus.build_unit("coupling", root / "fmus", units_dir=source)
 
 
 _TWO_BUILDS = """
@@ -161,7 +161,7 @@ _TWO_BUILDS = """
 def test_two_builds_of_one_unit_run_their_own_code(fmu_dir, changed_coupling, changed_first):
     theta, pressure = 0.5, 3.1e5
     original = disturbance_torque(theta, pressure, COUPLING.radius8, COUPLING.length8)
-    paths = [str(build.fmu_path("coupling", fmu_dir)), str(changed_coupling)]
+    paths = [str(unit_fmus.fmu_path("coupling", fmu_dir)), str(changed_coupling)]
     expected = [original, 2.0 * original]
     if changed_first:
         paths, expected = paths[::-1], expected[::-1]
@@ -183,7 +183,7 @@ def test_two_builds_of_one_unit_run_their_own_code(fmu_dir, changed_coupling, ch
 def test_bad_parameter_is_an_error_at_exit_initialization(unit, parameter, cause, fmu_dir, tmp_path):
     """Set to 0 in initialization mode, outputs read there (as the master does), then
     fmi2ExitInitializationMode: status 3 (fmi2Error, not fmi2Fatal) with the cause logged."""
-    fmu = str(build.fmu_path(unit, fmu_dir))
+    fmu = str(unit_fmus.fmu_path(unit, fmu_dir))
     script = f"""
         from fmpy import extract, read_model_description
         from fmpy.fmi2 import FMU2Slave

@@ -1,4 +1,4 @@
-"""Shared base of the thin pythonfmu adapters.
+"""The base class of a pythonfmu adapter and its variable declarations (:class:`Port`).
 
 An adapter declares its interface as a tuple of :class:`Port` (name, causality, SI unit,
 description, start) and implements two hooks:
@@ -9,17 +9,20 @@ description, start) and implements two hooks:
   (so it must depend on parameters, start values and inputs only: idempotent). A bad
   parameter or start value raises ``ValueError`` naming it: at
   fmi2ExitInitializationMode (where the values are final) the message is logged as an
-  fmi2Error and the call returns fmi2Error (the native shim turns the logged error into
-  the status, ``units/cfmu_src/python_shim.c``); in a get in initialization mode the
+  fmi2Error and the call returns fmi2Error (the Python-host shim turns the logged error into
+  the status, ``fmukit/c/python_shim.c``); in a get in initialization mode the
   outputs keep their values and the error waits for fmi2ExitInitializationMode.
 * ``advance(self, t, h)``: called by fmi2DoStep; integrates the physics from t to t + h
   and copies outputs into the output attributes.
 
+The base class states no DefaultExperiment: an adapter (or a base class of its project)
+sets pythonfmu's ``default_experiment`` itself.
+
 Everything else (variable registration, FMU state save/restore of the *whole* instance,
 pickle serialisation) lives here, so adapters only copy values in and out.
 
-The unit strings of the ports are written into modelDescription.xml by ``units.build``
-(pythonfmu itself writes no units) with the SI base exponents of :data:`UNIT_BASE`; a
+The unit strings of the ports are written into modelDescription.xml by
+:mod:`fmukit.model_description` (pythonfmu itself writes no units) with the SI base exponents of :data:`UNIT_BASE`; a
 port whose unit is not in that table declares its exponents itself (``Port.unit_base``).
 """
 from __future__ import annotations
@@ -29,16 +32,8 @@ import pickle
 from dataclasses import dataclass, field
 from typing import Any, ClassVar, Dict, Mapping, Optional, Tuple
 
-from pythonfmu import DefaultExperiment, Fmi2Causality, Fmi2Slave, Fmi2Variability, Real, Integer, Boolean, String
+from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real, Integer, Boolean, String
 from pythonfmu.enums import Fmi2Initial, Fmi2Status
-
-#: DefaultExperiment of every FMU we build (the Python units and their C twins): the
-#: paper's communication step [s] and the stop of its cases [s] (the default raster takes
-#: 111.08 s, its 3 s dwell included), so a tool's plain "run" of one of our FMUs covers
-#: what a paper case covers
-DEFAULT_START = 0.0
-DEFAULT_STEP = 1e-3
-DEFAULT_STOP = 112.0
 
 #: SI base-unit exponents of every unit string used by our ports (FMI 2.0 BaseUnit
 #: attributes: kg, m, s, A, K, mol, cd, rad). "1" is dimensionless.
@@ -120,19 +115,17 @@ class Port:
 
 
 class UnitSlave(Fmi2Slave):
-    """Base of our FMU adapters: registers :attr:`PORTS`, saves and restores all state.
+    """Base of a pythonfmu adapter: registers :attr:`PORTS`, saves and restores all state.
 
     FEEDTHROUGH: output name -> the inputs it depends on directly, within one
     communication point (set an input, get the output: it has changed). An output not
     listed has no direct feedthrough: it changes only at fmi2DoStep (and in
     initialization mode). The build writes it as the ``dependencies`` of the output in
-    ModelStructure/Outputs, and tests/units/test_feedthrough.py checks it on every built
-    FMU by perturbing each input alone.
+    ModelStructure/Outputs (:mod:`fmukit.model_description`).
     """
 
     PORTS: ClassVar[Tuple[Port, ...]] = ()
     FEEDTHROUGH: ClassVar[Dict[str, Tuple[str, ...]]] = {}
-    default_experiment = DefaultExperiment(start_time=DEFAULT_START, stop_time=DEFAULT_STOP, step_size=DEFAULT_STEP)
     #: attributes of Fmi2Slave itself, never part of the saved FMU state
     _NOT_STATE = frozenset({"vars", "log_queue", "instance_name", "resources", "visible", "guid",
                             "_real_names"})

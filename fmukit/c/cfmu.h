@@ -3,10 +3,10 @@
  *
  * A model writes only its equations, in two hooks:
  *   fmi2Status cfmu_initialize(ModelInstance *m);   at fmi2ExitInitializationMode
- *   fmi2Status cfmu_do_step(ModelInstance *m, double t, double h);   fmi2DoStep
+ *   fmi2Status cfmu_advance(ModelInstance *m, double t, double h);   fmi2DoStep
  * and reads/writes its variables as R(name), I(name), B(name), S(name) (Real, Integer,
  * Boolean, String), the names being those of modelDescription.xml. Those come from
- * cfmu_vars.h, which units/cfmu.py generates from the model description (slot per
+ * cfmu_vars.h, which fmukit/c_slave.py generates from the model description (slot per
  * variable, start values, which variables may be set when), so the XML is the single
  * source of truth for value references and start values.
  *
@@ -48,9 +48,9 @@ typedef struct ModelInstance {
 
 /* model hooks (defined by each model) */
 fmi2Status cfmu_initialize(ModelInstance *m);
-fmi2Status cfmu_do_step(ModelInstance *m, double t, double h);
+fmi2Status cfmu_advance(ModelInstance *m, double t, double h);
 
-/* From cfmu_do_step: the model reached its end at time t_end inside the step. The slave
+/* From cfmu_advance: the model reached its end at time t_end inside the step. The slave
  * reports t_end as fmi2LastSuccessfulTime and fmi2Terminated true; return fmi2Discard. */
 #define CFMU_TERMINATE_AT(t_end) (m->s.time = (t_end), m->s.terminate = 1, fmi2Discard)
 

@@ -4,7 +4,7 @@
  * get/set by value reference (checked against the causality/variability rules of
  * FMI 2.0 section 4.2.4), doStep calling the model hook, FMU state get/set/serialise
  * (a memcpy of CfmuState), logging through the host's callback. Compiled together with
- * one model file by units/cfmu.py, which also generates cfmu_vars.h and passes
+ * one model file by fmukit/c_slave.py, which also generates cfmu_vars.h and passes
  * -DCFMU_GUID="..." from the model description.
  */
 #include <stdarg.h>
@@ -16,7 +16,7 @@
 #include "cfmu.h"
 
 #ifndef CFMU_GUID
-#error "CFMU_GUID must be defined (units/cfmu.py passes it from modelDescription.xml)"
+#error "CFMU_GUID must be defined (fmukit/c_slave.py passes it from modelDescription.xml)"
 #endif
 
 #define SET_BEFORE_STEP 1u  /* may be set in instantiated / initialization mode */
@@ -175,7 +175,7 @@ fmi2Status fmi2EnterInitializationMode(fmi2Component c) {
 }
 
 /* In initialization mode a host may read outputs (libcosim does): compute them from the
- * parameters and inputs set so far, as units/fmu_base.py does for the Python units. A bad
+ * parameters and inputs set so far, as fmukit/slave.py does for the Python units. A bad
  * value found here leaves the outputs as they were and is reported (logged, fmi2Error) by
  * fmi2ExitInitializationMode, once the values are final. */
 static fmi2Status refresh_initial_outputs(ModelInstance *m) {
@@ -383,7 +383,7 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2R
                  communicationStepSize);
         return fmi2Error;
     }
-    status = cfmu_do_step(m, currentCommunicationPoint, communicationStepSize);
+    status = cfmu_advance(m, currentCommunicationPoint, communicationStepSize);
     if (status > fmi2Warning) {
         if (status != fmi2Discard) m->s.mode = CFMU_ERROR;
         if (status == fmi2Discard && !m->s.terminate) m->s.time = currentCommunicationPoint;

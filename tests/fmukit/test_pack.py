@@ -14,9 +14,9 @@ import pytest
 from fmpy import read_model_description
 from fmpy.validation import validate_fmu
 
-from units import build
+from tests.helpers import unit_fmus
 
-UNITS = sorted(build.ADAPTERS)
+UNITS = sorted(unit_fmus.ADAPTERS)
 
 # Runs in `python -I` (no cwd, no PYTHONPATH, no user site) from a temp dir; the
 # editable install of this project (a setuptools finder installed by a .pth file) is
@@ -47,12 +47,12 @@ print(json.dumps({"rows": len(res), "last": last}))
 
 @pytest.mark.parametrize("unit", UNITS)
 def test_fmu_validates(fmu_dir, unit):
-    assert validate_fmu(str(build.fmu_path(unit, fmu_dir))) == []
+    assert validate_fmu(str(unit_fmus.fmu_path(unit, fmu_dir))) == []
 
 
 @pytest.mark.parametrize("unit", UNITS)
 def test_every_variable_documented_with_unit(fmu_dir, unit):
-    md = read_model_description(str(build.fmu_path(unit, fmu_dir)))
+    md = read_model_description(str(unit_fmus.fmu_path(unit, fmu_dir)))
     assert md.fmiVersion == "2.0" and md.coSimulation is not None
     assert md.description
     for var in md.modelVariables:
@@ -83,15 +83,15 @@ def _closure(adapter: Path):
 
 @pytest.mark.parametrize("unit", UNITS)
 def test_packs_exactly_the_modules_its_adapter_needs(fmu_dir, unit):
-    with zipfile.ZipFile(build.fmu_path(unit, fmu_dir)) as fmu:
+    with zipfile.ZipFile(unit_fmus.fmu_path(unit, fmu_dir)) as fmu:
         names = fmu.namelist()
-        digest = fmu.read(build.HASH_MEMBER).decode().strip()
-    adapter = build.UNITS_DIR / f"{build.ADAPTERS[unit]}.py"
-    package, module = build.private_names(digest, adapter)  # the FMU's own names (module doc of units.build)
+        digest = fmu.read(unit_fmus.HASH_MEMBER).decode().strip()
+    adapter = unit_fmus.UNITS_DIR / f"{unit_fmus.ADAPTERS[unit]}.py"
+    package, module = unit_fmus.private_names(digest, adapter)  # the FMU's own names (module doc of units.build)
     packed = {n.removeprefix(f"resources/{package}/") for n in names if n.startswith(f"resources/{package}/")}
     assert not any(n.startswith("resources/units/") for n in names)
     assert f"resources/{module}.py" in names
-    for tooling in ("build.py", "cfmu.py", "native.py"):
+    for tooling in ("unit_fmus.py", "c_slave.py", "native.py"):
         assert tooling not in packed, f"{unit}.fmu packs the build tooling {tooling}"
     assert not any(n.startswith(("cfmu_src/", "c_coupling/")) or not n.endswith(".py") for n in packed), packed
     assert _direct_imports(adapter) <= packed  # e.g. coupling.py and fmu_base.py for coupling
@@ -108,7 +108,7 @@ PACKED_BY = {
     # ... and the path's at t = 0 (units.path imports the arm's geometry for the IK)
     "arm_parameters.py": {"path", "arm", "coupling", "flow_controller", "sensor", "compensator"},
     "fmu_base.py": set(UNITS),
-    "build.py": set(),  # the build tooling is in no FMU
+    "unit_fmus.py": set(),  # the build tooling is in no FMU
 }
 
 
@@ -117,10 +117,10 @@ def copied_build(tmp_path_factory):
     """Every Python unit built into a temporary folder from a temporary copy of units/."""
     root = tmp_path_factory.mktemp("stale")
     source = root / "src" / "units"
-    shutil.copytree(build.UNITS_DIR, source, ignore=shutil.ignore_patterns("__pycache__"))
+    shutil.copytree(unit_fmus.UNITS_DIR, source, ignore=shutil.ignore_patterns("__pycache__"))
     dest = root / "fmus"
     for unit in UNITS:
-        build.build_unit(unit, dest, units_dir=source)
+        unit_fmus.build_unit(unit, dest, units_dir=source)
     return source, dest
 
 
@@ -135,19 +135,19 @@ def _change_one_byte(path: Path) -> bytes:
 @pytest.mark.parametrize("changed", sorted(PACKED_BY))
 def test_stale_exactly_when_a_packed_file_changes(copied_build, changed):
     source, dest = copied_build
-    assert build.stale_units(dest, UNITS, units_dir=source) == []
+    assert unit_fmus.stale_units(dest, UNITS, units_dir=source) == []
     original = _change_one_byte(source / changed)
     try:
-        assert set(build.stale_units(dest, UNITS, units_dir=source)) == PACKED_BY[changed]
+        assert set(unit_fmus.stale_units(dest, UNITS, units_dir=source)) == PACKED_BY[changed]
     finally:
         (source / changed).write_bytes(original)
-    assert build.stale_units(dest, UNITS, units_dir=source) == []
+    assert unit_fmus.stale_units(dest, UNITS, units_dir=source) == []
 
 
 @pytest.mark.parametrize("unit", UNITS)
 def test_runs_self_contained_in_fresh_process(fmu_dir, unit, tmp_path):
-    fmu = build.fmu_path(unit, fmu_dir)
-    proc = subprocess.run([sys.executable, "-I", "-c", CHILD, str(fmu), str(build.PROJECT_DIR)],
+    fmu = unit_fmus.fmu_path(unit, fmu_dir)
+    proc = subprocess.run([sys.executable, "-I", "-c", CHILD, str(fmu), str(unit_fmus.PROJECT_DIR)],
                           cwd=tmp_path, capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr[-3000:]
     out = json.loads(proc.stdout.strip().splitlines()[-1])

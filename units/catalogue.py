@@ -1,0 +1,36 @@
+"""Which Endo AM units exist as FMUs: the Python adapters and their C twins.
+
+``master build`` hands :data:`CATALOGUE` to the FMU kit (:func:`fmukit.build.build`),
+which builds each unit into ``<unit>.fmu``. A new unit is one line in :data:`ADAPTERS`
+(and, with a C twin, one in :data:`TWINS` and its ``c_twins/<role>.c``).
+"""
+from pathlib import Path
+
+from fmukit.catalogue import Catalogue, Twin
+from units import twin_constants as tc
+
+#: unit name -> adapter module in units/ (one FMU each)
+ADAPTERS = {
+    "coupling": "coupling_fmu",
+    "path": "path_fmu",
+    "extruder": "extruder_fmu",
+    "flow_controller": "flow_controller_fmu",
+    "arm": "arm_fmu",
+    "sensor": "sensor_fmu",
+    "compensator": "compensator_fmu",
+}
+
+#: C twin (unit name <role>_c) -> the constants its C code needs
+TWINS = {t.identifier: t for t in (
+    Twin("coupling", constants=tc.coupling_constants),  # torque updated at doStep: no feedthrough
+    Twin("flow_controller", constants=tc.flow_controller_constants),  # Q_in feeds through (FEEDTHROUGH)
+    Twin("extruder", constants=tc.extruder_constants),  # outputs follow the states: no feedthrough
+    Twin("path", constants=tc.path_constants),           # no inputs
+    Twin("arm", constants=tc.arm_constants),             # outputs at the step's end: no feedthrough
+)}
+
+CATALOGUE = Catalogue(
+    package="units", adapters=ADAPTERS, twins=TWINS, c_dir=Path(__file__).resolve().parent / "c_twins",
+    guid_namespace="endo-am",
+    optional_imports={"matplotlib": "units.path.plot draws the path; no FMU call reaches it"},
+)
