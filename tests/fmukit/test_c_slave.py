@@ -1,4 +1,4 @@
-"""The C FMU toolkit (units/cfmu.py + units/cfmu_src): a C integrator FMU through fmpy."""
+"""The C slave of the FMU kit (fmukit/c_slave.py + fmukit/c/): a C integrator FMU through fmpy."""
 from __future__ import annotations
 
 import ctypes

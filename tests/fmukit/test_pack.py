@@ -1,5 +1,6 @@
-"""Every FMU in units.build.ADAPTERS: valid, documented, self-contained, packing only the
-modules it needs, and detected as stale exactly when a file it packs changes."""
+"""The packer (fmukit.pack) on every Python unit of the catalogue (units.catalogue.ADAPTERS):
+its FMU is valid, documented, self-contained, packs only the modules its adapter needs
+(of units and of the kit), and is detected as stale exactly when a file it packs changes."""
 from __future__ import annotations
 
 import json
@@ -14,6 +15,7 @@ import pytest
 from fmpy import read_model_description
 from fmpy.validation import validate_fmu
 
+from fmukit.pack import private_name
 from tests.helpers import unit_fmus
 
 UNITS = sorted(unit_fmus.ADAPTERS)
@@ -21,7 +23,8 @@ UNITS = sorted(unit_fmus.ADAPTERS)
 # Runs in `python -I` (no cwd, no PYTHONPATH, no user site) from a temp dir; the
 # editable install of this project (a setuptools finder installed by a .pth file) is
 # removed and the project folder dropped from sys.path, while other .pth files (e.g.
-# cmeel's, which makes pinocchio importable) still apply. The FMU must bring `units`.
+# cmeel's, which makes pinocchio importable) still apply. The FMU must bring `units` and
+# the kit's `fmukit.slave`.
 CHILD = r"""
 import importlib, importlib.util, json, math, sys
 project = sys.argv[2]
@@ -32,7 +35,7 @@ sys.path_hooks[:] = [h for h in sys.path_hooks if not editable(h)]
 sys.path[:] = [p for p in sys.path if not p.startswith(project)]
 sys.path_importer_cache.clear()
 importlib.invalidate_caches()
-for name in ("units", "master", "tests"):
+for name in ("units", "fmukit", "master", "tests"):
     assert importlib.util.find_spec(name) is None, f"{name} importable in the child"
 import fmpy
 res = fmpy.simulate_fmu(sys.argv[1], stop_time=0.05, output_interval=0.01)
@@ -86,16 +89,18 @@ def test_packs_exactly_the_modules_its_adapter_needs(fmu_dir, unit):
     with zipfile.ZipFile(unit_fmus.fmu_path(unit, fmu_dir)) as fmu:
         names = fmu.namelist()
         digest = fmu.read(unit_fmus.HASH_MEMBER).decode().strip()
-    adapter = unit_fmus.UNITS_DIR / f"{unit_fmus.ADAPTERS[unit]}.py"
-    package, module = unit_fmus.private_names(digest, adapter)  # the FMU's own names (module doc of units.build)
-    packed = {n.removeprefix(f"resources/{package}/") for n in names if n.startswith(f"resources/{package}/")}
-    assert not any(n.startswith("resources/units/") for n in names)
+    adapter = unit_fmus.CATALOGUE.adapter_script(unit)
+    # the FMU's own names (module doc of fmukit.pack)
+    package, kit, module = (private_name(n, digest) for n in ("units", "fmukit", adapter.stem))
+
+    def packed(name):
+        return {n.removeprefix(f"resources/{name}/") for n in names if n.startswith(f"resources/{name}/")}
+    assert not any(n.startswith(("resources/units/", "resources/fmukit/")) for n in names)
     assert f"resources/{module}.py" in names
-    for tooling in ("unit_fmus.py", "c_slave.py", "native.py"):
-        assert tooling not in packed, f"{unit}.fmu packs the build tooling {tooling}"
-    assert not any(n.startswith(("cfmu_src/", "c_coupling/")) or not n.endswith(".py") for n in packed), packed
-    assert _direct_imports(adapter) <= packed  # e.g. coupling.py and fmu_base.py for coupling
-    assert packed == _closure(adapter) | {"__init__.py", "fmu_base.py"}
+    assert _direct_imports(adapter) <= packed(package)  # e.g. coupling.py and adapter_base.py for coupling
+    assert packed(package) == _closure(adapter) | {"__init__.py"}
+    # of the kit, only what an FMU runs: the adapter base class (no build code, no C)
+    assert packed(kit) == {"__init__.py", "slave.py"}
 
 
 #: file of units/ -> the Python units whose FMU packs it (read off the adapters' imports)
@@ -107,8 +112,9 @@ PACKED_BY = {
     "extruder.py": {"extruder", "flow_controller", "coupling", "sensor", "compensator"},
     # ... and the path's at t = 0 (units.path imports the arm's geometry for the IK)
     "arm_parameters.py": {"path", "arm", "coupling", "flow_controller", "sensor", "compensator"},
-    "fmu_base.py": set(UNITS),
-    "unit_fmus.py": set(),  # the build tooling is in no FMU
+    "adapter_base.py": set(UNITS),
+    "catalogue.py": set(),  # which units are built is in no FMU
+    "twin_constants.py": set(),
 }
 
 
@@ -117,7 +123,7 @@ def copied_build(tmp_path_factory):
     """Every Python unit built into a temporary folder from a temporary copy of units/."""
     root = tmp_path_factory.mktemp("stale")
     source = root / "src" / "units"
-    shutil.copytree(unit_fmus.UNITS_DIR, source, ignore=shutil.ignore_patterns("__pycache__"))
+    shutil.copytree(unit_fmus.CATALOGUE.source_dir, source, ignore=shutil.ignore_patterns("__pycache__"))
     dest = root / "fmus"
     for unit in UNITS:
         unit_fmus.build_unit(unit, dest, units_dir=source)

@@ -27,7 +27,7 @@ import pytest
 from fmpy import read_model_description
 
 from tests.helpers import hand_made_venv
-from tests.units.test_c_host import CLEAN_ENV, Extracted, host  # noqa: F401  (fixture)
+from tests.fmukit.test_c_host import CLEAN_ENV, Extracted, host  # noqa: F401  (fixture)
 from tests.helpers import unit_fmus
 from units.coupling import COUPLING, disturbance_torque
 
@@ -92,7 +92,7 @@ def test_missing_module_named_in_python_host(fmu_dir, venv_without_pinocchio):
 def test_requirements_listed_in_the_fmu(fmu_dir):
     with zipfile.ZipFile(unit_fmus.fmu_path("arm", fmu_dir)) as fmu:
         requirements = fmu.read("resources/requirements.txt").decode()
-        info = fmu.read("resources/native_host.txt").decode()
+        info = fmu.read("resources/python_host.txt").decode()
     lines = {line.split("#")[1].strip(): line.split("#")[0].strip()
              for line in requirements.splitlines()[1:]}
     assert set(lines) == {"import numpy", "import scipy", "import pinocchio"}
@@ -126,7 +126,7 @@ def changed_coupling(tmp_path_factory):
     """coupling.fmu built from a copy of units/ whose torque law is doubled."""
     root = tmp_path_factory.mktemp("changed")
     source = root / "units"
-    shutil.copytree(unit_fmus.UNITS_DIR, source, ignore=shutil.ignore_patterns("__pycache__"))
+    shutil.copytree(unit_fmus.CATALOGUE.source_dir, source, ignore=shutil.ignore_patterns("__pycache__"))
     law = source / "coupling.py"
     text = law.read_text()
     old = "    return 4.0 * radius * radius * length * pressure * bend_bracket(theta)"

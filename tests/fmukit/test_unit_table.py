@@ -1,4 +1,4 @@
-"""The SI base exponents our build writes into UnitDefinitions (units.fmu_base.UNIT_BASE)
+"""The SI base exponents our build writes into UnitDefinitions (fmukit.slave.UNIT_BASE)
 agree with the master's conversion table for FMUs without definitions (KNOWN).
 
 The units never import the master and the master's engine never imports the units, so
@@ -19,7 +19,7 @@ def test_same_base_units_in_the_same_order():
 
 @pytest.mark.parametrize("unit", sorted(UNIT_BASE))
 def test_unit_resolves_to_the_same_si_base_exponents(unit):
-    assert unit in UOM.KNOWN, f"{unit!r} (units.fmu_base.UNIT_BASE) is not in the master's KNOWN table"
+    assert unit in UOM.KNOWN, f"{unit!r} (fmukit.slave.UNIT_BASE) is not in the master's KNOWN table"
     exponents, factor, offset = UOM.KNOWN[unit]
     ours = tuple(UNIT_BASE[unit].get(base, 0) for base in BASE_UNITS)
     assert exponents == ours, f"{unit!r}: master {dict(zip(BASE_UNITS, exponents))}, units {UNIT_BASE[unit]}"

@@ -521,8 +521,8 @@ def test_adapter_state_survives_pickle():
 
 
 def test_adapter_rejects_bad_parameters():
-    """fmi2ExitInitializationMode logs the bad parameter as an error (the native shim makes
-    that the call's status, tests/units/test_python_fmu_environment.py); a step after it fails."""
+    """fmi2ExitInitializationMode logs the bad parameter as an error (the Python-host shim makes
+    that the call's status, tests/fmukit/test_python_host.py); a step after it fails."""
     for bad, name in (({"K": 0.0}, "K"), ({"integrator": "euler"}, "integrator"), ({"K8": -1.0}, "K8")):
         arm = _arm(**bad)
         arm.exit_initialization_mode()

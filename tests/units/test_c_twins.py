@@ -1,4 +1,4 @@
-"""The C twins (units/native_twins.py, units/c_twins/) against their Python units.
+"""The C twins (fmukit/twins.py, units/c_twins/) against their Python units.
 
 Each twin ``<role>_c`` must be a drop-in for the Python FMU ``<role>``: the same variable
 list, the same numbers, and it must run with no Python at all.

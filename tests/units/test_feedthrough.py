@@ -1,6 +1,6 @@
 """Direct feedthrough, as the built FMUs declare it and as they behave.
 
-For every unit of the registry (``units.adapters.ADAPTERS``, so a new unit is covered
+For every unit of the registry (``units.catalogue.ADAPTERS``, so a new unit is covered
 without editing this file) and its C twin where there is one: at a communication point,
 in step mode, each input is perturbed alone (fmi2SetXxx, then fmi2GetXxx of every
 output, no fmi2DoStep in between); exactly the outputs whose ``dependencies`` in

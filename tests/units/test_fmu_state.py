@@ -1,6 +1,6 @@
 """FMU state save/restore (fmi2GetFMUstate / fmi2SetFMUstate), which strong coupling needs.
 
-For every unit in units.build.ADAPTERS: step, save, step A (twice), restore, step A
+For every unit in units.catalogue.ADAPTERS: step, save, step A (twice), restore, step A
 again (twice): the outputs after the repeated steps must be identical bit for bit. A
 unit keeping physics state outside what UnitSlave saves would fail here. Units without
 physics state (coupling, flow controller, path) pass that even if a restore does

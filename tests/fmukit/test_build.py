@@ -1,0 +1,45 @@
+"""Building a catalogue's FMUs into a folder of the caller's choice (``master build
+--out``), the command's errors and version, and the kit's base class without a
+DefaultExperiment of its own."""
+from __future__ import annotations
+
+import tomllib
+import zipfile
+
+from fmpy import read_model_description
+
+from fmukit import build, pack
+from master.cli.common import EXIT_USAGE
+from master.cli.main import main
+from tests.helpers import unit_fmus
+
+
+def test_build_out_writes_the_fmus_into_the_given_folder(tmp_path):
+    out = tmp_path / "elsewhere" / "fmus"
+    assert main(["build", "--out", str(out), "coupling_c", "coupling"]) == 0
+    assert sorted(p.name for p in out.iterdir()) == ["coupling.fmu", "coupling_c.fmu"]
+    for unit in ("coupling", "coupling_c"):
+        with zipfile.ZipFile(out / f"{unit}.fmu") as fmu:
+            assert fmu.read(pack.HASH_MEMBER).decode().strip() == build.source_hash(unit_fmus.CATALOGUE, unit)
+    assert build.stale_units(unit_fmus.CATALOGUE, out, ["coupling", "coupling_c", "arm"]) == ["arm"]
+
+
+def test_build_of_an_unknown_unit_is_a_usage_error_listing_the_known(tmp_path, capsys):
+    assert main(["build", "--out", str(tmp_path), "gripper"]) == EXIT_USAGE
+    message = capsys.readouterr().err
+    assert "gripper" in message and "arm_c" in message and "coupling" in message
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_version_is_the_package_version(capsys):
+    with open(unit_fmus.PROJECT_DIR / "pyproject.toml", "rb") as f:
+        version = tomllib.load(f)["project"]["version"]
+    assert main(["--version"]) == 0
+    assert capsys.readouterr().out.strip() == f"master {version}"
+
+
+def test_kit_base_class_gives_no_default_experiment(test_fmus):
+    """The engine's test FMUs subclass fmukit.slave.UnitSlave directly: no DefaultExperiment
+    (the paper's is the Endo AM units' own, tests/units/test_defaults.py)."""
+    assert read_model_description(str(test_fmus / "ramp.fmu")).defaultExperiment is None
+    assert read_model_description(str(test_fmus / "latch.fmu")).defaultExperiment is None
