@@ -214,7 +214,7 @@ def test_paper_case_libcosim_equals_master(tmp_path, fmu_dir):
 
     libcosim's fixed-step algorithm is Jacobi, so the master runs the case with its Jacobi
     algorithm too (the file says Gauss-Seidel). libcosim reads outputs while the FMUs are
-    in initialization mode; our units compute them there (units.fmu_base), so both start
+    in initialization mode; our units compute them there (fmukit.slave), so both start
     from the same initial values and agree step by step.
 
     6 s: the 3 s dwell (constant commands) and 3 s of motion, so the commanded rates and

@@ -18,7 +18,7 @@ from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 
 from units import arm_dynamics as dyn
-from units.arm_fmu import Arm, tool_frame
+from units.arm_fmu import ArmUnit, tool_frame
 from units.arm_kinematics import dh_table, forward_kinematics, link_transforms
 from units.arm_parameters import ARM_DYNAMICS, ARM_GEOMETRY, JOINT_NAMES, ArmDynamicsParameters
 from units.coupling import COUPLING, disturbance_torque
@@ -379,7 +379,7 @@ def test_bad_inputs_raise():
 
 # -- the adapter, in-process and as a built FMU -----------------------------------------
 def _arm(**params):
-    arm = Arm(instance_name="arm")
+    arm = ArmUnit(instance_name="arm")
     for k, v in params.items():
         setattr(arm, k, v)
     return arm
