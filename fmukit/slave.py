@@ -15,6 +15,9 @@ description, start) and implements two hooks:
 * ``advance(self, t, h)``: called by fmi2DoStep; integrates the physics from t to t + h
   and copies outputs into the output attributes.
 
+(A model written in C has the same two hooks, ``cfmu_initialize`` and ``cfmu_advance``:
+``fmukit/c/cfmu.h``.)
+
 The base class states no DefaultExperiment: an adapter (or a base class of its project)
 sets pythonfmu's ``default_experiment`` itself.
 
@@ -22,8 +25,9 @@ Everything else (variable registration, FMU state save/restore of the *whole* in
 pickle serialisation) lives here, so adapters only copy values in and out.
 
 The unit strings of the ports are written into modelDescription.xml by
-:mod:`fmukit.model_description` (pythonfmu itself writes no units) with the SI base exponents of :data:`UNIT_BASE`; a
-port whose unit is not in that table declares its exponents itself (``Port.unit_base``).
+:mod:`fmukit.model_description` (pythonfmu itself writes no units) with the SI base
+exponents of :data:`UNIT_BASE`; a port whose unit is not in that table declares its
+exponents itself (``Port.unit_base``).
 """
 from __future__ import annotations
 
@@ -35,8 +39,8 @@ from typing import Any, ClassVar, Dict, Mapping, Optional, Tuple
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real, Integer, Boolean, String
 from pythonfmu.enums import Fmi2Initial, Fmi2Status
 
-#: SI base-unit exponents of every unit string used by our ports (FMI 2.0 BaseUnit
-#: attributes: kg, m, s, A, K, mol, cd, rad). "1" is dimensionless.
+#: SI base-unit exponents of the unit strings a Port may use without declaring them (FMI 2.0
+#: BaseUnit attributes: kg, m, s, A, K, mol, cd, rad). "1" is dimensionless.
 UNIT_BASE: Dict[str, Dict[str, int]] = {
     "1": {},
     "s": {"s": 1},

@@ -1,7 +1,8 @@
 /* cfmu.h: the interface between the generic FMI 2.0 co-simulation slave (fmi2_slave.c)
  * and one model written in C.
  *
- * A model writes only its equations, in two hooks:
+ * A model writes only its equations, in two hooks (the Python adapter's initialize and
+ * advance, fmukit/slave.py):
  *   fmi2Status cfmu_initialize(ModelInstance *m);   at fmi2ExitInitializationMode
  *   fmi2Status cfmu_advance(ModelInstance *m, double t, double h);   fmi2DoStep
  * and reads/writes its variables as R(name), I(name), B(name), S(name) (Real, Integer,

@@ -319,10 +319,10 @@ def test_c_twin_model_description(role, fmu_dir):
     assert f"binaries/linux64/{role}_c.so" in names
     if MINGW:
         assert f"binaries/win64/{role}_c.dll" in names
-    twin = unit_fmus.TWINS[f"{role}_c"]
+    feedthrough = unit_fmus.CATALOGUE.feedthrough(role)
     for out in md.outputs:  # dependencies="" (no direct feedthrough) reads as []
         deps = sorted(d.name for d in (out.dependencies or []))
-        assert deps == sorted(twin.feedthrough.get(out.variable.name, ())), out.variable.name
+        assert deps == sorted(feedthrough.get(out.variable.name, ())), out.variable.name
 
 
 # -- (3) validation ---------------------------------------------------------------------------
