@@ -16,15 +16,19 @@ import argparse
 import math
 import os
 import shutil
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 
-from tests.helpers import unit_fmus
-from units.arm_kinematics import inverse_kinematics
-from units.arm_parameters import ARM_GEOMETRY, JOINT_NAMES
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # run as a script from anywhere
+
+from tests.helpers import unit_fmus  # noqa: E402
+from units.arm_kinematics import inverse_kinematics  # noqa: E402
+from units.arm_parameters import ARM_GEOMETRY, JOINT_NAMES  # noqa: E402
 
 H = 1e-3
 SETTLE = 0.5  # [s] start transient excluded from the tracking-error figure
