@@ -16,22 +16,26 @@ import argparse
 import math
 import os
 import shutil
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 
-from units import build
-from units.arm_kinematics import inverse_kinematics
-from units.arm_parameters import ARM_GEOMETRY, JOINT_NAMES
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # run as a script from anywhere
+
+from tests.helpers import unit_fmus  # noqa: E402
+from units.arm_kinematics import inverse_kinematics  # noqa: E402
+from units.arm_parameters import ARM_GEOMETRY, JOINT_NAMES  # noqa: E402
 
 H = 1e-3
 SETTLE = 0.5  # [s] start transient excluded from the tracking-error figure
 
 
 def _open(unit: str):
-    path = build.fmu_path(unit)
+    path = unit_fmus.fmu_path(unit)
     md = read_model_description(str(path))
     unzipdir = extract(str(path))
     slave = FMU2Slave(guid=md.guid, unzipDirectory=unzipdir,
@@ -153,7 +157,7 @@ def main(argv=None) -> None:
     parser.add_argument("--steps", type=int, default=6000, help="communication steps of 1 ms (default 6000)")
     parser.add_argument("--blocks", type=int, default=6, help="timed blocks; the first is a warm-up (default 6)")
     args = parser.parse_args(argv)
-    build.build(["arm", "coupling"], log=lambda *_: None)
+    unit_fmus.build(["arm", "coupling"], log=lambda *_: None)
     peer = bench_peer(args.steps, args.blocks)
     costs, err, saturated = bench_arm(args.steps, args.blocks)
     rk4_costs, rk4_err, _ = bench_arm(args.steps // 2, max(2, args.blocks // 2), "rk4")

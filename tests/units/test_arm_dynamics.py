@@ -18,7 +18,7 @@ from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 
 from units import arm_dynamics as dyn
-from units.arm_fmu import Arm, tool_frame
+from units.arm_fmu import ArmUnit, tool_frame
 from units.arm_kinematics import dh_table, forward_kinematics, link_transforms
 from units.arm_parameters import ARM_DYNAMICS, ARM_GEOMETRY, JOINT_NAMES, ArmDynamicsParameters
 from units.coupling import COUPLING, disturbance_torque
@@ -379,7 +379,7 @@ def test_bad_inputs_raise():
 
 # -- the adapter, in-process and as a built FMU -----------------------------------------
 def _arm(**params):
-    arm = Arm(instance_name="arm")
+    arm = ArmUnit(instance_name="arm")
     for k, v in params.items():
         setattr(arm, k, v)
     return arm
@@ -521,8 +521,8 @@ def test_adapter_state_survives_pickle():
 
 
 def test_adapter_rejects_bad_parameters():
-    """fmi2ExitInitializationMode logs the bad parameter as an error (the native shim makes
-    that the call's status, tests/units/test_python_fmu_environment.py); a step after it fails."""
+    """fmi2ExitInitializationMode logs the bad parameter as an error (the Python-host shim makes
+    that the call's status, tests/fmukit/test_python_host.py); a step after it fails."""
     for bad, name in (({"K": 0.0}, "K"), ({"integrator": "euler"}, "integrator"), ({"K8": -1.0}, "K8")):
         arm = _arm(**bad)
         arm.exit_initialization_mode()

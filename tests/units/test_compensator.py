@@ -7,7 +7,7 @@ theta_d (checked here by a bracketing root solve of the plant's equation, not by
 compensator's own Newton).
 
 In a co-simulation the arm sees the coupling's torque of the previous communication point
-(Gauss-Seidel, arm first; docs/study.md section 3), so with the exact model
+(Gauss-Seidel, arm first; docs/step-size-sweep.md section 3), so with the exact model
 
     e_{k+1} = theta_{k+1} - theta_d(t_{k+1}) = [tau(theta_k, P) - tau(theta_d(t_{k+1}), P)] / K
             = (tau'/K) e_k - [tau(theta_d(t_{k+1})) - tau(theta_d(t_k))] / K + O(e^2),
@@ -31,7 +31,7 @@ from scipy.optimize import brentq
 
 from master.engine import execution, scenario
 from master.engine.observers import Observer
-from units import build
+from tests.helpers import unit_fmus
 from units.compensator import (CompensatorParameters, bend_bracket_derivative, feedforward_command,
                                feedforward_rate, reached_angle)
 from units.coupling import COUPLING, bend_bracket, disturbance_torque
@@ -198,10 +198,10 @@ def test_angle_feedback_removes_the_steady_model_error(fmu_dir, tmp_path):
 
 
 def test_fmu_outputs_change_only_in_do_step(fmu_dir, open_fmu):
-    from units.compensator_fmu import Compensator
+    from units.compensator_fmu import CompensatorUnit
 
-    assert Compensator.FEEDTHROUGH == {}
-    o = open_fmu(build.fmu_path("compensator", fmu_dir), "comp_ft")
+    assert CompensatorUnit.FEEDTHROUGH == {}
+    o = open_fmu(unit_fmus.fmu_path("compensator", fmu_dir), "comp_ft")
     s = o.slave
     s.setReal(o.refs("K_hat"), [K])
     s.exitInitializationMode()

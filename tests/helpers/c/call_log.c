@@ -1,4 +1,4 @@
-/* The generic C slave (units/cfmu_src/fmi2_slave.c) with every fmi2 function wrapped: each
+/* The generic C slave (fmukit/c/fmi2_slave.c) with every fmi2 function wrapped: each
  * call is appended to the file named by the environment variable CFMU_CALL_LOG as
  * "FUNCTION STATUS" (STATUS -1 for functions without a status), then the slave's own
  * function answers. A test reads the file to see which calls the master made, in order,

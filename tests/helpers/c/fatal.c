@@ -8,7 +8,7 @@ fmi2Status cfmu_initialize(ModelInstance *m) {
     return fmi2OK;
 }
 
-fmi2Status cfmu_do_step(ModelInstance *m, double t, double h) {
+fmi2Status cfmu_advance(ModelInstance *m, double t, double h) {
     if (t + h > R(t_fatal) + 1e-12) return fmi2Fatal;
     R(y) = -R(u);
     return fmi2OK;

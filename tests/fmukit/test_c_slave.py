@@ -1,4 +1,4 @@
-"""The C FMU toolkit (units/cfmu.py + units/cfmu_src): a C integrator FMU through fmpy."""
+"""The C slave of the FMU kit (fmukit/c_slave.py + fmukit/c/): a C integrator FMU through fmpy."""
 from __future__ import annotations
 
 import ctypes
@@ -11,7 +11,7 @@ from fmpy.fmi2 import FMU2Slave
 from fmpy.validation import validate_fmu
 
 from tests.helpers import C_DIR as HERE, build_c_test_fmu
-from units.cfmu import CFmuBuildError, build_c_fmu
+from fmukit.c_slave import CFmuBuildError, build_c_fmu
 
 
 @pytest.fixture(scope="module")
