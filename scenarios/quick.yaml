@@ -10,6 +10,8 @@ units:                                   # FMU paths are relative to this file
       flow_pattern: 0                    # 0 constant Q_ref, 1 pulsed (Fig. 3b)
   flow_controller:
     fmu: ../fmus/flow_controller.fmu
+    start:
+      P_meas: 0.0                        # read only in mode 'observer' (case*_compensated.yaml feed it)
   extruder:
     fmu: ../fmus/extruder.fmu
   coupling:

@@ -60,7 +60,7 @@ def test_single_fmu_runs_its_default_experiment_with_inputs_at_their_start(fmus,
     K, X0, U = 3.0, 0.5, 2.0
     assert main(["run", str(fmus / "integrator.fmu"), "--quiet", "--no-plots", "--out", str(out),
                  "--set", f"integrator.k={K}", "--set", f"integrator.x0={X0}", "--set", f"integrator.u={U}"]) == 0
-    assert "unconnected input(s) keep their start values: u" in capsys.readouterr().err
+    assert "unconnected input" not in capsys.readouterr().err  # u is held at the value set on purpose
     header, data = rows(out / "results.csv")
     assert header == ["time", "integrator.x"]  # every output is recorded
     t = data[:, 0]

@@ -103,6 +103,20 @@ def problems(tmp_path, data) -> list:
     return text
 
 
+def test_an_input_whose_start_the_scenario_gives_is_held_without_a_warning(tmp_path, fmus):
+    """p8 and p9 of the coupling are fed by nothing: each is warned of until the scenario
+    gives its start value (in the file, or as a typed set of the run request)."""
+    def loose(sc):
+        return [w.split(": ", 1)[1] for w in sc.warnings if "unconnected input(s)" in w]
+
+    data = base()
+    assert loose(load(write(tmp_path, data))) == ["units.coupling: unconnected input(s) keep their start values: p8, p9"]
+    data["units"]["coupling"]["start"] = {"p8": 2e5}
+    assert loose(load(write(tmp_path, data))) == ["units.coupling: unconnected input(s) keep their start values: p9"]
+    sc = loading.load(RunRequest(write(tmp_path, data), sets=(parse_set("coupling.p9=1e5"),)))
+    assert loose(sc) == [] and sc.unit("coupling").start == {"p8": 2e5, "p9": 1e5}
+
+
 def test_valid_scenario_parses_into_frozen_objects(tmp_path, fmus):
     sc = load(write(tmp_path, base()))
     assert sc.n_steps == 100 and sc.step == 0.01

@@ -155,10 +155,14 @@ def check_pair(ck, where, src, dst, result, fed, options=None):
 
 
 def check_unconnected(ck, units, connections):
+    """Warn of inputs that no connection feeds and whose start value the scenario does not
+    give: a start value in the scenario (``start:`` or ``--set``) says the input is held
+    on purpose."""
     fed = {(c.dst_unit, c.dst_var) for c in connections}
     for u in units:
-        info = ck.infos[u["name"]]
-        loose = [v.name for v in info.by_causality("input") if (u["name"], v.name) not in fed]
+        info, given = ck.infos[u["name"]], set(u.get("start") or {})
+        loose = [v.name for v in info.by_causality("input")
+                 if (u["name"], v.name) not in fed and v.name not in given]
         if loose:
             shown = ", ".join(loose[:8]) + (f", ... ({len(loose)} in all)" if len(loose) > 8 else "")
             ck.warn(f"units.{u['name']}", f"unconnected input(s) keep their start values: {shown}")
