@@ -165,7 +165,9 @@ def main(argv=None) -> None:
         wall, cpu = np.array(c).T * 1e6
         return f"CPU min {cpu.min():.1f} us, median {np.median(cpu):.1f} us; wall min {wall.min():.1f} us"
 
-    cpu = lambda c: min(x[1] for x in c)
+    def cpu(c):
+        return min(x[1] for x in c)
+
     print(f"steps: {args.steps} x h = {H * 1e3:g} ms in {args.blocks} blocks; os.getloadavg() = "
           f"{', '.join(f'{x:.1f}' for x in os.getloadavg())} on {os.cpu_count()} cores")
     print(f"coupling.fmu bare doStep (pythonfmu floor): {us(peer)}")

@@ -137,7 +137,7 @@ def main(argv=None) -> int:
         fmu = build(folder)
         per = lambda seconds: seconds / (n * steps) * 1e6  # noqa: E731  [us per unit-step]
         results = {}
-        for r in range(args.repeat):
+        for _ in range(args.repeat):
             timings = {
                 "master jacobi": run_master(folder, fmu, n, steps, "jacobi"),
                 "master gauss-seidel": run_master(folder, fmu, n, steps, "gauss-seidel"),

@@ -106,7 +106,8 @@ def generate_vars_header(model_description: str) -> str:
             raise CFmuBuildError(f"modelDescription.xml: variable {name!r} clashes with another as C name {ident}")
         seen.add(ident)
         slot = len(tables[kind.tag])
-        tables[kind.tag].append((int(sv.get("valueReference")), kind.get("start"), _set_flags(causality, variability, initial), name))
+        flags = _set_flags(causality, variability, initial)
+        tables[kind.tag].append((int(sv.get("valueReference")), kind.get("start"), flags, name))
         defines.append(f"#define V_{ident} {slot}  /* {kind.tag} vr={sv.get('valueReference')} {causality} */")
     for kind, rows in tables.items():
         vrs = [r[0] for r in rows]

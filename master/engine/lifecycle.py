@@ -81,7 +81,7 @@ def initialize(system: System, scenario: Scenario) -> Dict[str, int]:
         for comp in comps:
             members = [system.unit(n) for n in comp]
             loop = len(comp) > 1 or any(c.src_unit == c.dst_unit == comp[0] for c in scenario.connections)
-            for sweep in range(1, (INIT_MAX_SWEEPS if loop else 1) + 1):
+            for sweep in range(1, (INIT_MAX_SWEEPS if loop else 1) + 1):  # noqa: B007 - the count is reported
                 before = [system.out_bank[k].copy() for k in ("real", "int", "bool")] if loop else None
                 for u in members:
                     system.gather_unit(u)
@@ -95,7 +95,7 @@ def initialize(system: System, scenario: Scenario) -> Dict[str, int]:
             if loop:
                 sweeps["+".join(comp)] = sweep
     except FmiError as exc:
-        raise RunError("initialisation (propagating outputs to inputs)", [exc])
+        raise RunError("initialisation (propagating outputs to inputs)", [exc]) from exc
     _exit_initialization(system, comps, t0)
     # loop members that exited before their upstream units see the final values too
     system.gather()

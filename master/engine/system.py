@@ -115,7 +115,8 @@ class System:
         sizes_out = {k: 0 for k in _DTYPE}
         sizes_in = {k: 0 for k in _DTYPE}
         for u in self.units:
-            by_type = lambda var: u.info.variables[var].fmi_type  # noqa: E731 - one group per FMI type
+            def by_type(var, u=u):  # one group per FMI type
+                return u.info.variables[var].fmi_type
             for kind in _DTYPE:
                 for var in sorted((v for v in src_vars[u.name] if KIND[u.info.variables[v].type] == kind), key=by_type):
                     u.outputs[var] = (kind, sizes_out[kind])

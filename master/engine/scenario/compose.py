@@ -63,15 +63,16 @@ def _read_yaml(path: Path, referrer: str = "") -> Any:
                                                  "(scenario.single), a scenario names it as a unit (docs/scenario.md)")])
     try:
         text = path.read_text()
-    except UnicodeDecodeError:
-        raise ScenarioError([Problem(where, key, f"{path} is not a text file (a scenario is YAML, docs/scenario.md)")])
+    except UnicodeDecodeError as exc:
+        raise ScenarioError([Problem(where, key, f"{path} is not a text file (a scenario is YAML, docs/scenario.md)")]
+                            ) from exc
     except OSError as exc:
         what = f"base scenario {path}" if referrer else "scenario file"
-        raise ScenarioError([Problem(where, key, f"cannot read {what}: {exc.strerror or exc}")])
+        raise ScenarioError([Problem(where, key, f"cannot read {what}: {exc.strerror or exc}")]) from exc
     try:
         return load_yaml(text)
     except yaml.YAMLError as exc:
-        raise ScenarioError([Problem(str(path), "", f"invalid YAML: {exc}")])
+        raise ScenarioError([Problem(str(path), "", f"invalid YAML: {exc}")]) from exc
 
 
 def _absolute_paths(data: dict, folder: Path) -> dict:

@@ -138,9 +138,10 @@ class LoadOptions:
     """What a caller overrides in a scenario file, and what it is checked against.
 
     step, stop, start [s] (parameter and start values are a run request's, applied by the
-    loader, :mod:`master.engine.loading`); output: the output folder, relative to the current directory; algorithm (a registered name)
-    and algorithm_options replace the file's; algorithms: the registry names are looked
-    up in; figures: the figure names ``plots:`` may list (None: not checked here);
+    loader, :mod:`master.engine.loading`); output: the output folder, relative to the
+    current directory; algorithm (a registered name) and algorithm_options replace the
+    file's; algorithms: the registry names are looked up in; figures: the figure names
+    ``plots:`` may list (None: not checked here);
     strict: an SSP archive that breaks the SSP 1.0 schemas is refused (else warned about).
     """
 

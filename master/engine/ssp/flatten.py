@@ -64,7 +64,7 @@ def flatten(system, archive: Archive) -> Flat:
     edges: Dict[Node, Hop] = {}
     _walk(system, (), archive, flat, edges)
     paths = {c.path: name for name, c in flat.components.items()}
-    for end, hop in edges.items():
+    for end in edges:
         if end[0] not in paths:
             continue  # ends at a system connector: followed from the FMU end that it feeds
         start, chain = _trace(end, edges, paths)

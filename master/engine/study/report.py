@@ -190,12 +190,12 @@ def _pivots(study, rows, profile, axes) -> List[str]:
         out += ["", f"{_header(name, profile)} ({axes[0]} down, {axes[1]} across):", "",
                 "| " + " | ".join([axes[0], *(fmt(x) for x in xs)]) + " |", "|" + "---|" * (len(xs) + 1)]
         for y in ys:
-            out.append("| " + " | ".join([fmt(y), *(cell(y, x, lambda r: fmt(_metric_value(r, name, factor)))
-                                                   for x in xs)]) + " |")
+            out.append("| " + " | ".join([fmt(y), *(cell(y, x, lambda r: fmt(_metric_value(r, name, factor)))  # noqa: B023
+                                                   for x in xs)]) + " |")  # (called at once, in this loop)
     for v in verdicts:
         out += ["", f"{v.name} ({axes[0]} down, {axes[1]} across):", "",
                 "| " + " | ".join([axes[0], *(fmt(x) for x in xs)]) + " |", "|" + "---|" * (len(xs) + 1)]
         for y in ys:
-            out.append("| " + " | ".join([fmt(y), *(cell(y, x, lambda r: "yes" if v.fn(r) else "no")
-                                                   for x in xs)]) + " |")
+            out.append("| " + " | ".join([fmt(y), *(cell(y, x, lambda r: "yes" if v.fn(r) else "no")  # noqa: B023
+                                                   for x in xs)]) + " |")  # (called at once, in this loop)
     return out

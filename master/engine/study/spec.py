@@ -231,7 +231,7 @@ def _read_raw(path: Path, ck, overrides) -> dict:
     try:
         raw = compose.load_yaml(path.read_text())
     except (OSError, yaml.YAMLError) as exc:
-        raise StudyError([Problem(str(path), "", f"cannot read the study file: {exc}")])
+        raise StudyError([Problem(str(path), "", f"cannot read the study file: {exc}")]) from exc
     if not isinstance(raw, dict):
         raise StudyError([Problem(str(path), "", "a study file is a mapping (scenario:, grid:, ...)")])
     raw.update(overrides or {})
@@ -306,11 +306,11 @@ def load_study(path, profile, overrides: Optional[Dict[str, Any]] = None, fmu_di
     request = RunRequest(scenario_path, stop=stop, fmu_dir=fmu_dir)
     try:
         base = loading.load(request)
-    except FileNotFoundError:
+    except FileNotFoundError as exc:
         ck.error("scenario", f"no such file: {scenario_path}")
-        raise StudyError(ck.problems)
+        raise StudyError(ck.problems) from exc
     except ScenarioError as exc:
-        raise StudyError(ck.problems + exc.problems)
+        raise StudyError(ck.problems + exc.problems) from exc
     grid = _check_grid(ck, raw.get("grid"), base)
     steps = _positive_list(ck, raw["steps"], "steps") if raw.get("steps") is not None else [base.step]
     algorithms = _check_algorithms(ck, raw, base)
