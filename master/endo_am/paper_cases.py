@@ -27,7 +27,9 @@ from master.engine.batch import Task, TaskRunner, run_task, submit
 from master.engine.request import RunRequest
 from master.engine.results import RESULTS, read_results
 
-PROJECT = Path(__file__).resolve().parents[2]
+#: the checkout this package runs from (its scenarios/, docs/, results/), else the current folder
+_CHECKOUT = Path(__file__).resolve().parents[2]
+PROJECT = _CHECKOUT if (_CHECKOUT / "scenarios").is_dir() and (_CHECKOUT / "docs").is_dir() else Path.cwd()
 CASES = {1: ("constant", 0.249), 2: ("constant", 0.003), 3: ("pulsed", 0.249), 4: ("pulsed", 0.003)}
 #: paper case -> its scenario with the sensor, the wrist compensator and the observer flow controller
 COMPENSATED = {2: "case2_compensated", 4: "case4_compensated"}
@@ -110,12 +112,14 @@ def base_case(case: Case) -> int:
     return case if isinstance(case, int) else next(k for k, v in COMPENSATED.items() if v == case)
 
 
-def case_task(case: Case, out: Path, step: Optional[float]) -> Task:
-    """The batch task of one case (N for caseN, or a scenario name): its scenario run as
-    ``master run`` runs it, with its figures and report, into ``out/<scenario>``."""
+def case_task(case: Case, out: Path, step: Optional[float], *, project: Path = PROJECT,
+              fmu_dir: Optional[Path] = None) -> Task:
+    """The batch task of one case (N for caseN, or a scenario name): its scenario
+    ``project/scenarios/<scenario>.yaml`` run as ``master run`` runs it, with its figures
+    and report, into ``out/<scenario>``; fmu_dir: FMUs replacing the scenario's by file name."""
     name = scenario_name(case)
-    request = RunRequest(PROJECT / "scenarios" / f"{name}.yaml", step=step, output=out / name,
-                         figures=tuple(FIGURES))
+    request = RunRequest(Path(project) / "scenarios" / f"{name}.yaml", step=step, output=out / name,
+                         figures=tuple(FIGURES), fmu_dir=fmu_dir)
     return Task(id=name, request=request, algorithm="", keep=True, report={}, figures=FIGURES)
 
 
@@ -125,14 +129,17 @@ def _folder(case: Case, row: dict) -> Path:
     return Path(row["folder"])
 
 
-def run_case(case: Case, out: Path, step: Optional[float]) -> Path:
-    """Run one case in this process; returns its output folder (RuntimeError if it failed)."""
-    return _folder(case, run_task(case_task(case, out, step)))
+def run_case(case: Case, out: Path, step: Optional[float], **where) -> Path:
+    """Run one case in this process; returns its output folder (RuntimeError if it failed);
+    where: project, fmu_dir of :func:`case_task`."""
+    return _folder(case, run_task(case_task(case, out, step, **where)))
 
 
-def run_cases(cases: Iterable[Case], out: Path, step: Optional[float], jobs: int = 2, log=print) -> Dict[Case, Path]:
-    """Run the cases as tasks of the batch layer, ``jobs`` at once; case -> output folder."""
-    tasks = {scenario_name(c): (c, case_task(c, out, step)) for c in cases}
+def run_cases(cases: Iterable[Case], out: Path, step: Optional[float], jobs: int = 2, log=print,
+              **where) -> Dict[Case, Path]:
+    """Run the cases as tasks of the batch layer, ``jobs`` at once; case -> output folder;
+    where: project, fmu_dir of :func:`case_task`."""
+    tasks = {scenario_name(c): (c, case_task(c, out, step, **where)) for c in cases}
     if not tasks:
         return {}
     folders = {}
@@ -196,13 +203,13 @@ def _comparison_figures(folders: Dict[Case, Path], img: Path) -> None:
 
 
 def run_all(out: Path, docs: Path, step: float | None = None, jobs: int = 2, log=print,
-            reuse: bool = False) -> Dict[Case, Dict[str, float]]:
-    """Run the four cases and the compensated ones (``jobs`` at once; with ``reuse``, a case
-    whose results.csv is already in ``out`` is not run again), write docs/results.md and the
-    figures; returns the metrics per case."""
+            reuse: bool = False, project: Path = PROJECT, fmu_dir: Optional[Path] = None) -> Dict[Case, Dict[str, float]]:
+    """Run the four cases and the compensated ones of ``project`` (``jobs`` at once; with
+    ``reuse``, a case whose results.csv is already in ``out`` is not run again), write
+    docs/results.md and the figures; returns the metrics per case."""
     cases: List[Case] = [*CASES, *COMPENSATED.values()]
     done = {c: out / scenario_name(c) for c in cases if reuse and (out / scenario_name(c) / RESULTS).exists()}
-    ran = run_cases([c for c in cases if c not in done], out, step, jobs, log)
+    ran = run_cases([c for c in cases if c not in done], out, step, jobs, log, project=project, fmu_dir=fmu_dir)
     folders = {c: done[c] if c in done else ran[c] for c in cases}
     metrics = {c: case_metrics(read_results(f / RESULTS)) for c, f in folders.items()}
     img = docs / "img"
@@ -212,7 +219,7 @@ def run_all(out: Path, docs: Path, step: float | None = None, jobs: int = 2, log
             if (folder / f"{fig}.png").exists():
                 shutil.copy(folder / f"{fig}.png", img / f"{scenario_name(case)}_{fig}.png")
     _comparison_figures(folders, img)
-    robustness = robustness_lines([PROJECT / "results" / s for s in ROBUSTNESS_STUDIES], img)
+    robustness = robustness_lines([Path(project) / "results" / s for s in ROBUSTNESS_STUDIES], img)
     write_results_md(metrics, docs / "results.md", step, robustness)
     for case, m in metrics.items():
         log(f"{scenario_name(case)}: " + ", ".join(f"{k} = {v:.6g}" for k, v in m.items()))
