@@ -5,16 +5,16 @@
 * :mod:`.worker`: :class:`Task` (a run request and what the batch wants back) and the one
   worker function :func:`run_task`, submitted with :func:`submit`;
 * :mod:`.rows`: the one row schema, and the one reading of a run's result into a row;
-* :mod:`.snapshot`: the FMU copies every run of a batch uses;
+* :mod:`.fmu_copies`: the FMU copies every run of a batch uses;
 * :mod:`.profile`: what a system adds (:class:`Profile`: metrics, verdicts, presets,
   compared outputs, a reference solution).
 """
 from master.engine.batch.profile import Metric, Profile, Variant, Verdict
 from master.engine.batch.rows import STATUSES, new_row, row_from_result
 from master.engine.batch.runner import TaskRunner, flat, one_line, ship
-from master.engine.batch.snapshot import snapshot
+from master.engine.batch.fmu_copies import copy_fmus
 from master.engine.batch.worker import Deadline, RunTimeout, Task, compute_metrics, run_task, submit
 
 __all__ = ["STATUSES", "Deadline", "Metric", "Profile", "RunTimeout", "Task", "TaskRunner", "Variant", "Verdict",
-           "compute_metrics", "flat", "new_row", "one_line", "row_from_result", "run_task", "ship", "snapshot",
+           "compute_metrics", "flat", "new_row", "one_line", "row_from_result", "run_task", "ship", "copy_fmus",
            "submit"]

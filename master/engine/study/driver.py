@@ -3,7 +3,7 @@ summary and plots.
 
 :func:`study` checks the study file (:func:`.spec.load_study`; nothing runs if it has a
 problem), copies the base scenario's FMUs into ``<output>/fmus``
-(:func:`master.engine.batch.snapshot`), submits one :class:`master.engine.batch.Task` per
+(:func:`master.engine.batch.copy_fmus`), submits one :class:`master.engine.batch.Task` per
 point (skipping, with ``resume``, the runs already in the table), appends each
 finished row to ``study.csv``, then draws the plots and the chosen workspace maps and
 writes ``study.md`` and ``study.json``.
@@ -18,7 +18,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Dict, List, Optional
 
-from master.engine.batch import Profile, Task, TaskRunner, ship, snapshot, submit
+from master.engine.batch import Profile, Task, TaskRunner, copy_fmus, ship, submit
 from master.engine.results import RESULTS, read_results
 from master.engine.study.report import fmt, plot_metrics, write_summary
 from master.engine.study.spec import Point, Study, load_study
@@ -112,7 +112,7 @@ def study(path, profile: Profile = Profile(), opts: StudyOptions = StudyOptions(
     out = st.output
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
-    fmus = snapshot(st.base, out)
+    fmus = copy_fmus(st.base, out)
     table = StudyTable(out, columns([k for k, _ in st.grid], st.metrics), opts.resume)
     todo = [p for p in st.points if p.id not in table.rows]
     shipped = ship(fmus) if opts.ship_fmus else None

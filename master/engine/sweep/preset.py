@@ -5,7 +5,7 @@ Every (step, algorithm) pair is a :class:`~master.engine.batch.Task` (run by the
 one worker on dask.distributed: a LocalCluster of ``jobs`` worker processes, default
 every core, or an existing ``scheduler``), recording on a common comparison grid (every
 ``compare_interval`` seconds, default the largest step, which every step must divide),
-with the batch's FMU snapshot. Each run is compared with the profile's reference
+with the batch's FMU copies. Each run is compared with the profile's reference
 solution when it has one (a task of its own), otherwise with the finest step of the same
 algorithm (whose own error is then estimated by Richardson extrapolation from the
 observed order). A run that fails or diverges is reported in its row; the sweep goes on.
@@ -13,7 +13,7 @@ observed order). A run that fails or diverges is reported in its row; the sweep 
 Written to the output folder: ``sweep.csv`` and ``sweep.md`` (step, algorithm, max and RMS
 error of each compared output, observed order between neighbouring steps, wall time,
 real-time factor, iterations per step, status ok / unstable / failed with the reason),
-``sweep_error.png`` and ``sweep_walltime.png``, ``sweep.json``, the FMU snapshot every run
+``sweep_error.png`` and ``sweep_walltime.png``, ``sweep.json``, the FMU copies every run
 uses, and every run's own folder (results.csv, report.json).
 """
 from __future__ import annotations
@@ -26,7 +26,7 @@ from pathlib import Path
 from typing import List, Mapping, Optional, Sequence
 
 from master.engine import loading
-from master.engine.batch import Profile, Task, TaskRunner, Variant, new_row, snapshot, submit
+from master.engine.batch import Profile, Task, TaskRunner, Variant, new_row, copy_fmus, submit
 from master.engine.request import RunRequest, parse_set
 from master.engine.results import RESULTS, read_results
 from master.engine.scenario import STEP_RTOL, ScenarioError
@@ -213,7 +213,7 @@ def sweep(scenario_path: Path, opts: SweepOptions, profile: Profile = Profile(),
     names = list(opts.compare if opts.compare is not None else profile.compare)
     out = Path(opts.out).resolve() if opts.out else base.output.parent / f"{base.output.name}_sweep"
     out.mkdir(parents=True, exist_ok=True)
-    request = request.but(fmus=snapshot(base, out, opts.resume))
+    request = request.but(fmus=copy_fmus(base, out, opts.resume))
     tasks = _tasks(request, opts, variants, steps, interval, out)
     t0 = time.perf_counter()
     log(f"sweep {base.name}: {len(steps)} steps x {len(variants)} algorithms -> {out}")

@@ -1,5 +1,6 @@
-"""The FMU snapshot of a batch: copies of the scenario's FMUs in ``<output>/fmus``, which
-every run of the batch uses, even if fmus/ is rebuilt meanwhile."""
+"""The FMU copies of a batch: the scenario's FMUs copied into ``<output>/fmus``, which
+every run of the batch uses, even if fmus/ is rebuilt meanwhile (not to be confused with
+:mod:`master.engine.snapshot`, the FMU states a rollback restores)."""
 from __future__ import annotations
 
 import shutil
@@ -7,7 +8,7 @@ from pathlib import Path
 from typing import Dict
 
 
-def snapshot(sc, out: Path, keep_existing: bool = False) -> Dict[str, str]:
+def copy_fmus(sc, out: Path, keep_existing: bool = False) -> Dict[str, str]:
     """unit -> absolute path of its copy in ``out/fmus/<unit>.fmu`` (keep_existing: a copy
     already there is kept, for a resumed batch)."""
     folder = (Path(out) / "fmus").resolve()
