@@ -129,25 +129,29 @@ def generate_vars_header(model_description: str) -> str:
             lines.append(f"    {_CTYPE[kind]} {_FIELD[kind]}[{size}];")
     lines += ["} ModelValues;", *defines, "#ifdef CFMU_TABLES"]
     for kind in _TYPES:
-        rows = tables[kind] or [(0, None, 0, "")]
-        table = _TABLE[kind]
-        if kind == "Real":
-            starts = [_c_real(r[1]) for r in rows]
-        elif kind == "Integer":
-            starts = [str(int(r[1] or 0)) for r in rows]
-        elif kind == "Boolean":
-            starts = ["fmi2True" if r[1] == "true" else "fmi2False" for r in rows]
-        else:
-            starts = [_c_string(r[1] or "") for r in rows]
-        start_type = "const char *const" if kind == "String" else f"const {_CTYPE[kind]}"
-        lines += [
-            f"static const fmi2ValueReference CFMU_{table}_VR[] = {{{', '.join(str(r[0]) for r in rows)}}};",
-            f"static {start_type} CFMU_{table}_START[] = {{{', '.join(starts)}}};",
-            f"static const unsigned char CFMU_{table}_SET[] = {{{', '.join(str(r[2]) for r in rows)}}};",
-            f"static const char *const CFMU_{table}_NAME[] = {{{', '.join(_c_string(r[3]) for r in rows)}}};",
-        ]
+        lines += _table_lines(kind, tables[kind] or [(0, None, 0, "")])
     lines += ["#endif", "#endif", ""]
     return "\n".join(lines)
+
+
+def _table_lines(kind: str, rows: list) -> List[str]:
+    """The C tables of one FMI type: value references, start values, set flags, names."""
+    table = _TABLE[kind]
+    if kind == "Real":
+        starts = [_c_real(r[1]) for r in rows]
+    elif kind == "Integer":
+        starts = [str(int(r[1] or 0)) for r in rows]
+    elif kind == "Boolean":
+        starts = ["fmi2True" if r[1] == "true" else "fmi2False" for r in rows]
+    else:
+        starts = [_c_string(r[1] or "") for r in rows]
+    start_type = "const char *const" if kind == "String" else f"const {_CTYPE[kind]}"
+    return [
+        f"static const fmi2ValueReference CFMU_{table}_VR[] = {{{', '.join(str(r[0]) for r in rows)}}};",
+        f"static {start_type} CFMU_{table}_START[] = {{{', '.join(starts)}}};",
+        f"static const unsigned char CFMU_{table}_SET[] = {{{', '.join(str(r[2]) for r in rows)}}};",
+        f"static const char *const CFMU_{table}_NAME[] = {{{', '.join(_c_string(r[3]) for r in rows)}}};",
+    ]
 
 
 def build_c_fmu(model_identifier: str, c_sources: Sequence[Path], model_description: str | Path,
