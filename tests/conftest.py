@@ -1,6 +1,9 @@
-"""Shared fixtures: our units' FMUs (rebuilt from units/ when stale) and the test FMUs of
-``tests/helpers`` (built once per session into a temporary folder)."""
+"""Shared fixtures: our units' FMUs and the test FMUs of ``tests/helpers``, built into
+temporary folders (never into the checkout)."""
 from __future__ import annotations
+
+import fcntl
+import os
 
 import pytest
 
@@ -37,12 +40,24 @@ def _print_log_message(env, instance, status, category, message):
 
 _LIVE_LOGGER = None  # the ctypes callback the proxy calls between tests (kept alive here)
 
+unit_fmus.default_dest = None  # every test names its FMU folder (the fmu_dir fixture's)
+
 
 @pytest.fixture(scope="session")
-def fmu_dir():
-    """fmus/ with every unit's FMU built from the current sources (stale ones rebuilt)."""
-    unit_fmus.build(log=lambda *_: None)
-    return unit_fmus.FMU_DIR
+def fmu_dir(tmp_path_factory):
+    """A temporary folder with every unit's FMU built from the current sources, built once
+    for the session: the xdist workers share one folder under the session's base
+    temporary folder, the first to take the file lock builds, the others find it up to
+    date. Pass it as RunRequest(..., fmu_dir=...) or --fmu-dir to run the checkout's
+    scenarios (whose units say ../fmus/x.fmu) on these FMUs."""
+    root = tmp_path_factory.getbasetemp()
+    if os.environ.get("PYTEST_XDIST_WORKER"):
+        root = root.parent  # the workers' base folders are popen-gwN under one session folder
+    folder = root / "unit_fmus"
+    with open(root / "unit_fmus.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        unit_fmus.build(dest=folder, log=lambda *_: None)
+    return folder
 
 
 class OpenedFmu:

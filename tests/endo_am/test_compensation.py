@@ -4,21 +4,26 @@ controller keeps the nozzle within 10 % of the stand-off of its path (stand-off 
 The compensated scenarios are case II / IV plus what compensation adds (extends)."""
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
 from master.endo_am.metrics import STANDOFF, flow_error, standoff_error
-from master.endo_am.paper_cases import run_case
+from master.engine.batch import run_task
 from master.engine.results import read_results
-from master.engine.scenario import load
+from master.engine import loading
+from master.engine.request import RunRequest
 from tests.helpers import unit_fmus
+from tests.helpers.unit_fmus import paper_case_task
 
 SCENARIOS = unit_fmus.PROJECT_DIR / "scenarios"
 
 
 @pytest.mark.parametrize("case", [2, 4])
 def test_compensated_scenarios_extend_the_paper_cases(fmu_dir, case):
-    base, comp = load(SCENARIOS / f"case{case}.yaml"), load(SCENARIOS / f"case{case}_compensated.yaml")
+    base, comp = (loading.load(RunRequest(SCENARIOS / f"case{case}{suffix}.yaml", fmu_dir=fmu_dir))
+                  for suffix in ("", "_compensated"))
     assert comp.stop == base.stop and comp.step == base.step
     assert comp.unit("arm").parameters == base.unit("arm").parameters
     assert comp.unit("path").parameters == base.unit("path").parameters
@@ -41,7 +46,9 @@ def test_compensated_scenarios_extend_the_paper_cases(fmu_dir, case):
 
 @pytest.mark.slow
 def test_case2_compensated_keeps_the_nozzle_clear(fmu_dir, tmp_path):
-    c = read_results(run_case("case2_compensated", tmp_path, None) / "results.csv")
+    row = run_task(paper_case_task("case2_compensated", tmp_path, None, fmu_dir))
+    assert row["status"] == "ok", row["reason"]
+    c = read_results(Path(row["folder"]) / "results.csv")
     assert c["time"][-1] == pytest.approx(112.0)
     e = standoff_error(c)
     assert e.min() > -0.1 * STANDOFF

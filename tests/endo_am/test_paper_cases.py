@@ -13,8 +13,9 @@ from __future__ import annotations
 
 import pytest
 
-from master.endo_am.paper_cases import CASES, case_metrics, run_cases
+from master.endo_am.paper_cases import CASES, case_metrics
 from master.engine.results import read_results
+from tests.helpers.unit_fmus import run_paper_cases
 
 STEP = 0.005
 
@@ -22,7 +23,7 @@ STEP = 0.005
 @pytest.fixture(scope="module")
 def metrics(tmp_path_factory, fmu_dir):
     out = tmp_path_factory.mktemp("paper")
-    folders = run_cases(CASES, out, STEP, jobs=2, log=lambda *_: None)
+    folders = run_paper_cases(CASES, out, STEP, fmu_dir, jobs=2)
     return {c: case_metrics(read_results(f / "results.csv")) for c, f in folders.items()}
 
 

@@ -17,14 +17,14 @@ from master.engine.sweep.compare import errors_against
 QUICK = Path(__file__).resolve().parents[2] / "scenarios" / "quick.yaml"
 
 
-def quick(tmp, step, stop, sets=(), recording_interval=1):
+def quick(fmu_dir, tmp, step, stop, sets=(), recording_interval=1):
     return loading.load(RunRequest(QUICK, sets=tuple(map(parse_set, sets)), step=step, stop=stop,
-                                   recording_interval=recording_interval, output=tmp))
+                                   recording_interval=recording_interval, output=tmp, fmu_dir=fmu_dir))
 
 
 @pytest.mark.parametrize("K", [0.249, 0.003])
 def test_wrist_spring_balances_the_pressure_torque_exactly(fmu_dir, tmp_path, K):
-    sc = quick(tmp_path / "ref", 0.05, 4.0, sets=[f"arm.K={K}"])
+    sc = quick(fmu_dir, tmp_path / "ref", 0.05, 4.0, sets=[f"arm.K={K}"])
     info = reference.reference(sc, tmp_path / "ref", log=lambda *_: None)
     c = read_results(Path(info["results"]))
     # quasi-static wrist: K (theta8 - theta8_cmd) = tau_dis8 (root solved, no delay)
@@ -38,7 +38,7 @@ def test_wrist_spring_balances_the_pressure_torque_exactly(fmu_dir, tmp_path, K)
 
 
 def test_flow_loop_reaches_its_closed_loop_fixed_point_and_overrides_count(fmu_dir, tmp_path):
-    sc = quick(tmp_path / "a", 0.5, 10.0)
+    sc = quick(fmu_dir, tmp_path / "a", 0.5, 10.0)
     c = read_results(Path(reference.reference(sc, tmp_path / "a", log=lambda *_: None)["results"]))
     q_ref = c["path.Q_ref"][-1]
     # feedforward 1 + proportional feedback: Q_out -> Q_ref (closed-loop poles -0.78, -2.35 1/s)
@@ -47,7 +47,7 @@ def test_flow_loop_reaches_its_closed_loop_fixed_point_and_overrides_count(fmu_d
     from units.extruder import EXTRUDER, linearised_resistances
     assert c["extruder.P_2"][-1] == pytest.approx(q_ref * linearised_resistances(EXTRUDER)["R_2"], rel=1e-3)
     # without feedback (gain 0) the open loop is far slower (time constant ~10 s)
-    sc = quick(tmp_path / "b", 0.5, 5.0, sets=["flow_controller.gain=0"])
+    sc = quick(fmu_dir, tmp_path / "b", 0.5, 5.0, sets=["flow_controller.gain=0"])
     c = read_results(Path(reference.reference(sc, tmp_path / "b", log=lambda *_: None)["results"]))
     assert c["extruder.Q_out"][-1] < 0.6 * q_ref
 
@@ -62,14 +62,14 @@ def _run(sc):
 def test_cosimulation_converges_to_the_reference(fmu_dir, tmp_path):
     stop, grid = 4.0, 0.008  # dwell and the first second of motion, compared every 8 ms
     steps = (0.002, 0.004, 0.008)
-    sc = quick(tmp_path / "ref", grid, stop)
+    sc = quick(fmu_dir, tmp_path / "ref", grid, stop)
     ref = read_results(Path(reference.reference(sc, tmp_path / "ref", log=lambda *_: None)["results"]))
     errors = {}
     for label in ("gauss-seidel", "jacobi-x1", "strong"):
         variant = ENDO_AM.variant(label, sc)
         for h in steps:
-            run_sc = loading.load(sweep.variant_task(RunRequest(QUICK, stop=stop), variant, h, tmp_path / f"{label}{h}",
-                                                     grid).request)
+            request = RunRequest(QUICK, stop=stop, fmu_dir=fmu_dir)
+            run_sc = loading.load(sweep.variant_task(request, variant, h, tmp_path / f"{label}{h}", grid).request)
             errors[label, h] = errors_against(_run(run_sc), ref, ["standoff", "arm.theta8", "extruder.P_2"], ENDO_AM)
 
     def order(label, name):
@@ -113,7 +113,7 @@ def test_reference_command_line(fmu_dir, study_fmus, tmp_path, capsys):
     from master.cli.main import main
 
     out = tmp_path / "ref"
-    assert main(["reference", str(QUICK), "--stop", "0.5", "--every", "5", "--rtol", "1e-8",
+    assert main(["reference", str(QUICK), "--fmu-dir", str(fmu_dir), "--stop", "0.5", "--every", "5", "--rtol", "1e-8",
                  "--method", "Radau", "--out", str(out)]) == 0
     # quick.yaml: step 1 ms, recorded every 10 steps; every 5th of those: a 50 ms grid
     c = read_results(out / "results.csv")
@@ -127,11 +127,12 @@ def test_reference_command_line(fmu_dir, study_fmus, tmp_path, capsys):
     assert np.ptp(c["arm.theta8_cmd"]) == 0.0
     bad = tmp_path / "bad"
     assert main(["reference", str(tmp_path / "missing.yaml"), "--out", str(bad)]) == 2
-    assert main(["reference", str(QUICK), "--stop", "0.5", "--method", "Euler", "--out", str(bad)]) == 2
+    assert main(["reference", str(QUICK), "--fmu-dir", str(fmu_dir), "--stop", "0.5", "--method", "Euler",
+                 "--out", str(bad)]) == 2
     assert "reference method must be" in capsys.readouterr().err
-    assert main(["reference", str(QUICK), "--stop", "0.5", "--rtol", "0.1", "--out", str(bad)]) == 2
-    assert main(["reference", str(QUICK), "--set", "arm.KK=1", "--out", str(bad)]) == 2
-    assert main(["reference", str(QUICK), "--every", "x"]) == 2  # argparse
+    assert main(["reference", str(QUICK), "--fmu-dir", str(fmu_dir), "--stop", "0.5", "--rtol", "0.1", "--out", str(bad)]) == 2
+    assert main(["reference", str(QUICK), "--fmu-dir", str(fmu_dir), "--set", "arm.KK=1", "--out", str(bad)]) == 2
+    assert main(["reference", str(QUICK), "--fmu-dir", str(fmu_dir), "--every", "x"]) == 2  # argparse
     assert not bad.exists()
     other = tmp_path / "other.yaml"
     other.write_text(yaml.safe_dump({"units": {"m1": {"fmu": str(study_fmus["mass"])}}, "stop": 0.1, "step": 0.01}))

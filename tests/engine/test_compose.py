@@ -7,6 +7,8 @@ from pathlib import Path
 import pytest
 import yaml
 
+from master.engine import loading
+from master.engine.request import RunRequest
 from master.engine.scenario import ScenarioError, compose, load
 
 SCENARIOS = Path(__file__).resolve().parents[2] / "scenarios"
@@ -82,11 +84,11 @@ def test_missing_base_and_circles_are_errors(tmp_path, test_fmus):
 
 
 def test_paper_cases_hold_only_what_differs_from_quick(fmu_dir):
-    quick = load(SCENARIOS / "quick.yaml")
+    quick = loading.load(RunRequest(SCENARIOS / "quick.yaml", fmu_dir=fmu_dir))
     for case, (pattern, K) in {1: (0, 0.249), 2: (0, 0.003), 3: (1, 0.249), 4: (1, 0.003)}.items():
         path = SCENARIOS / f"case{case}.yaml"
         assert len(path.read_text().splitlines()) < 25
-        sc = load(path)
+        sc = loading.load(RunRequest(path, fmu_dir=fmu_dir))
         assert sc.name == f"case{case}" and sc.stop == 112.0
         assert sc.unit("path").parameters["flow_pattern"] == pattern and sc.unit("arm").parameters["K"] == K
         assert sc.connections == quick.connections and sc.recording == quick.recording

@@ -199,10 +199,10 @@ CASE_NAMES = ["path.theta8_cmd", "path.Q_ref", "arm.theta8", "arm.x_tip", "coupl
               "extruder.P_2", "extruder.Q_out", "flow_controller.Q_in"]
 
 
-def case1_runs(tmp_path, stop=0.3):
+def case1_runs(tmp_path, fmu_dir, stop=0.3):
     """Case I (Jacobi, every step recorded) run by the master and, exported, by libcosim."""
     case = unit_fmus.PROJECT_DIR / "scenarios" / "case1.yaml"
-    sc = load(case, LoadOptions(stop=stop, algorithm="jacobi", output=str(tmp_path / "case1")))
+    sc = loading.load(RunRequest(case, stop=stop, algorithm="jacobi", output=str(tmp_path / "case1"), fmu_dir=fmu_dir))
     sc = dataclasses.replace(sc, recording=Recording(tuple(tuple(n.split(".")) for n in CASE_NAMES), 1))
     path = ssp.export_ssp(sc, tmp_path / "case1.ssp")
     ours = master_trajectories(ssp.load_ssp(path), tmp_path / "master", CASE_NAMES)
@@ -224,7 +224,7 @@ def test_paper_case_libcosim_equals_master(tmp_path, fmu_dir):
     rounding. Tolerance 1e-12 relative to the value, with an absolute floor of 1e-12 times
     the signal's largest magnitude over the run (its scale), for values crossing zero.
     """
-    sc, ours, theirs = case1_runs(tmp_path, stop=6.0)
+    sc, ours, theirs = case1_runs(tmp_path, fmu_dir, stop=6.0)
     assert sc.n_steps == 6000
     moved = [abs(a - ours["path.theta8_cmd"][0]) for a in ours["path.theta8_cmd"][3100:]]
     assert max(moved) > 1e-2, max(moved)  # the wrist command has left the start pose: past the dwell
@@ -261,7 +261,7 @@ def test_case1_round_trip_fmpy_libcosim_and_master_elsewhere(tmp_path, fmu_dir, 
 
     case = unit_fmus.PROJECT_DIR / "scenarios" / "case1.yaml"
     sc = loading.load(RunRequest(case, stop=1.0, algorithm="jacobi", sets=(parse_set("arm.K=0.1"),),
-                                 output=str(tmp_path / "m")))
+                                 output=str(tmp_path / "m"), fmu_dir=fmu_dir))
     sc = dataclasses.replace(sc, recording=Recording(tuple(tuple(n.split(".")) for n in ROUND_TRIP), 1))
     path = ssp.export_ssp(sc, tmp_path / "export" / "case1.ssp")
     ours = master_trajectories(sc, tmp_path / "m", ROUND_TRIP)

@@ -41,7 +41,7 @@ def test_study_file_problems_are_reported_together_before_anything_runs(tmp_path
         "steps": [0.001, -1], "algorithms": ["jacobbi"], "metrics": ["standoff_min", "standof_rms"],
         "colour": "red"})
     with pytest.raises(StudyError) as info:
-        load_study(bad, ENDO_AM)
+        load_study(bad, ENDO_AM, fmu_dir=fmu_dir)
     keys = {p.key for p in info.value.problems}
     assert {"grid.arm.KK", "grid.armm.K", "grid.arm.theta8", "grid.extruder.radius2[1]", "steps[1]",
             "algorithms[0]", "metrics[1]", "colour"} <= keys, keys
@@ -52,18 +52,18 @@ def test_study_file_problems_are_reported_together_before_anything_runs(tmp_path
     combo = write(tmp_path / "combo.yaml", {"scenario": str(QUICK), "grid": {"arm.K": [0.1, 0.2]},
                                            "steps": [0.0007], "stop": 1.0})
     with pytest.raises(StudyError) as info:
-        load_study(combo, ENDO_AM)
+        load_study(combo, ENDO_AM, fmu_dir=fmu_dir)
     assert len(info.value.problems) == 1 and "run (arm.K=0.1, step 0.0007" in str(info.value)
-    assert main(["study", str(bad)]) == 2
+    assert main(["study", str(bad), "--fmu-dir", str(fmu_dir)]) == 2
     assert "problem(s) in study" in capsys.readouterr().err
     good = write(tmp_path / "good.yaml", {"scenario": str(QUICK), "grid": {"arm.K": [0.1, 0.2]}, "stop": 1.0,
                                          "algorithms": ["jacobi", "gauss-seidel"]})
-    assert main(["study", str(good), "--check"]) == 0
+    assert main(["study", str(good), "--check", "--fmu-dir", str(fmu_dir)]) == 0
     assert "4 runs of" in capsys.readouterr().out and not (PROJECT / "results" / "study_good").exists()
 
 
-def single_run_metrics(path: Path, sets, stop: float, folder: Path, names, profile=ENDO_AM) -> dict:
-    sc = loading.load(RunRequest(path, sets=tuple(map(parse_set, sets)), stop=stop, output=folder))
+def single_run_metrics(path: Path, sets, stop: float, folder: Path, names, profile=ENDO_AM, fmu_dir=None) -> dict:
+    sc = loading.load(RunRequest(path, sets=tuple(map(parse_set, sets)), stop=stop, output=folder, fmu_dir=fmu_dir))
     result = execution.run(sc, [observers.CsvRecorder(sc.output)])
     assert result.status == "ok"
     return compute_metrics(profile, names, read_results(folder / RESULTS))
@@ -74,8 +74,8 @@ def test_endo_am_metrics_equal_single_runs_and_files(tmp_path, fmu_dir, dask_clu
     spec = write(tmp_path / "k_r2.yaml", {
         "scenario": str(QUICK), "grid": {"arm.K": [0.003, 0.249], "extruder.radius2": [0.000205, 0.000305]},
         "metrics": metrics, "stop": 1.0, "output": "out", "maps": ["worst"]})
-    summary = study(spec, ENDO_AM, StudyOptions(scheduler=dask_cluster.scheduler_address, progress=False),
-                    log=lambda *_: None)
+    summary = study(spec, ENDO_AM, StudyOptions(scheduler=dask_cluster.scheduler_address, progress=False,
+                                                fmu_dir=fmu_dir), log=lambda *_: None)
     out = tmp_path / "out"
     rows = summary["rows"]
     assert [(r["arm.K"], r["extruder.radius2"]) for r in rows] == [
@@ -83,7 +83,7 @@ def test_endo_am_metrics_equal_single_runs_and_files(tmp_path, fmu_dir, dask_clu
     assert all(r["status"] == "ok" for r in rows), [r["reason"] for r in rows]
     for r in rows[:: 3]:  # the two corners of the grid, through master.engine.execution.run
         expected = single_run_metrics(QUICK, [f"arm.K={r['arm.K']!r}", f"extruder.radius2={r['extruder.radius2']!r}"],
-                                      1.0, tmp_path / f"single_{r['run']}", metrics)
+                                      1.0, tmp_path / f"single_{r['run']}", metrics, fmu_dir=fmu_dir)
         assert {m: r[m] for m in metrics} == expected  # exactly: same runs, same recorded rows
     # the table on disk holds the same numbers (repr round-trips)
     with open(out / "study.csv") as f:

@@ -211,11 +211,12 @@ def test_bad_parameter_is_an_error_at_exit_initialization(unit, parameter, cause
     assert f"[ERROR] " in out and cause in out
 
 
-def test_master_run_with_arm_k_zero_exits_3_naming_call_unit_and_parameter(tmp_path):
+def test_master_run_with_arm_k_zero_exits_3_naming_call_unit_and_parameter(fmu_dir, tmp_path):
     out = tmp_path / "run"
     proc = subprocess.run([sys.executable, "-m", "master.cli.main", "run", str(PROJECT / "scenarios" / "quick.yaml"),
-                           "--stop", "0.01", "--set", "arm.K=0", "--out", str(out), "--no-plots", "--quiet"],
-                          capture_output=True, text=True, cwd=str(PROJECT), timeout=600,
+                           "--stop", "0.01", "--set", "arm.K=0", "--out", str(out), "--no-plots", "--quiet",
+                           "--fmu-dir", str(fmu_dir)],
+                          capture_output=True, text=True, cwd=str(tmp_path), timeout=600,
                           env={**os.environ, "PYTHONPATH": str(PROJECT)})
     assert proc.returncode == 3, proc.stderr
     message = [line for line in proc.stderr.splitlines() if line.startswith("error: fmi2ExitInitializationMode")]

@@ -1,6 +1,11 @@
 """The Endo AM units' FMUs for the tests and the benchmarks: the FMU kit
-(:mod:`fmukit.build`) with the units' catalogue (:data:`units.catalogue.CATALOGUE`),
-by default in the checkout's ``fmus/`` (where the scenarios' ``../fmus/`` point).
+(:mod:`fmukit.build`) with the units' catalogue (:data:`units.catalogue.CATALOGUE`).
+
+The tests build them into a temporary folder (the ``fmu_dir`` fixture of
+``tests/conftest.py``) and pass it as ``dest``; their conftest sets
+:data:`default_dest` to None, so a call without ``dest`` fails instead of reaching the
+checkout. The benchmarks call without ``dest`` and get the checkout's ``fmus/``, where
+the scenarios' ``../fmus/`` point.
 
 ``units_dir`` builds from a copy of the ``units`` sources elsewhere (the adapters'
 PORTS still come from the imported package).
@@ -16,7 +21,19 @@ from fmukit.pack import HASH_MEMBER  # noqa: F401 - re-exported for the tests
 from units.catalogue import ADAPTERS, CATALOGUE, TWINS  # noqa: F401 - re-exported for the tests
 
 PROJECT_DIR = Path(__file__).resolve().parents[2]
-FMU_DIR = PROJECT_DIR / "fmus"
+CHECKOUT_FMUS = PROJECT_DIR / "fmus"
+
+# the folder of a call without dest: the checkout's fmus/ for the benchmarks; None (no
+# default: dest is required) under the tests
+default_dest: Optional[Path] = CHECKOUT_FMUS
+
+
+def _dest(dest: Optional[Path]) -> Path:
+    if dest is not None:
+        return Path(dest)
+    if default_dest is None:
+        raise TypeError("no FMU folder given: pass dest (in the tests, the fmu_dir fixture's folder)")
+    return default_dest
 
 
 def catalogue(units_dir: Optional[Path] = None):
@@ -24,20 +41,46 @@ def catalogue(units_dir: Optional[Path] = None):
     return CATALOGUE if units_dir is None else dataclasses.replace(CATALOGUE, package_dir=Path(units_dir))
 
 
-def fmu_path(unit: str, dest: Path = FMU_DIR) -> Path:
-    return kit.fmu_path(unit, dest)
+def fmu_path(unit: str, dest: Optional[Path] = None) -> Path:
+    return kit.fmu_path(unit, _dest(dest))
 
 
-def build(units: Optional[Iterable[str]] = None, dest: Path = FMU_DIR, force: bool = False,
+def build(units: Optional[Iterable[str]] = None, dest: Optional[Path] = None, force: bool = False,
           log=print) -> List[Path]:
     """Build the given units (default all) into dest; unless force, only the stale ones."""
-    return kit.build(CATALOGUE, dest, units, force, log)
+    return kit.build(CATALOGUE, _dest(dest), units, force, log)
 
 
-def build_unit(unit: str, dest: Path = FMU_DIR, units_dir: Optional[Path] = None) -> Path:
-    return kit.build_unit(catalogue(units_dir), unit, dest)
+def build_unit(unit: str, dest: Path, units_dir: Optional[Path] = None) -> Path:
+    return kit.build_unit(catalogue(units_dir), unit, Path(dest))
 
 
-def stale_units(dest: Path = FMU_DIR, units: Optional[Iterable[str]] = None,
+def stale_units(dest: Path, units: Optional[Iterable[str]] = None,
                 units_dir: Optional[Path] = None) -> List[str]:
-    return kit.stale_units(catalogue(units_dir), dest, units)
+    return kit.stale_units(catalogue(units_dir), Path(dest), units)
+
+
+def paper_case_task(case, out: Path, step: Optional[float], fmu_dir: Path):
+    """The batch task of a paper case (:func:`master.endo_am.paper_cases.case_task`) with
+    its units' FMUs taken from fmu_dir."""
+    from master.endo_am.paper_cases import case_task
+
+    task = case_task(case, out, step)
+    return dataclasses.replace(task, request=task.request.but(fmu_dir=Path(fmu_dir)))
+
+
+def run_paper_cases(cases, out: Path, step: Optional[float], fmu_dir: Path, jobs: int = 2):
+    """:func:`master.endo_am.paper_cases.run_cases` on the FMUs of fmu_dir: case -> output folder."""
+    from master.engine.batch import TaskRunner, submit
+
+    tasks = {}  # task id -> (case, task)
+    for case in cases:
+        task = paper_case_task(case, out, step, fmu_dir)
+        tasks[task.id] = (case, task)
+    folders = {}
+    with TaskRunner(jobs, log=lambda *_: None, dashboard=False) as runner:
+        for task, row in submit(runner, [t for _, t in tasks.values()], label="paper-cases"):
+            case = tasks[task.id][0]
+            assert row["status"] == "ok", f"case {case} failed: {row['reason']}"
+            folders[case] = Path(row["folder"])
+    return folders

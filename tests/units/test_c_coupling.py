@@ -17,8 +17,9 @@ import yaml
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 
-from master.engine import execution
+from master.engine import execution, loading
 from master.engine.observers import CsvRecorder
+from master.engine.request import RunRequest
 from master.engine.scenario import LoadOptions, load
 from tests.helpers import unit_fmus
 from units.coupling import COUPLING, SERIES_THRESHOLD
@@ -203,7 +204,7 @@ PAPER_CASE = unit_fmus.PROJECT_DIR / "scenarios" / "case4.yaml"  # pulsed, compl
 def paper_case(tmp_path, fmu_dir, coupling_fmu: str, stop, step=None):
     """scenarios/case4.yaml with the given coupling FMU, run to stop [s] (None: whole case)
     at the communication step [s] (None: the scenario's)."""
-    names = [u.name for u in load(PAPER_CASE).units]
+    names = [u.name for u in loading.load(RunRequest(PAPER_CASE, fmu_dir=fmu_dir)).units]
     data = {"extends": str(PAPER_CASE), "plots": None,
             "units": {name: {"fmu": str(fmu_dir / (coupling_fmu if name == "coupling" else f"{name}.fmu"))}
                       for name in names}}

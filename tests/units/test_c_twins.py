@@ -551,20 +551,23 @@ def test_arm_c_reports_saturation_as_the_python_arm(name, fmu_dir, tmp_path):
 
 
 # -- every twin at once, in a paper case ------------------------------------------------------
-def _case4(tmp_path: Path, suffix: str, stop: float) -> Dict[str, np.ndarray]:
-    """scenarios/case4.yaml (pulsed, compliant) with the FMUs fmus/<role><suffix>.fmu, run
-    to stop [s] at its 1 ms step; the recorded columns."""
+def _case4(tmp_path: Path, fmu_dir: Path, suffix: str, stop: float) -> Dict[str, np.ndarray]:
+    """scenarios/case4.yaml (pulsed, compliant) with the FMUs fmu_dir/<role><suffix>.fmu,
+    run to stop [s] at its 1 ms step; the recorded columns."""
     import csv
 
     import yaml
 
     from master.engine import execution
     from master.engine.observers import CsvRecorder
+    from master.engine import loading
+    from master.engine.request import RunRequest
     from master.engine.scenario import LoadOptions, load
 
     case = unit_fmus.PROJECT_DIR / "scenarios" / "case4.yaml"
     data = {"extends": str(case), "plots": None,   # only the FMUs change
-            "units": {u.name: {"fmu": str(unit_fmus.FMU_DIR / f"{u.name}{suffix}.fmu")} for u in load(case).units}}
+            "units": {u.name: {"fmu": str(fmu_dir / f"{u.name}{suffix}.fmu")}
+                      for u in loading.load(RunRequest(case, fmu_dir=fmu_dir)).units}}
     path = tmp_path / f"case4{suffix}.yaml"
     path.write_text(yaml.safe_dump(data, sort_keys=False))
     out = tmp_path / f"out{suffix}"
@@ -584,8 +587,8 @@ def test_all_twins_swapped_into_a_paper_case(fmu_dir, tmp_path):
     them (arm joints and tip, flows, pressures, torques) agrees to 1e-12 relative: the
     tracking loop filters the commands' acceleration differences (~1e-10 m/s^2 at most)
     by 1/K_p."""
-    py = _case4(tmp_path, "", 3.0)
-    c = _case4(tmp_path, "_c", 3.0)
+    py = _case4(tmp_path, fmu_dir, "", 3.0)
+    c = _case4(tmp_path, fmu_dir, "_c", 3.0)
     assert py.keys() == c.keys() and len(py["time"]) == len(c["time"]) > 100
     assert max(py["extruder.P_2"]) > 1e4  # the loop is live
     commands = {name.split(".", 1)[1]: column for name, column in py.items() if name.startswith("arm.")}

@@ -20,7 +20,8 @@ import pytest
 from fmpy import read_model_description, simulate_fmu
 from scipy.integrate import solve_ivp
 
-from master.engine.scenario import load
+from master.engine import loading
+from master.engine.request import RunRequest
 from units import arm_dynamics as dyn
 from tests.helpers import unit_fmus
 from units.arm_fmu import tool_frame
@@ -90,7 +91,7 @@ def test_every_connected_input_starts_at_the_upstream_units_default_output(fmu_d
     The extruder's Q_in is the exception: alone it is pushed at the nominal flow (the
     operating point it is linearised about); in the loop the controller's first command is
     (f + k_p) Q_ref against the extruder at rest."""
-    scenario = load(SCENARIO)
+    scenario = loading.load(RunRequest(SCENARIO, fmu_dir=fmu_dir))
     units = [spec.name for spec in scenario.units]
     first = {}
     for unit in units:
