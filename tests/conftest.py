@@ -2,6 +2,7 @@
 temporary folders (never into the checkout)."""
 from __future__ import annotations
 
+import contextlib
 import fcntl
 import os
 
@@ -44,18 +45,33 @@ unit_fmus.default_dest = None  # every test names its FMU folder (the fmu_dir fi
 
 
 @pytest.fixture(scope="session")
-def fmu_dir(tmp_path_factory):
-    """A temporary folder with every unit's FMU built from the current sources, built once
-    for the session: the xdist workers share one folder under the session's base
-    temporary folder, the first to take the file lock builds, the others find it up to
-    date. Pass it as RunRequest(..., fmu_dir=...) or --fmu-dir to run the checkout's
-    scenarios (whose units say ../fmus/x.fmu) on these FMUs."""
+def shared_tmp(tmp_path_factory):
+    """Factory shared_tmp(name): a context manager that holds an exclusive file lock and
+    yields the folder <name> of this session, one folder for all xdist workers (under
+    the session's base temporary folder; the workers' own are popen-gwN inside it). What
+    one worker makes there inside the lock, the others find made."""
     root = tmp_path_factory.getbasetemp()
     if os.environ.get("PYTEST_XDIST_WORKER"):
-        root = root.parent  # the workers' base folders are popen-gwN under one session folder
-    folder = root / "unit_fmus"
-    with open(root / "unit_fmus.lock", "w") as lock:
-        fcntl.flock(lock, fcntl.LOCK_EX)
+        root = root.parent
+
+    @contextlib.contextmanager
+    def locked(name: str):
+        with open(root / f"{name}.lock", "w") as lock:
+            fcntl.flock(lock, fcntl.LOCK_EX)
+            folder = root / name
+            folder.mkdir(exist_ok=True)
+            yield folder
+
+    return locked
+
+
+@pytest.fixture(scope="session")
+def fmu_dir(shared_tmp):
+    """A temporary folder with every unit's FMU built from the current sources, built once
+    for the session by the first worker to take the lock (the others find them up to date).
+    Pass it as RunRequest(..., fmu_dir=...) or --fmu-dir to run the checkout's scenarios
+    (whose units say ../fmus/x.fmu) on these FMUs."""
+    with shared_tmp("unit_fmus") as folder:
         unit_fmus.build(dest=folder, log=lambda *_: None)
     return folder
 

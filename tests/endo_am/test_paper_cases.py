@@ -1,7 +1,8 @@
 """The four paper cases end to end, and the physical orderings the paper reports.
 
 Each case runs whole (112 s simulated) as a task of the batch layer at a 5 ms communication step
-to keep the suite short; the orderings are physics, not numbers copied from a run:
+(about a minute for the four on two cores: the module is marked slow, run it with
+``python -m pytest -m slow``); the orderings are physics, not numbers copied from a run:
 
 * stiff below compliant: at the same flow, the disturbance torque deflects a spring of
   K = 0.249 N m/rad 83 times less than one of 0.003 N m/rad, so its stand-off and
@@ -13,18 +14,25 @@ from __future__ import annotations
 
 import pytest
 
-from master.endo_am.paper_cases import CASES, case_metrics
+from master.endo_am.paper_cases import CASES, case_metrics, scenario_name
 from master.engine.results import read_results
 from tests.helpers.unit_fmus import run_paper_cases
+
+pytestmark = pytest.mark.slow  # four whole paper cases
 
 STEP = 0.005
 
 
 @pytest.fixture(scope="module")
-def metrics(tmp_path_factory, fmu_dir):
-    out = tmp_path_factory.mktemp("paper")
-    folders = run_paper_cases(CASES, out, STEP, fmu_dir, jobs=2)
-    return {c: case_metrics(read_results(f / "results.csv")) for c, f in folders.items()}
+def metrics(shared_tmp, fmu_dir):
+    """The metrics of the four cases, run once for the session (the xdist workers that get
+    tests of this module share the runs)."""
+    with shared_tmp("paper_cases") as out:
+        done = out / "done"
+        if not done.exists():
+            run_paper_cases(CASES, out, STEP, fmu_dir, jobs=2)
+            done.touch()
+    return {c: case_metrics(read_results(out / scenario_name(c) / "results.csv")) for c in CASES}
 
 
 @pytest.mark.parametrize("stiff, compliant", [(1, 2), (3, 4)])

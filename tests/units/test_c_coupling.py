@@ -227,6 +227,7 @@ def assert_same_trajectories(py, c):
             assert b == pytest.approx(a, rel=1e-12, abs=1e-300), f"{name} at row {k}"
 
 
+@pytest.mark.slow
 def test_whole_paper_case_with_c_coupling_at_5ms(tmp_path, fmu_dir):
     """The whole of case IV (112 s) at a 5 ms step: equal to 1e-12 relative."""
     sc, py = paper_case(tmp_path, fmu_dir, "coupling.fmu", stop=None, step=0.005)
