@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 
 from master.endo_am.metrics import STANDOFF, flow_error, standoff_error
-from master.engine.batch import run_task
-from master.engine.results import read_results
 from master.engine import loading
+from master.engine.batch import run_task
 from master.engine.request import RunRequest
+from master.engine.results import read_results
 from tests.helpers import unit_fmus
 from tests.helpers.unit_fmus import paper_case_task
 

@@ -558,9 +558,8 @@ def _case4(tmp_path: Path, fmu_dir: Path, suffix: str, stop: float) -> Dict[str,
 
     import yaml
 
-    from master.engine import execution
+    from master.engine import execution, loading
     from master.engine.observers import CsvRecorder
-    from master.engine import loading
     from master.engine.request import RunRequest
     from master.engine.scenario import LoadOptions, load
 
