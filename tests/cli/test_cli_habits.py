@@ -165,14 +165,14 @@ def test_info_shows_version_tool_platforms_capabilities_and_experiment(fmus, tmp
     text = "\n".join(lines)
     assert "FMI version: 2.0" in text and "generation tool: fmukit/c_slave.py" in text
     assert re.search(r"platforms: linux64 \(this machine: linux64, has a binary\)", text)
-    caps = dict(item.split("=") for item in next(l for l in lines if "capabilities:" in l)
+    caps = dict(item.split("=") for item in next(line for line in lines if "capabilities:" in line)
                 .split("capabilities:")[1].strip().split(", "))
     assert caps["canHandleVariableCommunicationStepSize"] == "true"
     assert caps["canGetAndSetFMUstate"] == "true" and caps["canSerializeFMUstate"] == "true"
     assert caps["canInterpolateInputs"] == "false" and caps["maxOutputDerivativeOrder"] == "0"
     assert "default experiment: start 0, stop 1, step 0.1" in text
     assert "mm = 0.001 m" in text and "mm/s = 0.001 m.s-1" in text
-    start = next(i for i, l in enumerate(lines) if l.strip().startswith("variables (4)"))
+    start = next(i for i, line in enumerate(lines) if line.strip().startswith("variables (4)"))
     table = {r.split()[0]: r.split()[1:4] for r in lines[start + 1:]}
     assert table == {"k": ["parameter", "Real", "1"], "x0": ["parameter", "Real", "mm"],
                      "u": ["input", "Real", "mm/s"], "x": ["output", "Real", "mm"]}

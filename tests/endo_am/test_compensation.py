@@ -10,12 +10,12 @@ import numpy as np
 import pytest
 
 from master.endo_am.metrics import STANDOFF, flow_error, standoff_error
+from master.endo_am.paper_cases import case_task
 from master.engine import loading
 from master.engine.batch import run_task
 from master.engine.request import RunRequest
 from master.engine.results import read_results
 from tests.helpers import unit_fmus
-from tests.helpers.unit_fmus import paper_case_task
 
 SCENARIOS = unit_fmus.PROJECT_DIR / "scenarios"
 
@@ -46,7 +46,7 @@ def test_compensated_scenarios_extend_the_paper_cases(fmu_dir, case):
 
 @pytest.mark.slow
 def test_case2_compensated_keeps_the_nozzle_clear(fmu_dir, tmp_path):
-    row = run_task(paper_case_task("case2_compensated", tmp_path, None, fmu_dir))
+    row = run_task(case_task("case2_compensated", tmp_path, None, fmu_dir=fmu_dir))
     assert row["status"] == "ok", row["reason"]
     c = read_results(Path(row["folder"]) / "results.csv")
     assert c["time"][-1] == pytest.approx(112.0)

@@ -14,9 +14,8 @@ from __future__ import annotations
 
 import pytest
 
-from master.endo_am.paper_cases import CASES, case_metrics, scenario_name
+from master.endo_am.paper_cases import CASES, case_metrics, run_cases, scenario_name
 from master.engine.results import read_results
-from tests.helpers.unit_fmus import run_paper_cases
 
 pytestmark = pytest.mark.slow  # four whole paper cases
 
@@ -30,7 +29,7 @@ def metrics(shared_tmp, fmu_dir):
     with shared_tmp("paper_cases") as out:
         done = out / "done"
         if not done.exists():
-            run_paper_cases(CASES, out, STEP, fmu_dir, jobs=2)
+            run_cases(CASES, out, STEP, jobs=2, log=lambda *_: None, fmu_dir=fmu_dir)
             done.touch()
     return {c: case_metrics(read_results(out / scenario_name(c) / "results.csv")) for c in CASES}
 

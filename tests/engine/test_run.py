@@ -208,7 +208,7 @@ def test_cli_exit_codes_overrides_and_info(tmp_path, test_fmus, capsys):
     # one row per variable of tests/helpers/c/integrator.xml: name, causality, type, unit,
     # variability, start; parameters first, then inputs, then outputs
     lines = text.splitlines()
-    rows = [line.split() for line in lines[next(i for i, l in enumerate(lines) if "variables (4)" in l) + 1:]]
+    rows = [line.split() for line in lines[next(i for i, line in enumerate(lines) if "variables (4)" in line) + 1:]]
     assert rows == [["k", "parameter", "Real", "1", "tunable", "start=1"],
                     ["x0", "parameter", "Real", "m", "fixed", "start=0"],
                     ["u", "input", "Real", "m/s", "continuous", "start=0"],

@@ -5,6 +5,7 @@ that the checks pass or fail on them shows they run before anything is instantia
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 import zipfile
 from pathlib import Path
@@ -125,8 +126,8 @@ def test_valid_scenario_parses_into_frozen_objects(tmp_path, fmus):
     assert sc.algorithm.name == "jacobi"
     # unconnected p8, p9 are a warning, not an error
     assert any("p8" in w and "p9" in w and "units.coupling" in w for w in sc.warnings)
-    with pytest.raises(Exception):
-        sc.step = 0.1  # frozen
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        sc.step = 0.1
     with pytest.raises(TypeError):
         sc.units[0].parameters["K"] = 1.0  # read-only mapping
 

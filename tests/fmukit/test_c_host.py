@@ -18,7 +18,7 @@ from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 
 from tests.helpers import HOST_SOURCE, hand_made_venv
-from fmukit import c_slave, python_host, twins
+from fmukit import c_slave, python_host
 from tests.helpers import unit_fmus
 from units.coupling import COUPLING, disturbance_torque
 

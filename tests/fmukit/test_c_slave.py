@@ -1,8 +1,6 @@
 """The C slave of the FMU kit (fmukit/c_slave.py + fmukit/c/): a C integrator FMU through fmpy."""
 from __future__ import annotations
 
-import ctypes
-import shutil
 
 import numpy as np
 import pytest

@@ -208,7 +208,7 @@ def test_bad_parameter_is_an_error_at_exit_initialization(unit, parameter, cause
     proc, out = _python_host(sys.executable, script)
     assert "GET IN INIT OK" in out, out
     assert "EXIT STATUS 3" in out, out
-    assert f"[ERROR] " in out and cause in out
+    assert "[ERROR] " in out and cause in out
 
 
 def test_master_run_with_arm_k_zero_exits_3_naming_call_unit_and_parameter(fmu_dir, tmp_path):

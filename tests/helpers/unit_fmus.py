@@ -58,29 +58,3 @@ def build_unit(unit: str, dest: Path, units_dir: Optional[Path] = None) -> Path:
 def stale_units(dest: Path, units: Optional[Iterable[str]] = None,
                 units_dir: Optional[Path] = None) -> List[str]:
     return kit.stale_units(catalogue(units_dir), Path(dest), units)
-
-
-def paper_case_task(case, out: Path, step: Optional[float], fmu_dir: Path):
-    """The batch task of a paper case (:func:`master.endo_am.paper_cases.case_task`) with
-    its units' FMUs taken from fmu_dir."""
-    from master.endo_am.paper_cases import case_task
-
-    task = case_task(case, out, step)
-    return dataclasses.replace(task, request=task.request.but(fmu_dir=Path(fmu_dir)))
-
-
-def run_paper_cases(cases, out: Path, step: Optional[float], fmu_dir: Path, jobs: int = 2):
-    """:func:`master.endo_am.paper_cases.run_cases` on the FMUs of fmu_dir: case -> output folder."""
-    from master.engine.batch import TaskRunner, submit
-
-    tasks = {}  # task id -> (case, task)
-    for case in cases:
-        task = paper_case_task(case, out, step, fmu_dir)
-        tasks[task.id] = (case, task)
-    folders = {}
-    with TaskRunner(jobs, log=lambda *_: None, dashboard=False) as runner:
-        for task, row in submit(runner, [t for _, t in tasks.values()], label="paper-cases"):
-            case = tasks[task.id][0]
-            assert row["status"] == "ok", f"case {case} failed: {row['reason']}"
-            folders[case] = Path(row["folder"])
-    return folders

@@ -288,7 +288,6 @@ def test_saturated_acceleration_is_forward_dynamics_of_clipped_torque(body):
 
 def test_saturation_mask_names_the_joints_over_their_limit(body):
     """Bit i of the mask is set exactly when |inverse_dynamics(a_ref)_i| > tau_max_i."""
-    gains = dyn.TrackingGains(40.0, 1.0)
     q = np.array([0.1, -2.4, -1.8, 3.0, -1.9, 0.15])
     rng = np.random.default_rng(3)
     seen = set()
@@ -324,7 +323,9 @@ def test_wrist_spring_equilibrium_matches_brentq():
     pressure = 3.0e5  # [Pa], a few hundred kPa at the wrist (MODEL-NOTES)
     r, length = COUPLING.radius8, COUPLING.length8
     for stiffness, theta_cmd in ((0.249, 1.3), (0.003, 1.3), (0.003, 0.2), (0.249, -0.8)):
-        balance = lambda th: stiffness * (th - theta_cmd) - disturbance_torque(th, pressure, r, length)
+        def balance(th, stiffness=stiffness, theta_cmd=theta_cmd):
+            return stiffness * (th - theta_cmd) - disturbance_torque(th, pressure, r, length)
+
         root = brentq(balance, theta_cmd - 2.0, theta_cmd + 2.0, xtol=1e-15)
         assert abs(root) < abs(theta_cmd)  # the pressure straightens the wrist
         # Jacobi iteration between the two FMUs' algebraic outputs (contraction |tau'|/K < 1)
@@ -348,7 +349,9 @@ def test_dynamic_wrist_step_follows_a_ramp_command_exactly():
     J, b, K, h = 2e-6, 1e-3, 0.003, 1e-3
     theta_cmd, rate, tau = 1.3, 0.8, -1e-3
     phi = dyn.wrist_transition(J, b, K, h)
-    f = lambda t, y: [y[1], (K * (theta_cmd + rate * t - y[0]) + tau - b * y[1]) / J]
+    def f(t, y):
+        return [y[1], (K * (theta_cmd + rate * t - y[0]) + tau - b * y[1]) / J]
+
     sol = solve_ivp(f, (0.0, h), [1.25, -0.1], method="DOP853", rtol=1e-12, atol=1e-14)
     got = dyn.wrist_step(1.25, -0.1, theta_cmd, rate, tau, K, b, phi, h)
     np.testing.assert_allclose(got, sol.y[:, -1], rtol=1e-9, atol=1e-12)
