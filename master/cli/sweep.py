@@ -1,4 +1,4 @@
-"""``master sweep SCENARIO --steps H1 H2 ...``: the coupling step-size study (steps x algorithms
+"""``master sweep SCENARIO --steps H1 H2 ...``: the coupling step-size sweep (steps x algorithms
 against the monolithic reference), with the Endo AM presets."""
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ from master.engine.scenario import ScenarioError
 from master.engine.sweep import SweepOptions, sweep
 
 NAME = "sweep"
-HELP = "coupling step-size study: steps x algorithms against a reference"
+HELP = "coupling step-size sweep: steps x algorithms against a reference"
 
 
 def add_arguments(p) -> None:
