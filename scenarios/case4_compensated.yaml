@@ -13,6 +13,8 @@ units:
     parameters:
       mode: observer                     # feed back the estimate of Q_out from sensor.P_meas
       measured: P_2
+    start:
+      Q_out: 0.0                         # read only in mode 'flow': the observer's estimate replaces it
   sensor:
     fmu: ../fmus/sensor.fmu
     parameters:
