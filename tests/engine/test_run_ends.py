@@ -210,3 +210,22 @@ def test_recorded_rows_reach_the_disk_on_a_wall_clock_interval(tmp_path, test_fm
     assert execution.run(sc, [rec, Peek()]).status == "ok"
     assert Peek.lines == 2  # the header and the row of t0
     assert len(np.loadtxt(rec.path, delimiter=",", skiprows=1)) == 2  # t0 and the stop time
+
+
+def test_non_finite_outputs_are_screened_with_on_discard_retry_too(tmp_path, test_fmus):
+    """The retrying step is another code path through the stepping loop: the ramp
+    y = 1 + s t with s = 1e308 still overflows to inf at the first communication point
+    after t = max double / s = 1.7977 s, and the run still stops there with the finite
+    rows kept, with no discard to retry."""
+    s = 1e308
+    t_inf = sys.float_info.max / s
+    sc = scenario.load(write_scenario(tmp_path, test_fmus, stop=3.0, s=s, on_discard="retry"))
+    assert sc.on_discard == "retry"
+    rec = observers.CsvRecorder(sc.output)
+    result = execution.run(sc, [rec])
+    assert result.status == "error" and result.non_finite, result.failure
+    assert result.failure.unit == "ramp" and result.failure.variable == "y"
+    assert t_inf < result.failure.time <= t_inf + H
+    assert result.discarded_steps == []
+    data = np.loadtxt(rec.path, delimiter=",", skiprows=1)
+    assert np.all(np.isfinite(data)) and data[-1, 0] == pytest.approx(result.steps_taken * H)
