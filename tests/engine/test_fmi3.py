@@ -209,11 +209,13 @@ def test_discarded_fmi3_steps_are_repeated_from_saved_fmi3_states(tmp_path, fmus
     """The stopper discards steps over 0.03 s: with on_discard: retry each 0.1 s step is
     rolled back and taken as four of 0.025 s (0.1 -> 0.05 -> 0.025), so the Dahlquist unit,
     restored each time, integrates x(t_k) = x0 (1 + lambda 0.025)^(4 k) (its tolerance
-    0.05 gives one substep per 0.025 s step)."""
+    0.05 gives one substep per 0.025 s step). The Dahlquist unit is listed (so stepped)
+    before the stopper: in every discarded attempt it has already advanced, and only the
+    restore of its saved FMI 3.0 state takes that advance back."""
     lam = -3.0
     path = write(tmp_path, {
-        "units": {"stop": {"fmu": str(fmus / "fmi3_stopper.fmu"), "parameters": {"max_step": 0.03}},
-                  "d": {"fmu": str(fmus / "fmi3_dahlquist.fmu"), "parameters": {"lambda": lam}}},
+        "units": {"d": {"fmu": str(fmus / "fmi3_dahlquist.fmu"), "parameters": {"lambda": lam}},
+                  "stop": {"fmu": str(fmus / "fmi3_stopper.fmu"), "parameters": {"max_step": 0.03}}},
         "on_discard": "retry", "stop": 0.5, "recording": {"variables": ["stop.y", "d.x", "d.n_steps"]}})
     result, report, col = run(path)
     assert result.status == "ok", result.failure
