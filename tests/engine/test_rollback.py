@@ -6,7 +6,8 @@ import pytest
 import yaml
 
 from master.engine import execution, scenario
-from tests.helpers import build_call_log_fmu
+from tests.helpers import build_call_log_fmu, run_recorded
+from tests.helpers.fmi3_fmus import build_fmi3_fmu
 
 
 def test_no_call_after_fatal_inside_a_strong_coupling_step(tmp_path, test_fmus, monkeypatch):
@@ -73,3 +74,35 @@ def test_the_rollback_permission_follows_the_declared_needs(tmp_path, algorithm,
                                     "connections": ["src.y -> dst.u"], "algorithm": algorithm,
                                     "on_discard": on_discard, "stop": 1.0, "step": 0.1}, sort_keys=False))
     assert rollback_units(load(path)) == rolled_back
+
+
+def test_a_terminate_request_of_a_rolled_back_attempt_does_not_end_the_run(tmp_path):
+    """Two FMI 3.0 stoppers under on_discard: retry, 0.1 s steps: 'quit' completes any step
+    longer than 0.06 s asking to terminate (terminateSimulation), 'guard', stepped after it,
+    discards any step longer than 0.06 s. Every 0.1 s attempt therefore asks to terminate
+    and is then rolled back; its two 0.05 s halves neither discard nor ask. The request
+    belonged to the undone attempt, so the run goes on to the stop time: status ok, every
+    step taken, one discard per step, y = t for both units. Alone, 'quit' ends the run at
+    0.1 s: the attempt does ask to terminate."""
+    fmu = build_fmi3_fmu("fmi3_stopper", tmp_path)
+    data = {"units": {"quit": {"fmu": str(fmu), "parameters": {"quit_step": 0.06}},
+                      "guard": {"fmu": str(fmu), "parameters": {"max_step": 0.06}}},
+            "algorithm": "jacobi", "on_discard": "retry", "stop": 0.5, "step": 0.1,
+            "recording": {"variables": ["quit.y", "guard.y"]}, "output": str(tmp_path / "retry")}
+    path = tmp_path / "retry.yaml"
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    result, report, col = run_recorded(path)
+    assert result.status == "ok", result.failure
+    assert result.steps_taken == 5 and report["time_reached"] == pytest.approx(0.5)
+    assert [d["unit"] for d in result.discarded_steps] == ["guard"] * 5
+    assert [d["step"] for d in result.discarded_steps] == [0.1] * 5
+    assert [d["time"] for d in result.discarded_steps] == pytest.approx([0.0, 0.1, 0.2, 0.3, 0.4], abs=1e-12)
+    assert list(col["time"]) == pytest.approx([0.0, 0.1, 0.2, 0.3, 0.4, 0.5], abs=1e-12)
+    assert list(col["quit.y"]) == pytest.approx(list(col["time"]), abs=1e-12)
+    assert list(col["guard.y"]) == pytest.approx(list(col["time"]), abs=1e-12)
+    # the same 'quit' alone: its first 0.1 s step completes asking to terminate, and the run ends there
+    del data["units"]["guard"]
+    data.update(recording={"variables": ["quit.y"]}, output=str(tmp_path / "alone"))
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    result, report, _ = run_recorded(path)
+    assert result.status == "terminated" and report["time_reached"] == pytest.approx(0.1)

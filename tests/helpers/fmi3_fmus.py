@@ -4,8 +4,8 @@ on the generic slave ``helpers/c/fmi3_slave.c``) against the FMI 3.0 headers fmp
 * ``fmi3_dahlquist``: x' = lambda x by explicit Euler, ceil(h / tolerance) substeps per
   communication step (one without a tolerance); outputs of every exchanged type.
 * ``fmi3_gain``: direct feedthrough y = k u (Float64, Float32, Int8 -> Int32, Boolean).
-* ``fmi3_stopper``: y = t; asks to terminate at t_end (terminateSimulation), discards
-  steps longer than max_step.
+* ``fmi3_stopper``: y = t; asks to terminate at t_end (terminateSimulation) and after a
+  completed step longer than quit_step; discards steps longer than max_step.
 * ``fmi3_array``: the gain's binary with an array output and a Binary output declared
   (for the refusal of those).
 """

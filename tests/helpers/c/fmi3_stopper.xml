@@ -10,6 +10,8 @@
     <Float64 name="y" valueReference="1" causality="output" variability="continuous" unit="s"/>
     <Float64 name="t_end" valueReference="2" causality="parameter" variability="fixed" unit="s" start="1e300"/>
     <Float64 name="max_step" valueReference="3" causality="parameter" variability="fixed" unit="s" start="0"/>
+    <Float64 name="quit_step" valueReference="4" causality="parameter" variability="fixed" unit="s" start="0"
+      description="a step longer than this (when > 0) is completed asking to terminate"/>
   </ModelVariables>
   <ModelStructure>
     <Output valueReference="1"/>
