@@ -275,3 +275,76 @@ def test_fmi3_model_description_is_read(fmus):
     assert (d.variables["lambda"].causality, d.variables["lambda"].variability) == ("parameter", "fixed")
     assert FmuInfo(fmus / "fmi3_stopper.fmu").fixed_internal_step == 0.05
     assert d.binary_problem() == ""
+
+
+def test_negative_int8_inputs_reach_the_fmu_signed(tmp_path, fmus):
+    """gain: yi = 2 ui with ui an Int8 input. Start values -100, -1 and 127 read the same
+    only through a signed 8-bit type (as UInt8, -100 would be 156): yi = -200, -2, 254."""
+    for ui in (-100, -1, 127):
+        path = write(tmp_path, {"units": {"g": {"fmu": str(fmus / "fmi3_gain.fmu"), "start": {"ui": ui}}},
+                                "stop": 0.2, "recording": {"variables": ["g.yi"]}}, f"i8_{ui + 100}.yaml")
+        result, _, col = run(path)
+        assert result.status == "ok", result.failure
+        assert list(col["g.yi"]) == [2 * ui] * 3, ui
+
+
+class _TypedFmu:
+    """An FMI 3.0 instance stand-in whose getters write ``values`` into the master's buffer
+    as the FMU would: the bytes of its declared type (numpy dtype ``dtype``)."""
+
+    def __init__(self, dtype, values):
+        from master.engine.fmi import fmi3 as mfmi3
+
+        self.CTYPES, self.vr_array = mfmi3.CTYPES, mfmi3.vr_array
+        self.info, self.name, self.component = type("Info", (), {"fmi_major": 3})(), "u", None
+        self.raw = np.asarray(values, dtype=dtype).tobytes()
+
+    def c_function(self, name):
+        import ctypes
+
+        def get(component, vrs, n, buf, n_values):
+            assert ctypes.sizeof(buf) == len(self.raw), "the buffer is not the declared type's size"
+            ctypes.memmove(buf, self.raw, len(self.raw))
+            return 0
+        return get
+
+    def check(self, function, status, t=None):
+        raise AssertionError(f"{function} returned {status}")
+
+
+@pytest.mark.parametrize("fmi_type, dtype, values", [
+    ("Int8", np.int8, [-128, -100, -1, 0, 127]),
+    ("UInt8", np.uint8, [0, 128, 255]),
+    ("Int16", np.int16, [-32768, -1, 32767]),
+    ("UInt16", np.uint16, [0, 40000, 65535]),
+    ("UInt32", np.uint32, [0, 2 ** 31 - 1]),
+    ("Int64", np.int64, [-2 ** 31, 2 ** 31 - 1]),
+    ("UInt64", np.uint64, [0, 2 ** 31 - 1]),
+])
+def test_fmi3_integers_are_read_into_the_int32_bank_as_their_values(fmi_type, dtype, values):
+    from master.engine.fmi.common import Transfer
+
+    bank = np.zeros(len(values), dtype=np.int32)
+    tr = Transfer(_TypedFmu(dtype, values), fmi_type, list(range(len(values))), bank, write=False)
+    tr.bind()
+    tr.get(0.5)
+    assert bank.tolist() == values
+
+
+@pytest.mark.parametrize("fmi_type, dtype, value", [
+    ("UInt32", np.uint32, 2 ** 31),          # 2147483648: -2147483648 as int32
+    ("UInt32", np.uint32, 2 ** 32 - 1),      # -1 as int32
+    ("Int64", np.int64, 2 ** 31),
+    ("Int64", np.int64, -2 ** 31 - 1),
+    ("Int64", np.int64, 2 ** 32 + 7),        # 7 as int32
+    ("UInt64", np.uint64, 2 ** 32 + 7),
+    ("UInt64", np.uint64, 2 ** 64 - 1),
+])
+def test_fmi3_integer_outside_the_int32_bank_is_an_error_naming_it(fmi_type, dtype, value):
+    from master.engine.fmi.common import FmiValueError, Transfer
+
+    bank = np.zeros(2, dtype=np.int32)
+    tr = Transfer(_TypedFmu(dtype, [1, value]), fmi_type, [0, 1], bank, write=False, names=("small", "big"))
+    tr.bind()
+    with pytest.raises(FmiValueError, match=rf"unit 'u': 'big' = {value} at t = 0.5 s is outside .*int32"):
+        tr.get(0.5)
