@@ -49,6 +49,17 @@ def plant_angle(theta_cmd, pressure, stiffness=K):
     return brentq(f, theta_cmd - 2.0, theta_cmd + 2.0, xtol=1e-15, rtol=8.9e-16)
 
 
+def closed_form_bracket(theta):
+    """b(theta) = (cos(theta) - 1) / theta + sin(theta) / 2, written out (|theta| >= 0.5 here,
+    far from the cancellation near 0)."""
+    return (math.cos(theta) - 1.0) / theta + 0.5 * math.sin(theta)
+
+
+def closed_form_command(theta_d, pressure, stiffness, radius=COUPLING.radius8, length=COUPLING.length8):
+    """theta_cmd = theta_d - 4 R^2 L P b(theta_d) / K_hat, written out."""
+    return theta_d - 4.0 * radius ** 2 * length * pressure * closed_form_bracket(theta_d) / stiffness
+
+
 def series_derivative(theta):
     """b'(theta) from the exact rational series of b: sum_j (-1)^j j (2j+1)/(2j+2)! theta^(2j)."""
     t = Fraction(theta)
@@ -180,7 +191,7 @@ def test_stiffness_error_leaves_the_deflection_the_model_misses(fmu_dir, tmp_pat
     c = run_wrist(fmu_dir, tmp_path, 2.0, compensator={"K_hat": 1.3 * K})
     dwell = c["time"] > 1.0
     theta_d = c["path.theta8_cmd"][dwell][0]
-    cmd = feedforward_command(theta_d, PRESSURE, CompensatorParameters(stiffness=1.3 * K))
+    cmd = closed_form_command(theta_d, PRESSURE, 1.3 * K)   # R_hat, L_hat: the plant's (the defaults)
     expected = plant_angle(cmd, PRESSURE)
     assert abs(expected - theta_d) > 1e-3
     np.testing.assert_allclose(c["arm.theta8"][dwell], expected, rtol=0, atol=1e-12)
@@ -213,3 +224,27 @@ def test_fmu_outputs_change_only_in_do_step(fmu_dir, open_fmu):
     s.doStep(H, H)
     assert s.getReal(out)[0] == pytest.approx(feedforward_command(1.3, PRESSURE, EXACT), rel=1e-15)
     assert bend_bracket(1.3) < 0
+
+
+def test_fmu_predicts_the_desired_angle_with_its_own_k_hat(fmu_dir, open_fmu):
+    """K_hat = 1.3 K (neither the arm's default 0.249 nor the plant's K), R_hat and L_hat the
+    defaults: theta_cmd = theta_d - tau_hat / K_hat with tau_hat = 4 R^2 L P b(theta_d) in
+    closed form; the model's wrist for that command is theta_d itself, so theta*_pred =
+    theta*_des and tau_hat* is the torque at theta_d, for both joints."""
+    k_hat = 1.3 * K
+    o = open_fmu(unit_fmus.fmu_path("compensator", fmu_dir), "comp_k_hat")
+    s = o.slave
+    s.setReal(o.refs("K_hat"), [k_hat])
+    s.exitInitializationMode()
+    desired = {8: 1.3, 9: -0.7}
+    s.setReal(o.refs("theta8_des", "theta9_des", "P_meas"), [desired[8], desired[9], PRESSURE])
+    s.doStep(0.0, H)
+    c = 4.0 * COUPLING.radius8 ** 2 * COUPLING.length8
+    for j, theta_d in desired.items():
+        cmd, pred, tau = s.getReal(o.refs(f"theta{j}_cmd", f"theta{j}_pred", f"tau_hat{j}"))
+        tau_expected = c * PRESSURE * closed_form_bracket(theta_d)
+        assert abs(tau_expected) > 1e-4                                   # a torque that matters at K_hat
+        assert tau == pytest.approx(tau_expected, rel=1e-12), j
+        assert cmd == pytest.approx(theta_d - tau_expected / k_hat, rel=1e-12, abs=1e-14), j
+        assert pred == pytest.approx(theta_d, abs=1e-12), j
+        assert k_hat * (pred - cmd) == pytest.approx(tau, rel=1e-10)       # the model's equilibrium
