@@ -11,15 +11,16 @@ import threading
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 import yaml
 
 from master.cli.main import main
 from master.endo_am.profile import ENDO_AM
 from master.engine import execution, loading, observers
-from master.engine.batch import Profile, compute_metrics
+from master.engine.batch import Profile
 from master.engine.request import RunRequest, parse_set
-from master.engine.results import RESULTS, read_results
+from master.engine.results import RESULTS
 from master.engine.study import StudyError, StudyOptions, load_study, study
 from master.engine.study.table import TableHeaderError
 from tests.helpers.fmus.two_mass import TwoMassParameters
@@ -62,11 +63,25 @@ def test_study_file_problems_are_reported_together_before_anything_runs(tmp_path
     assert "4 runs of" in capsys.readouterr().out and not (PROJECT / "results" / "study_good").exists()
 
 
-def single_run_metrics(path: Path, sets, stop: float, folder: Path, names, profile=ENDO_AM, fmu_dir=None) -> dict:
+def single_run_columns(path: Path, sets, stop: float, folder: Path, fmu_dir=None) -> dict:
+    """One run through master.engine.execution.run; its results.csv read with the csv
+    module: column name -> numpy array."""
     sc = loading.load(RunRequest(path, sets=tuple(map(parse_set, sets)), stop=stop, output=folder, fmu_dir=fmu_dir))
     result = execution.run(sc, [observers.CsvRecorder(sc.output)])
     assert result.status == "ok"
-    return compute_metrics(profile, names, read_results(folder / RESULTS))
+    with open(folder / RESULTS) as f:
+        rows = list(csv.DictReader(f))
+    return {name: np.array([float(r[name]) for r in rows]) for name in rows[0]}
+
+
+def endo_am_metrics_by_hand(c: dict) -> dict:
+    """The five study metrics from their definitions (docs: stand-off error x_tip - x_des,
+    orientation error ||R - R_des||_F, RMS = sqrt(mean(x^2))), written out here."""
+    e = c["arm.x_tip"] - c["path.x_des"]
+    rotation = np.sqrt(sum((c[f"arm.R{i}{j}"] - c[f"path.R{i}{j}_des"]) ** 2 for i in (1, 2, 3) for j in (1, 2, 3)))
+    return {"standoff_min": e.min(), "standoff_rms": math.sqrt(np.sum(e * e) / len(e)),
+            "orientation_max": rotation.max(), "P_2_max": c["extruder.P_2"].max(),
+            "tau_dis8_max": np.abs(c["coupling.tau_dis8"]).max()}
 
 
 def test_endo_am_metrics_equal_single_runs_and_files(tmp_path, fmu_dir, dask_cluster):
@@ -81,10 +96,13 @@ def test_endo_am_metrics_equal_single_runs_and_files(tmp_path, fmu_dir, dask_clu
     assert [(r["arm.K"], r["extruder.radius2"]) for r in rows] == [
         (0.003, 0.000205), (0.003, 0.000305), (0.249, 0.000205), (0.249, 0.000305)]
     assert all(r["status"] == "ok" for r in rows), [r["reason"] for r in rows]
-    for r in rows[:: 3]:  # the two corners of the grid, through master.engine.execution.run
-        expected = single_run_metrics(QUICK, [f"arm.K={r['arm.K']!r}", f"extruder.radius2={r['extruder.radius2']!r}"],
-                                      1.0, tmp_path / f"single_{r['run']}", metrics, fmu_dir=fmu_dir)
-        assert {m: r[m] for m in metrics} == expected  # exactly: same runs, same recorded rows
+    for r in rows[:: 3]:  # the two corners of the grid, run alone, the metrics worked out here
+        columns = single_run_columns(QUICK, [f"arm.K={r['arm.K']!r}", f"extruder.radius2={r['extruder.radius2']!r}"],
+                                     1.0, tmp_path / f"single_{r['run']}", fmu_dir=fmu_dir)
+        expected = endo_am_metrics_by_hand(columns)
+        assert expected["standoff_rms"] > 0 and expected["tau_dis8_max"] > 0
+        for m in metrics:
+            assert r[m] == pytest.approx(expected[m], rel=1e-12, abs=0), (r["run"], m)
     # the table on disk holds the same numbers (repr round-trips)
     with open(out / "study.csv") as f:
         table = list(csv.DictReader(f))
@@ -162,9 +180,11 @@ def test_killed_worker_costs_one_retry_and_nothing_else(tmp_path, two_mass, dask
     assert result["ran"] == 3
     with open(tmp_path / "out" / "study.csv") as f:
         assert len(list(csv.DictReader(f))) == 3  # nothing lost, nothing twice
-    single = single_run_metrics(two_mass, [f"m1.k={P.k1!r}"], 16.0, tmp_path / "single", ["max:m1.x", "min:m2.x"],
-                                Profile())
-    assert {m: rows[0][m] for m in single} == single
+    # the undisturbed run of the first row: its largest m1.x and smallest m2.x, read off its results
+    single = single_run_columns(two_mass, [f"m1.k={P.k1!r}"], 16.0, tmp_path / "single")
+    assert rows[0]["m1.k"] == P.k1
+    assert rows[0]["max:m1.x"] == max(single["m1.x"].tolist())
+    assert rows[0]["min:m2.x"] == min(single["m2.x"].tolist())
 
 
 def test_resume_skips_finished_rows_and_checks_the_header(tmp_path, two_mass, dask_cluster):
