@@ -130,8 +130,24 @@ def test_export_is_read_by_fmpy(scenario, tmp_path):
         assert {f"resources/{u.name}.fmu" for u in scenario.units} <= set(archive.namelist())
 
 
+#: the loop scenario's units as the fixture writes them: unit -> (parameters, start values)
+WRITTEN_UNITS = {"arm": ({"K": 0.003}, {"theta8_cmd": 1.3, "theta9_cmd": -0.2}), "coupling": ({"L8": 9e-3}, {}),
+                 "extruder": ({}, {}), "flow_controller": ({"gain": 4.0}, {})}
+#: its connections as written: (from unit, from variable, to unit, to variable)
+WRITTEN_CONNECTIONS = [("arm", "theta8", "coupling", "theta8"), ("arm", "theta9", "coupling", "theta9"),
+                       ("coupling", "tau_dis8", "arm", "tau_dis8"), ("coupling", "tau_dis9", "arm", "tau_dis9"),
+                       ("extruder", "P_2", "coupling", "p8"), ("extruder", "P_2", "coupling", "p9"),
+                       ("flow_controller", "Q_in", "extruder", "Q_in"),
+                       ("extruder", "Q_out", "flow_controller", "Q_out")]
+
+
 def test_load_ssp_round_trip(scenario, tmp_path):
-    # every setting away from its default, so a setting the archive drops shows
+    """Every setting away from its default, so a setting the archive drops shows. The
+    archive is read by fmpy's SSD reader and as XML, the import compared with the values
+    the test writes (not with the scenario our loader made of them)."""
+    import json
+    import xml.etree.ElementTree as ET
+
     from master.endo_am.figures import FIGURES
     data = yaml.safe_load(scenario.source.read_text())
     order = ["flow_controller", "extruder", "coupling", "arm"]  # not the dependency order
@@ -141,21 +157,37 @@ def test_load_ssp_round_trip(scenario, tmp_path):
     path = tmp_path / "settings.yaml"
     path.write_text(yaml.safe_dump(data, sort_keys=False))
     options = LoadOptions(figures=tuple(FIGURES))
-    scenario = load(path, options)
-    back = ssp.load_ssp(ssp.export_ssp(scenario, tmp_path / "system.ssp"), options)
-    assert (back.algorithm.name, list(back.algorithm.options["order"])) == ("gauss-seidel", order)
-    assert dict(back.algorithm.options) == dict(scenario.algorithm.options)
+    archive = ssp.export_ssp(load(path, options), tmp_path / "system.ssp")
+    # the archive, through fmpy's reader: components, their parameter values, the connections
+    ssd = read_ssd(str(archive))
+    assert [e.name for e in ssd.system.elements] == list(WRITTEN_UNITS)
+    for e in ssd.system.elements:
+        values = {p.name: float(p.value) for b in e.parameterBindings for v in b.parameterValues for p in v.parameters}
+        parameters, start = WRITTEN_UNITS[e.name]
+        assert values == {**parameters, **start}, e.name
+    assert [(c.startElement, c.startConnector, c.endElement, c.endConnector)
+            for c in ssd.system.connections] == WRITTEN_CONNECTIONS
+    # the master's settings, read from the XML itself
+    with zipfile.ZipFile(archive) as z:
+        root = ET.fromstring(z.read("SystemStructure.ssd"))
+    ns = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
+          "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon"}
+    (note,) = [a for a in root.findall("ssd:System/ssd:Annotations/ssc:Annotation", ns)
+               if a.get("type") == "org.endo-am.master"]
+    settings = json.loads(note[0].text)
+    assert settings["algorithm"] == {"name": "gauss-seidel", "options": {"order": order}}
+    assert settings["recording"] == {"interval": 5, "variables": RECORDED[:3]}
+    assert (settings["output"], settings["plots"], settings["step"]) == ("elsewhere", ["fig4"], STEP)
+    # and our import gives back what was written
+    back = ssp.load_ssp(archive, options)
+    assert (back.algorithm.name, dict(back.algorithm.options)) == ("gauss-seidel", {"order": order})
     assert back.recording.interval == 5
     assert [f"{u}.{v}" for u, v in back.recording.variables] == RECORDED[:3]
     assert back.output == tmp_path / "elsewhere"
     assert tuple(back.plots) == ("fig4",)
-    assert [(u.name, dict(u.parameters), dict(u.start)) for u in back.units] == \
-           [(u.name, dict(u.parameters), dict(u.start)) for u in scenario.units]
-    assert [str(c) for c in back.connections] == [str(c) for c in scenario.connections]
-    assert (back.start, back.stop, back.step, back.n_steps) == (scenario.start, scenario.stop, scenario.step,
-                                                                  scenario.n_steps)
-    assert back.algorithm.name == scenario.algorithm.name
-    assert back.recording.variables == scenario.recording.variables
+    assert {u.name: (dict(u.parameters), dict(u.start)) for u in back.units} == WRITTEN_UNITS
+    assert [(c.src_unit, c.src_var, c.dst_unit, c.dst_var) for c in back.connections] == WRITTEN_CONNECTIONS
+    assert (back.start, back.stop, back.step, back.n_steps) == (0.0, STOP, STEP, round(STOP / STEP))
 
 
 def test_libcosim_runs_the_export_like_the_master(scenario, tmp_path):
