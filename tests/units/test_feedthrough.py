@@ -4,9 +4,10 @@ For every unit of the registry (``units.catalogue.ADAPTERS``, so a new unit is c
 without editing this file) and its C twin where there is one: at a communication point,
 in step mode, each input is perturbed alone (fmi2SetXxx, then fmi2GetXxx of every
 output, no fmi2DoStep in between); exactly the outputs whose ``dependencies`` in
-ModelStructure/Outputs list that input change, and those dependencies are the adapter's
-``FEEDTHROUGH``. An output that does not feed through must come back bit for bit; one
-that does must differ. Each input is tried with a perturbation up and one down (of 10 %
+ModelStructure/Outputs list that input change. The FMU's behaviour is the oracle for
+what it declares (the adapter's ``FEEDTHROUGH`` is where both come from, so comparing
+the two would compare the code with itself). An output that does not feed through must
+come back bit for bit; one that does must differ. Each input is tried with a perturbation up and one down (of 10 %
 of its value plus one unit of 1e-6), so a clipped law (the flow controller keeps
 Q_in >= 0) still shows its dependence in one of the two directions.
 """
@@ -15,10 +16,9 @@ from __future__ import annotations
 from typing import Dict, List
 
 import pytest
-from fmpy import read_model_description
 
 from tests.helpers import unit_fmus
-from units.catalogue import ADAPTERS, CATALOGUE
+from units.catalogue import ADAPTERS
 
 FMUS = [(unit, unit) for unit in ADAPTERS] + [(f"{unit}_c", unit) for unit in ADAPTERS
                                               if f"{unit}_c" in unit_fmus.TWINS]
@@ -40,13 +40,6 @@ def test_every_output_declares_its_dependencies(fmu_dir):
         unknowns = root.findall("ModelStructure/Outputs/Unknown")
         assert unknowns, fmu
         assert all(u.get("dependencies") is not None for u in unknowns), fmu
-
-
-@pytest.mark.parametrize("fmu,unit", FMUS, ids=[f for f, _ in FMUS])
-def test_declared_dependencies_are_the_adapters_feedthrough(fmu, unit, fmu_dir):
-    md = read_model_description(str(unit_fmus.fmu_path(fmu, fmu_dir)))
-    feedthrough = CATALOGUE.adapter_class(unit).FEEDTHROUGH
-    assert _declared(md) == {o.variable.name: sorted(feedthrough.get(o.variable.name, ())) for o in md.outputs}
 
 
 def _getter(slave, variable):
