@@ -19,11 +19,31 @@ from units.flow_controller import FlowControllerParameters, FlowObserver, observ
 
 
 @pytest.mark.parametrize("measured", ["P_2", "P_r"])
-def test_gain_places_the_observer_poles(measured):
-    obs = FlowObserver(measured, 10.0, 0.0)
+@pytest.mark.parametrize("omega", [7.0, 12.5])
+def test_observer_uses_the_poles_minus_omega_and_minus_two_omega(measured, omega):
+    """The gain the observer computes for itself (after a step, with its own omega): the
+    error dynamics A - L C have the eigenvalues -omega and -2 omega, i.e. trace -3 omega and
+    determinant 2 omega^2, and over a step h the error is multiplied by a matrix with the
+    eigenvalues exp(-omega h) and exp(-2 omega h)."""
+    h = 1e-3
+    obs = FlowObserver(measured, omega, 2.0e5)
+    obs.step(1.0e-9, 2.0e5, h)
+    a, _ = obs.matrices(0.0)   # the model the step was discretised on (V_in = 0 at its start)
+    closed = a - np.outer(obs.gain, obs.c)
+    assert np.trace(closed) == pytest.approx(-3.0 * omega, rel=1e-9)
+    assert np.linalg.det(closed) == pytest.approx(2.0 * omega ** 2, rel=1e-9)
+    np.testing.assert_allclose(sorted(np.linalg.eigvals(closed).real), [-2.0 * omega, -omega], rtol=1e-9)
+    np.testing.assert_allclose(sorted(np.linalg.eigvals(obs._phi).real), np.exp([-2.0 * omega * h, -omega * h]),
+                               rtol=1e-9)
+
+
+@pytest.mark.parametrize("poles", [(-3.0, -40.0), (-15.0, -15.5)])
+def test_ackermann_gain_places_given_poles(poles):
+    obs = FlowObserver("P_2", 10.0, 0.0)
     a, _ = obs.matrices(0.0)
-    gain = observer_gain(a, obs.c, (-10.0, -20.0))
-    np.testing.assert_allclose(sorted(np.linalg.eigvals(a - np.outer(gain, obs.c)).real), [-20.0, -10.0], rtol=1e-9)
+    closed = a - np.outer(observer_gain(a, obs.c, poles), obs.c)
+    assert np.trace(closed) == pytest.approx(sum(poles), rel=1e-9)
+    assert np.linalg.det(closed) == pytest.approx(poles[0] * poles[1], rel=1e-9)
 
 
 @pytest.mark.parametrize("measured", ["P_2", "P_r"])
