@@ -23,7 +23,7 @@ import numpy as np
 from master.endo_am.compensation import COMPENSATION_DISCUSSION, ROBUSTNESS_STUDIES, robustness_lines
 from master.endo_am.figures import FIGURES, fig5_comparison
 from master.endo_am.metrics import STANDOFF, flow_error, orientation_error, standoff_error
-from master.engine.batch import Task, TaskRunner, run_task, submit
+from master.engine.batch import Task, TaskRunner, submit
 from master.engine.request import RunRequest
 from master.engine.results import RESULTS, read_results
 
@@ -127,12 +127,6 @@ def _folder(case: Case, row: dict) -> Path:
     if row["status"] != "ok":
         raise RuntimeError(f"case {case} failed: {row['reason']}")
     return Path(row["folder"])
-
-
-def run_case(case: Case, out: Path, step: Optional[float], **where) -> Path:
-    """Run one case in this process; returns its output folder (RuntimeError if it failed);
-    where: project, fmu_dir of :func:`case_task`."""
-    return _folder(case, run_task(case_task(case, out, step, **where)))
 
 
 def run_cases(cases: Iterable[Case], out: Path, step: Optional[float], jobs: int = 2, log=print,
