@@ -80,10 +80,14 @@
 extern "C" {
 #endif
 
+/* how the entry points are declared; define CORE_API before including to change it
+ * (e.g. empty, for a core linked into another shared library) */
+#ifndef CORE_API
 #if defined(_WIN32)
 #define CORE_API __declspec(dllexport)
 #else
 #define CORE_API __attribute__((visibility("default")))
+#endif
 #endif
 
 /* the version of the structures below; core_abi_version() returns it */
@@ -127,6 +131,9 @@ enum core_reason {
     CORE_STOP_INVALID = 7   /* the system is malformed (unknown algorithm, element type) */
 };
 
+/* a function pointer of any signature (cast to one of those below to be called) */
+typedef void (*core_fn)(void);
+
 /* FMI 2.0 and 3.0 signatures the core calls (value references are 32-bit unsigned in both) */
 typedef int (*core_fmi2_get_set)(void *c, const uint32_t *vr, size_t nvr, void *values);
 typedef int (*core_fmi3_get_set)(void *c, const uint32_t *vr, size_t nvr, void *values, size_t nvalues);
@@ -135,7 +142,7 @@ typedef int (*core_fmi3_do_step)(void *c, double t, double h, bool no_set_prior,
                                  bool *terminate, bool *early_return, double *last_successful_time);
 
 typedef struct core_transfer {
-    void *fn;               /* fmi2Get/Set<T> or fmi3Get/Set<T> of the unit */
+    core_fn fn;             /* fmi2Get/Set<T> or fmi3Get/Set<T> of the unit */
     const uint32_t *vrs;    /* n value references */
     int64_t n;
     int32_t elem;           /* enum core_elem of `values` */
@@ -161,7 +168,7 @@ typedef struct core_unit {
     int32_t fmi;            /* 2 or 3 */
     int32_t no_prior_state; /* doStep's noSetFMUStatePriorToCurrentPoint */
     void *component;        /* fmi2Component / fmi3Instance */
-    void *do_step;          /* core_fmi2_do_step or core_fmi3_do_step */
+    core_fn do_step;        /* core_fmi2_do_step or core_fmi3_do_step */
     core_transfer *sets;
     int32_t n_sets;
     core_transfer *gets;

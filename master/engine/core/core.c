@@ -1,0 +1,451 @@
+/*
+ * The compiled stepping core (the interface, its call order and its stop reasons: core.h).
+ *
+ * Every function here works on arrays the caller owns: nothing is allocated, nothing is
+ * written but the banks, the staging buffers, the beacon, the unit's counters and the
+ * stop record. Compile with -ffp-contract=off: a conversion x * scale + offset is two
+ * roundings, as the Python loop computes it.
+ */
+#if !defined(_WIN32) && !defined(_POSIX_C_SOURCE)
+#define _POSIX_C_SOURCE 199309L /* clock_gettime */
+#endif
+#include "core.h"
+
+#include <math.h>
+#include <string.h>
+
+#if defined(_WIN32)
+#include <windows.h>
+#else
+#include <time.h>
+#endif
+
+int32_t core_abi_version(void) { return CORE_ABI; }
+
+int64_t core_clock_ns(void)
+{
+#if defined(_WIN32)
+    static LARGE_INTEGER freq;
+    LARGE_INTEGER now;
+    if (freq.QuadPart == 0)
+        QueryPerformanceFrequency(&freq);
+    QueryPerformanceCounter(&now);
+    return (int64_t)(now.QuadPart / freq.QuadPart) * 1000000000LL
+           + (int64_t)(now.QuadPart % freq.QuadPart) * 1000000000LL / freq.QuadPart;
+#else
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (int64_t)ts.tv_sec * 1000000000LL + ts.tv_nsec;
+#endif
+}
+
+/* ------------------------------------------------------------------ stops */
+static int stop_at(core_stop *st, int32_t reason, int32_t unit, int32_t call, int32_t transfer, int32_t status,
+                   double time)
+{
+    st->reason = reason;
+    st->unit = unit;
+    st->call = call;
+    st->transfer = transfer;
+    st->status = status;
+    st->time = time;
+    return 1;
+}
+
+/* ------------------------------------------------------------------ staging */
+/* bank -> staging buffer before a set; 0 when a value does not fit (check) */
+static int stage_in(const core_transfer *tr)
+{
+    int64_t i, n = tr->n;
+    const int32_t *b = (const int32_t *)tr->bank;
+    switch (tr->elem) {
+    case CORE_F32: {
+        const double *x = (const double *)tr->bank;
+        float *v = (float *)tr->values;
+        for (i = 0; i < n; i++) {
+            v[i] = (float)x[i];
+            if (tr->check && isinf(v[i]) && isfinite(x[i]))
+                return 0;
+        }
+        return 1;
+    }
+#define CORE_STAGE_INT(T)                                            \
+    {                                                                \
+        T *v = (T *)tr->values;                                      \
+        for (i = 0; i < n; i++) {                                    \
+            v[i] = (T)b[i];                                          \
+            if (tr->check && (int64_t)v[i] != (int64_t)b[i])          \
+                return 0;                                            \
+        }                                                            \
+        return 1;                                                    \
+    }
+    case CORE_I8: CORE_STAGE_INT(int8_t)
+    case CORE_U8: CORE_STAGE_INT(uint8_t)
+    case CORE_I16: CORE_STAGE_INT(int16_t)
+    case CORE_U16: CORE_STAGE_INT(uint16_t)
+    case CORE_I32: CORE_STAGE_INT(int32_t)
+    case CORE_U32: CORE_STAGE_INT(uint32_t)
+    case CORE_I64: CORE_STAGE_INT(int64_t)
+    case CORE_U64: {
+        uint64_t *v = (uint64_t *)tr->values;
+        for (i = 0; i < n; i++) {
+            v[i] = (uint64_t)(int64_t)b[i];
+            if (tr->check && b[i] < 0)
+                return 0;
+        }
+        return 1;
+    }
+#undef CORE_STAGE_INT
+    case CORE_BOOL8: {
+        bool *v = (bool *)tr->values;
+        for (i = 0; i < n; i++)
+            v[i] = b[i] != 0;
+        return 1;
+    }
+    case CORE_F64: {
+        memcpy(tr->values, tr->bank, (size_t)n * sizeof(double));
+        return 1;
+    }
+    }
+    return 0;
+}
+
+/* staging buffer -> bank after a get; 0 when a value does not fit int32 (check) */
+static int stage_out(const core_transfer *tr)
+{
+    int64_t i, n = tr->n;
+    int32_t *b = (int32_t *)tr->bank;
+    switch (tr->elem) {
+    case CORE_F32: {
+        double *x = (double *)tr->bank;
+        const float *v = (const float *)tr->values;
+        for (i = 0; i < n; i++)
+            x[i] = (double)v[i];
+        return 1;
+    }
+    case CORE_F64:
+        memcpy(tr->bank, tr->values, (size_t)n * sizeof(double));
+        return 1;
+#define CORE_UNSTAGE_INT(T)                                                     \
+    {                                                                           \
+        const T *v = (const T *)tr->values;                                     \
+        if (tr->check)                                                          \
+            for (i = 0; i < n; i++)                                             \
+                if ((double)v[i] < -2147483648.0 || (double)v[i] > 2147483647.0) \
+                    return 0;                                                   \
+        for (i = 0; i < n; i++)                                                 \
+            b[i] = (int32_t)v[i];                                               \
+        return 1;                                                               \
+    }
+    case CORE_I8: CORE_UNSTAGE_INT(int8_t)
+    case CORE_U8: CORE_UNSTAGE_INT(uint8_t)
+    case CORE_I16: CORE_UNSTAGE_INT(int16_t)
+    case CORE_U16: CORE_UNSTAGE_INT(uint16_t)
+    case CORE_I32: CORE_UNSTAGE_INT(int32_t)
+    case CORE_U32: CORE_UNSTAGE_INT(uint32_t)
+    case CORE_I64: CORE_UNSTAGE_INT(int64_t)
+    case CORE_U64: CORE_UNSTAGE_INT(uint64_t)
+#undef CORE_UNSTAGE_INT
+    case CORE_BOOL8: {
+        const unsigned char *v = (const unsigned char *)tr->values;
+        for (i = 0; i < n; i++)
+            b[i] = (int32_t)v[i];
+        return 1;
+    }
+    }
+    return 0;
+}
+
+/* ------------------------------------------------------------------ exchange */
+static int transfer_call(const core_unit *u, const core_transfer *tr)
+{
+    if (u->fmi == 3)
+        return ((core_fmi3_get_set)tr->fn)(u->component, tr->vrs, (size_t)tr->n, tr->values, (size_t)tr->n);
+    return ((core_fmi2_get_set)tr->fn)(u->component, tr->vrs, (size_t)tr->n, tr->values);
+}
+
+/* the unit's sets from the input bank */
+static int set_inputs(core_system *s, int32_t ui, double t, core_stop *st)
+{
+    core_unit *u = &s->units[ui];
+    int32_t i;
+    int64_t t_ns;
+    if (s->beacon_ints)
+        s->beacon_ints[0] = u->marks[0];
+    t_ns = core_clock_ns();
+    for (i = 0; i < u->n_sets; i++) {
+        const core_transfer *tr = &u->sets[i];
+        int status;
+        if (tr->staged && !stage_in(tr)) {
+            u->io_ns += core_clock_ns() - t_ns;
+            return stop_at(st, CORE_STOP_RANGE, ui, CORE_CALL_SET, i, 0, t);
+        }
+        status = transfer_call(u, tr);
+        if (status == 1) {
+            u->warnings++;
+        } else if (status != 0) {
+            u->io_ns += core_clock_ns() - t_ns;
+            return stop_at(st, CORE_STOP_STATUS, ui, CORE_CALL_SET, i, status, t);
+        }
+    }
+    u->io_ns += core_clock_ns() - t_ns;
+    return 0;
+}
+
+/* the unit's gets into the output bank */
+static int get_outputs(core_system *s, int32_t ui, double t, core_stop *st)
+{
+    core_unit *u = &s->units[ui];
+    int32_t i;
+    int64_t t_ns;
+    if (s->beacon_ints)
+        s->beacon_ints[0] = u->marks[2];
+    t_ns = core_clock_ns();
+    for (i = 0; i < u->n_gets; i++) {
+        const core_transfer *tr = &u->gets[i];
+        int status = transfer_call(u, tr);
+        if (status == 1) {
+            u->warnings++;
+        } else if (status != 0) {
+            u->io_ns += core_clock_ns() - t_ns;
+            return stop_at(st, CORE_STOP_STATUS, ui, CORE_CALL_GET, i, status, t);
+        }
+        if (tr->staged && !stage_out(tr)) {
+            u->io_ns += core_clock_ns() - t_ns;
+            return stop_at(st, CORE_STOP_RANGE, ui, CORE_CALL_GET, i, 0, t);
+        }
+    }
+    u->io_ns += core_clock_ns() - t_ns;
+    return 0;
+}
+
+static void gather_unit(core_system *s, const core_unit *u)
+{
+    int32_t g, i;
+    for (g = 0; g < u->n_gathers; g++) {
+        const core_gather *ga = &u->gathers[g];
+        if (ga->kind == CORE_REAL) {
+            double *dst = s->banks.in_real + ga->dst;
+            const double *src = s->banks.out_real;
+            for (i = 0; i < ga->n; i++)
+                dst[i] = src[ga->src[i]];
+            for (i = 0; i < ga->n_conv; i++) {
+                double x = dst[ga->at[i]] * ga->scale[i];
+                dst[ga->at[i]] = x + ga->offset[i];
+            }
+        } else {
+            int32_t *dst = (ga->kind == CORE_INT ? s->banks.in_int : s->banks.in_bool) + ga->dst;
+            const int32_t *src = ga->kind == CORE_INT ? s->banks.out_int : s->banks.out_bool;
+            for (i = 0; i < ga->n; i++)
+                dst[i] = src[ga->src[i]];
+            for (i = 0; i < ga->n_conv; i++) {
+                double x = (double)dst[ga->at[i]] * ga->scale[i];
+                dst[ga->at[i]] = (int32_t)(x + ga->offset[i]);
+            }
+        }
+    }
+}
+
+/* ------------------------------------------------------------------ doStep */
+static int step_unit(core_system *s, int32_t ui, double t, double h, core_stop *st)
+{
+    core_unit *u = &s->units[ui];
+    int status;
+    int64_t t_ns;
+    if (s->beacon_ints) {
+        s->beacon_ints[0] = u->marks[1];
+        s->beacon_ints[1] += 1;
+    }
+    if (s->beacon_reals)
+        s->beacon_reals[0] = t;
+    t_ns = core_clock_ns();
+    if (u->fmi == 3) {
+        status = ((core_fmi3_do_step)u->do_step)(u->component, t, h, u->no_prior_state != 0, u->event_needed,
+                                                 u->terminate, u->early_return, u->last_successful_time);
+        u->step_ns += core_clock_ns() - t_ns;
+        if (status > 1 || *u->terminate || *u->early_return)
+            return stop_at(st, CORE_STOP_STATUS, ui, CORE_CALL_STEP, -1, status, t);
+    } else {
+        status = ((core_fmi2_do_step)u->do_step)(u->component, t, h, u->no_prior_state ? 1 : 0);
+        u->step_ns += core_clock_ns() - t_ns;
+        if (status > 1)
+            return stop_at(st, CORE_STOP_STATUS, ui, CORE_CALL_STEP, -1, status, t);
+    }
+    if (status == 1)
+        u->warnings++;
+    return 0;
+}
+
+/* ------------------------------------------------------------------ propagation */
+static int close_enough(double x, double y, double rtol)
+{
+    return (fabs(x - y) <= rtol * fabs(y) && isfinite(y)) || x == y;
+}
+
+static int converged(const core_banks *b, double rtol)
+{
+    int64_t i;
+    for (i = 0; i < b->n_out[CORE_REAL]; i++)
+        if (!close_enough(b->out_real[i], b->before_real[i], rtol))
+            return 0;
+    for (i = 0; i < b->n_out[CORE_INT]; i++)
+        if (!close_enough((double)b->out_int[i], (double)b->before_int[i], rtol))
+            return 0;
+    for (i = 0; i < b->n_out[CORE_BOOL]; i++)
+        if (!close_enough((double)b->out_bool[i], (double)b->before_bool[i], rtol))
+            return 0;
+    return 1;
+}
+
+static int visit_unit(core_system *s, int32_t ui, double t, core_stop *st)
+{
+    gather_unit(s, &s->units[ui]);
+    if (set_inputs(s, ui, t, st))
+        return 1;
+    return get_outputs(s, ui, t, st);
+}
+
+static int sweep(core_system *s, core_visit *v, int32_t vi, double t, core_stop *st)
+{
+    core_banks *b = &s->banks;
+    const core_plan *p = s->plan;
+    int32_t n_sweep, j;
+    for (n_sweep = 1; n_sweep <= p->max_sweeps; n_sweep++) {
+        memcpy(b->before_real, b->out_real, (size_t)b->n_out[CORE_REAL] * sizeof(double));
+        memcpy(b->before_int, b->out_int, (size_t)b->n_out[CORE_INT] * sizeof(int32_t));
+        memcpy(b->before_bool, b->out_bool, (size_t)b->n_out[CORE_BOOL] * sizeof(int32_t));
+        for (j = 0; j < v->n; j++)
+            if (visit_unit(s, p->units[v->first + j], t, st))
+                return 1;
+        if (converged(b, p->rtol)) {
+            v->sweeps = n_sweep;
+            if (n_sweep > v->max_sweeps)
+                v->max_sweeps = n_sweep;
+            return 0;
+        }
+    }
+    st->visit = vi;
+    return stop_at(st, CORE_STOP_LOOP, -1, CORE_CALL_NONE, -1, 0, t);
+}
+
+static int propagate(core_system *s, double t, core_stop *st)
+{
+    const core_plan *p = s->plan;
+    int32_t i;
+    for (i = 0; i < p->n_visits; i++) {
+        core_visit *v = &p->visits[i];
+        if (v->loop) {
+            if (sweep(s, v, i, t, st))
+                return 1;
+        } else if (visit_unit(s, p->units[v->first], t, st)) {
+            return 1;
+        }
+    }
+    for (i = 0; i < p->n_final; i++) {
+        int32_t ui = p->final_sets[i];
+        gather_unit(s, &s->units[ui]);
+        if (set_inputs(s, ui, t, st))
+            return 1;
+    }
+    return 0;
+}
+
+/* ------------------------------------------------------------------ one step */
+static int jacobi_step(core_system *s, double t, double h, int32_t resume, core_stop *st)
+{
+    int32_t i;
+    if (resume == 0)
+        for (i = 0; i < s->n_units; i++)
+            gather_unit(s, &s->units[i]);
+    for (i = resume; i < s->n_units; i++) {
+        if (set_inputs(s, i, t, st))
+            return 1;
+        if (step_unit(s, i, t, h, st)) {
+            st->resume = i + 1;
+            return 1;
+        }
+    }
+    for (i = 0; i < s->n_units; i++)
+        if (get_outputs(s, i, t + h, st))
+            return 1;
+    if (s->plan != NULL && propagate(s, t + h, st))
+        return 1;
+    return 0;
+}
+
+static int gauss_seidel_step(core_system *s, double t, double h, int32_t resume, core_stop *st)
+{
+    int32_t i;
+    for (i = resume > 0 ? resume - 1 : 0; i < s->n_order; i++) {
+        int32_t ui = s->order[i];
+        if (!(resume > 0 && i == resume - 1)) {
+            gather_unit(s, &s->units[ui]);
+            if (set_inputs(s, ui, t, st))
+                return 1;
+            if (step_unit(s, ui, t, h, st)) {
+                st->resume = i + 1;
+                return 1;
+            }
+        }
+        if (get_outputs(s, ui, t + h, st))
+            return 1;
+    }
+    return 0;
+}
+
+static int screen_failed(const core_system *s)
+{
+    int64_t i;
+    const double *x = s->banks.out_real;
+    for (i = 0; i < s->banks.n_out[CORE_REAL]; i++)
+        if (!isfinite(x[i]))
+            return 1;
+    return 0;
+}
+
+/* ------------------------------------------------------------------ the block */
+int64_t core_run_block(core_system *s, double t0, double h, int64_t k_first, int64_t k_end, int32_t resume,
+                       int64_t budget_ns, core_stop *stop)
+{
+    int64_t k, start = budget_ns > 0 ? core_clock_ns() : 0;
+    memset(stop, 0, sizeof(*stop));
+    stop->unit = stop->transfer = stop->visit = -1;
+    stop->k = k_first;
+    if (s->abi != CORE_ABI || (s->algorithm != CORE_JACOBI && s->algorithm != CORE_GAUSS_SEIDEL)) {
+        stop->reason = CORE_STOP_INVALID;
+        return k_first;
+    }
+    for (k = k_first; k < k_end; k++) {
+        double t = t0 + (double)k * h;
+        int failed = s->algorithm == CORE_JACOBI ? jacobi_step(s, t, h, resume, stop)
+                                                 : gauss_seidel_step(s, t, h, resume, stop);
+        resume = 0;
+        if (failed) {
+            stop->k = k;
+            return k;
+        }
+        if (s->screen && screen_failed(s)) {
+            stop->k = k;
+            stop_at(stop, CORE_STOP_NON_FINITE, -1, CORE_CALL_NONE, -1, 0, t0 + (double)(k + 1) * h);
+            return k;
+        }
+        if (s->beacon_ints) {
+            s->beacon_ints[2] = k + 1;
+            s->beacon_ints[0] = -1;
+        }
+        stop->k = k + 1;
+        if (k + 1 < k_end) {
+            if (s->stop_flag != NULL && *s->stop_flag) {
+                stop->reason = CORE_STOPPED;
+                return k + 1;
+            }
+            if (budget_ns > 0 && core_clock_ns() - start >= budget_ns) {
+                stop->reason = CORE_BUDGET;
+                return k + 1;
+            }
+        }
+    }
+    stop->reason = CORE_FINISHED;
+    stop->k = k_end;
+    return k_end;
+}
