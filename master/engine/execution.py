@@ -18,7 +18,9 @@ Call order (every status checked; an error names unit, function, time, FMU log):
    units do); finally every connected input is set once more from the outputs at t0;
 8. observers ``start`` (they record t0), the algorithm's ``initialize``;
 9. for k = 0 .. n-1: ``algorithm.step(k, t0 + k h, h)`` then each observer's
-   ``observe(k + 1, t0 + (k + 1) h)``;
+   ``observe(k + 1, t0 + (k + 1) h)``; on the compiled core (:mod:`master.engine.core`,
+   chosen by :func:`master.engine.core.choose`) the same calls in C a block of steps at a
+   time, each observer called at the points it asks for (``next_observe``);
 10. ``fmi2Terminate`` (units that have not failed), ``fmi2FreeInstance`` (all, except
     instances of an FMU that returned fmi2Fatal: FMI 2.0 forbids any further call); the
     fmi3 functions for FMI 3.0 units.
@@ -45,6 +47,7 @@ from typing import Any, Dict, List, Optional, Sequence
 
 import numpy as np
 
+from master.engine import core
 from master.engine.algorithms.base import AlgorithmError, Capability, UnitEnded
 from master.engine.fmi import DO_STEP_FUNCTIONS, FmiCallError, FmiError
 from master.engine.interrupts import AbortWatch
@@ -89,6 +92,7 @@ class _Run:
         self.between_steps = False  # stopped by a request between two steps: the units hold t_k
         self.snapshot: Optional[Snapshot] = None
         self.halved_to: Optional[float] = None  # on_discard retry gave up at this step [s]
+        self.core: Optional[core.CompiledLoop] = None  # the compiled loop, when it runs
         self.wall0 = time.perf_counter()
 
     def prepare(self) -> None:
@@ -99,13 +103,28 @@ class _Run:
         self.system.where[0] = -1
         self.algorithm = sc.algorithm.cls(self.system, sc.algorithm.options)
         self.algorithm.initialize(sc.start, sc.step)
+        self.core, result.loop_reason, warn = core.choose(self.system, self.algorithm, sc)
+        result.loop = core.COMPILED if self.core is not None else core.PYTHON
+        if warn:
+            result.warnings.append(result.loop_reason)
         for obs in self.observers:
             obs.start(self.system, sc)
             self.started.append(obs)
         result.init_time = time.perf_counter() - self.wall0
 
     def loop(self) -> None:
-        """Step 9: the stepping loop (no allocation, no I/O but the observers'). After every
+        """Step 9: the stepping loop, on the compiled core or in Python."""
+        for u in self.system.units:  # the timers cover the stepping loop only
+            u.step_ns = u.io_ns = 0
+        self.loop0 = time.perf_counter()
+        if self.core is not None:
+            self.core.run(self)
+        else:
+            self.python_loop()
+        self.result.stepping_time = time.perf_counter() - self.loop0
+
+    def python_loop(self) -> None:
+        """The stepping loop in Python (no allocation, no I/O but the observers'). After every
         step the exchanged Real outputs are screened: their dot product with zeros is NaN
         exactly when one of them is NaN or inf (one BLAS call, no temporary array)."""
         sc, result, stops = self.scenario, self.result, self.control.stop_signals
@@ -117,9 +136,6 @@ class _Run:
         screen = not sc.allow_non_finite
         ending = self.control.terminate_requests
         where = self.system.where  # the steps completed, for a supervisor
-        for u in self.system.units:  # the timers cover the stepping loop only
-            u.step_ns = u.io_ns = 0
-        self.loop0 = time.perf_counter()
         with np.errstate(invalid="ignore"):  # inf * 0 in the screen is the point, not a warning
             for k in range(n):
                 if stops:
@@ -136,7 +152,6 @@ class _Run:
                 if ending:
                     self.between_steps = True  # the units hold t_{k+1}: the recorder keeps it
                     raise UnitEnded
-        result.stepping_time = time.perf_counter() - self.loop0
 
     def _retrying_step(self):
         """The algorithm's step, repeated in halves from the saved system state when a unit
@@ -277,6 +292,8 @@ class _Run:
                 self.algorithm.finish()
         if self.snapshot is not None:
             self.snapshot.free()
+        if self.core is not None:
+            self.core.release()
         if system is not None:
             result.fmu_warnings = {u.name: u.inst.warnings for u in system.units if u.inst.warnings}
             errors = shutdown(system)

@@ -1,8 +1,10 @@
 """Observers: everything a run writes or shows goes through them (the loop does no I/O).
 
 Contract: ``start(system, scenario)`` once after initialisation (values at t0 are
-available), ``observe(k, t)`` after every communication step (k steps done,
-t = t0 + k h), ``finish(result)`` always, also after an error or Ctrl-C (possibly without
+available), ``observe(k, t)`` after a communication step (k steps done, t = t0 + k h):
+after every one on the Python loop; on the compiled core (:mod:`master.engine.core`) at
+the points the observer asks for, ``next_observe(k)`` being the next one after k (default
+k + 1, every step; :data:`NEVER`: none before the run ends), ``finish(result)`` always, also after an error or Ctrl-C (possibly without
 ``start`` when the run failed before stepping); ``abort(result)`` instead of ``finish``
 when a second Ctrl-C abandons the run while a unit is inside a call
 (:mod:`master.engine.interrupts`).
@@ -41,6 +43,8 @@ from master.engine.results import REPORT, RESULTS, UNITS, OutputWriteError, Resu
 
 #: the FMU types recorded as Real columns (every other recorded type is an integer column)
 REAL_TYPES = ("Real", "Float64", "Float32")
+#: ``next_observe`` of an observer that needs no ``observe`` call
+NEVER = sys.maxsize
 
 
 class Observer:
@@ -49,6 +53,11 @@ class Observer:
 
     def observe(self, k: int, t: float) -> None:
         pass
+
+    def next_observe(self, k: int) -> int:
+        """The next communication point after k at which :meth:`observe` must be called
+        (the compiled core steps up to it in one go); every one by default."""
+        return k + 1
 
     def stopped(self, k: int, t: float) -> None:
         """The run stops early at communication point k (interrupted between steps): the
@@ -220,6 +229,11 @@ class CsvRecorder(Observer):
         elif self._rows and not k & 255 and time.monotonic() - self._last_flush > self.flush_seconds:
             self.flush()  # a long recording interval must not hold recorded rows for long
 
+    def next_observe(self, k):
+        """The next recorded point, the stop time, or the next 256th step (where rows held
+        for long are flushed)."""
+        return min((k // self.interval + 1) * self.interval, max(self._last, k + 1), (k | 255) + 1)
+
     def stopped(self, k, t):
         if self._file is not None and k != self._recorded_k:
             try:
@@ -289,6 +303,9 @@ class Plotter(Observer):
         self.made: List[Path] = []
         self.error: Optional[str] = None
 
+    def next_observe(self, k):
+        return NEVER
+
     def finish(self, result):
         sc = result.scenario
         names = self.names if self.names is not None else sc.plots
@@ -337,6 +354,9 @@ class JsonReport(Observer):
         self.data: dict = {}
         self.error: Optional[str] = None  # why report.json could not be written
 
+    def next_observe(self, k):
+        return NEVER
+
     def finish(self, result):
         sc = result.scenario
         dostep = {name: ns / 1e9 for name, ns in result.dostep_ns.items()}
@@ -364,6 +384,7 @@ class JsonReport(Observer):
             "fmu_warnings": result.fmu_warnings,
             "terminated_units": result.terminate_called,
             "discarded_steps": result.discarded_steps,
+            "loop": {"ran": result.loop, "why": result.loop_reason},
             "warnings": result.warnings + ([self.plotter.error] if self.plotter and self.plotter.error else []),
             "units": {u.name: {"fmu": str(u.fmu), "parameters": dict(u.parameters), "start": dict(u.start),
                                "tolerance": u.tolerance, "tolerance_from": u.tolerance_from}
@@ -434,6 +455,9 @@ class Progress(Observer):
         if self.tty:
             self._bar = tqdm(total=self.n, file=self.stream, unit="step", desc=scenario.name,
                              dynamic_ncols=True, leave=True)
+
+    def next_observe(self, k):
+        return min((k // self.stride + 1) * self.stride, max(self.n, k + 1))
 
     def observe(self, k, t):
         if k % self.stride and k != self.n:

@@ -166,6 +166,15 @@ class Propagation:
                 self.sweeps[label] = sweep
                 self.max_sweeps[label] = max(sweep, self.max_sweeps.get(label, 0))
                 return
-        raise AlgorithmError(f"the algebraic loop of direct-feedthrough units {label} did not converge in "
-                             f"{LOOP_MAX_SWEEPS} sweeps at t = {t:.9g} s (relative tolerance {LOOP_RTOL:g}); "
-                             "break it with a unit without feedthrough, or use algorithm strong")
+        raise loop_error(label, t)
+
+    def loop_labels(self) -> Tuple[str, ...]:
+        """The label of each visit (its units joined by '+'), in plan order."""
+        return tuple(label for _, _, label in self._visits)
+
+
+def loop_error(label: str, t: float) -> AlgorithmError:
+    """The algebraic loop ``label`` did not converge in the propagation at t."""
+    return AlgorithmError(f"the algebraic loop of direct-feedthrough units {label} did not converge in "
+                          f"{LOOP_MAX_SWEEPS} sweeps at t = {t:.9g} s (relative tolerance {LOOP_RTOL:g}); "
+                          "break it with a unit without feedthrough, or use algorithm strong")

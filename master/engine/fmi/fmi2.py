@@ -134,6 +134,12 @@ class Fmi2Instance(Instance):
     # -- stepping --------------------------------------------------------------------------
     def do_step(self, t: float, h: float, no_prior_state: bool) -> int:
         st = self.do_step_c(self.component, t, h, 1 if no_prior_state else 0)
+        return self.step_outcome(st, t, h) if st == 2 else st
+
+    def step_outcome(self, st: int, t: float, h: float) -> int:
+        """The status the engine sees for fmi2DoStep's status ``st`` (of the step t -> t + h,
+        called by :meth:`do_step` and by the compiled core's caller): a Discard whose last
+        successful time is the step's end is a completed step (0, the run ends after it)."""
         if st == 2 and self.ends_with_completed_step(t, h):
             return 0
         return st

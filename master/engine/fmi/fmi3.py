@@ -166,11 +166,17 @@ class Fmi3Instance(Instance):
     def do_step(self, t: float, h: float, no_prior_state: bool) -> int:
         event, term, early, last = self._refs
         st = self._do_step(self.component, t, h, no_prior_state, event, term, early, last)
+        return self.step_outcome(st, t, h)
+
+    def step_outcome(self, st: int, t: float, h: float) -> int:
+        """The status the engine sees for fmi3DoStep's status ``st`` and the out-arguments
+        it left in this instance's buffers (module doc; called by :meth:`do_step` and by the
+        compiled core's caller, the core writing into the same buffers)."""
         if st > 1 or self._term.value or self._early.value:
-            return self._step_outcome(st, t, h)
+            return self._unusual_step(st, t, h)
         return st
 
-    def _step_outcome(self, st: int, t: float, h: float) -> int:
+    def _unusual_step(self, st: int, t: float, h: float) -> int:
         """The status the engine sees for an unusual doStep (module doc)."""
         term, early, last = self._term.value, self._early.value, float(self._last.value)
         self._asks_to_terminate, self._last_time = bool(term), last

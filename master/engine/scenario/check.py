@@ -23,7 +23,7 @@ from master.engine.scenario.check_tables import check_table_ranges
 from master.engine.scenario.model import CheckContext, LoadOptions, Problem, Scenario, ScenarioError, UnitSpec
 
 TOP_KEYS = ("name", "description", "extends", "units", "connections", "algorithm", "start", "stop", "step",
-            "recording", "output", "plots", "allow_non_finite", "on_discard", "tolerance", "model_exchange_groups")
+            "recording", "output", "plots", "allow_non_finite", "on_discard", "tolerance", "model_exchange_groups", "loop")
 
 
 class Checker:
@@ -97,6 +97,9 @@ def parse(data: Any, source: Path, base_dir: Optional[Path] = None, options: Loa
         ck.error("allow_non_finite", f"must be true or false, got {allow_non_finite!r}")
     on_discard = check_on_discard(ck, data.get("on_discard", "stop"), algo, context)
     groups = check_groups(ck, data.get("model_exchange_groups"), units, algo)
+    loop = data.get("loop", "compiled")
+    if loop not in ("compiled", "python"):
+        ck.error("loop", f"must be compiled or python, got {loop!r}")
     if ck.problems:
         raise ScenarioError(ck.problems, ck.warnings)
     specs = tuple(UnitSpec(u["name"], u["fmu"], MappingProxyType(u["parameters"]),
@@ -107,4 +110,4 @@ def parse(data: Any, source: Path, base_dir: Optional[Path] = None, options: Loa
     return Scenario(ck.source, str(name), str(data.get("description", "") or ""), specs,
                     tuple(connections), algo, t0, t1, h, n, recording, out, plots,
                     tuple(str(w) for w in ck.warnings), MappingProxyType(dict(ck.infos)), allow_non_finite is True,
-                    on_discard, groups)
+                    on_discard, groups, loop)

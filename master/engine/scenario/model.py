@@ -116,6 +116,9 @@ class Scenario:
     on_discard: str = "stop"
     #: groups of model-exchange units integrated together (unit names; master.engine.me_group)
     model_exchange_groups: Tuple[Tuple[str, ...], ...] = ()
+    #: the stepping loop: "compiled" (the compiled core where it can run the scenario, see
+    #: master.engine.core) or "python"
+    loop: str = "compiled"
 
     def time(self, k: int) -> float:
         """Communication point k: t0 + k h (never accumulated)."""
