@@ -19,6 +19,9 @@ def add_arguments(p) -> None:
     add_run_arguments(p)
     p.add_argument("--no-plots", action="store_true", help="do not draw the scenario's plots")
     p.add_argument("--quiet", "-q", action="store_true", help="no progress output")
+    p.add_argument("--loop", choices=("compiled", "python"),
+                   help="the stepping loop: compiled (the compiled core where it can run the scenario; the "
+                        "default) or python (overrides the scenario's loop); report.json says which ran and why")
     add_supervision_arguments(p)
 
 
@@ -63,6 +66,8 @@ def handle(args) -> int:
         err(f"--call-timeout: must be a positive number of seconds, got {args.call_timeout:g}")
         return EXIT_USAGE
     sc = separated(sc, args.separate)
+    if args.loop is not None:
+        sc = dataclasses.replace(sc, loop=args.loop)
     separate.CALL_TIMEOUT[0] = args.call_timeout
     for w in sc.warnings:
         err(f"warning: {w}")
