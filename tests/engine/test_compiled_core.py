@@ -41,10 +41,10 @@ STOP_NATIVE, STOP_PYTHON = 1.0, 0.3
 @pytest.fixture(scope="module")
 def fmus(tmp_path_factory):
     folder = tmp_path_factory.mktemp("core_fmus")
-    for name in ("integrator", "stair", "stopper", "ssp_add"):
+    for name in ("integrator", "integrator_degC", "integrator_K", "stair", "stopper", "ssp_add"):
         build_c_test_fmu(name, folder)
     build_call_log_fmu("fatal", folder)
-    for name in ("fmi3_gain", "fmi3_dahlquist", "fmi3_stair", "fmi3_blowup"):
+    for name in ("fmi3_gain", "fmi3_dahlquist", "fmi3_stair", "fmi3_blowup", "fmi3_stopper"):
         build_fmi3_fmu(name, folder)
     return folder
 
@@ -129,6 +129,23 @@ def test_float32_int8_and_boolean_exchanges_the_same_both_ways(tmp_path, fmus):
     assert np.array_equal(col["g.yb"], 1.0 - col["d.decayed"])    # yb = not ub at every point
 
 
+def test_connection_conversions_round_the_same_both_ways(tmp_path, fmus):
+    """x * factor + offset in two roundings, as numpy computes it (no fused multiply-add,
+    which rounds once and differs in the last bit for about half of these values): a
+    connection's factor and offset read back through the gain y = u, and degC -> K."""
+    path = write(tmp_path, {
+        "units": {"d": {"fmu": str(fmus / "fmi3_dahlquist.fmu"), "parameters": {"lambda": -1.0, "x0": 2.0}},
+                  "g": {"fmu": str(fmus / "fmi3_gain.fmu"), "parameters": {"k": 1.0}},
+                  "c": str(fmus / "integrator_degC.fmu"), "k": str(fmus / "integrator_K.fmu")},
+        "connections": [{"from": "d.x", "to": "g.u", "factor": 0.7071067811865476, "offset": -0.31,
+                         "unit_conversion": False}, "c.x -> k.u"],
+        "algorithm": "jacobi", "recording": {"variables": ["d.x", "g.y", "c.x", "k.x"]}})
+    result, _ = both_ways(scenario.load(path), tmp_path)
+    assert result.status == "ok"
+    col = read_results(tmp_path / core.COMPILED / "results.csv")
+    assert np.array_equal(col["g.y"], col["d.x"] * 0.7071067811865476 - 0.31)
+
+
 def loop_of_gains(tmp_path, fmus, k: float) -> Path:
     """The adder a (FMI 2.0) y = u1 + u2 with u1 = x of the Dahlquist unit and u2 = k a.y
     through the FMI 3.0 gain g: an algebraic loop whose fixed point is a.y = x / (1 - k)
@@ -178,6 +195,14 @@ def test_fmi3_discard_with_the_step_completed_ends_the_same_both_ways(tmp_path, 
                             "recording": {"variables": ["s.counter", "i.x"]}})
     result, report = both_ways(scenario.load(path), tmp_path)
     assert result.status == ("terminated" if ask else "error") and report["steps_taken"] == 50
+
+
+def test_fmi3_terminate_simulation_after_a_completed_step_ends_the_same_both_ways(tmp_path, fmus):
+    path = write(tmp_path, {"units": {"s": {"fmu": str(fmus / "fmi3_stopper.fmu"), "parameters": {"t_end": 0.25}},
+                                      "i": str(fmus / "integrator.fmu")},
+                            "recording": {"variables": ["s.y", "i.x"]}})
+    result, report = both_ways(scenario.load(path), tmp_path)
+    assert result.status == "terminated" and report["steps_taken"] == 25
 
 
 def test_fmi2_discard_with_terminated_ends_the_same_both_ways(tmp_path, fmus):
