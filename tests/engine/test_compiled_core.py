@@ -269,11 +269,14 @@ def test_ctrl_c_during_a_compiled_run_keeps_the_steps_done(tmp_path, fmus):
                              "--in-process"], cwd=PROJECT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     report_path = tmp_path / "out" / "report.json"
     deadline = time.monotonic() + 60
-    while time.monotonic() < deadline and not (tmp_path / "out" / "results.csv").exists():
+    while time.monotonic() < deadline and not report_path.exists():   # the provisional report: started
         time.sleep(0.05)
-    time.sleep(0.5)
+    time.sleep(1.0)
     proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=60)
+    try:
+        _, err = proc.communicate(timeout=60)
+    finally:
+        proc.kill()   # still running: the signal did not end it (the test fails)
     assert proc.returncode == 130, err
     report = json.loads(report_path.read_text())
     assert report["status"] == "interrupted" and report["loop"]["ran"] == core.COMPILED
