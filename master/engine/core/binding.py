@@ -43,7 +43,7 @@ class Unit(Structure):
                 ("gathers", POINTER(Gather)), ("n_gathers", c_int32), ("marks", c_int64 * 3),
                 ("step_ns", c_int64), ("io_ns", c_int64), ("warnings", c_int64),
                 ("event_needed", c_void_p), ("terminate", c_void_p), ("early_return", c_void_p),
-                ("last_successful_time", c_void_p)]
+                ("last_successful_time", c_void_p), ("step_ticks", c_int64), ("io_ticks", c_int64)]
 
 
 class Banks(Structure):
@@ -66,7 +66,7 @@ class CoreSystem(Structure):
     _fields_ = [("abi", c_int32), ("algorithm", c_int32), ("units", POINTER(Unit)), ("n_units", c_int32),
                 ("order", c_void_p), ("n_order", c_int32), ("plan", POINTER(Plan)), ("banks", Banks),
                 ("screen", c_int32), ("beacon_ints", c_void_p), ("beacon_reals", c_void_p),
-                ("stop_flag", c_void_p)]
+                ("stop_flag", c_void_p), ("clock_origin_ns", c_int64), ("clock_origin_ticks", c_int64)]
 
 
 class Stop(Structure):

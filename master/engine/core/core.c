@@ -20,6 +20,24 @@
 #include <time.h>
 #endif
 
+/* The timers count ticks of the cheapest clock there is (the x86-64 time-stamp counter,
+ * a few nanoseconds to read, constant rate on current processors; elsewhere the
+ * monotonic clock itself), turned into nanoseconds when a block returns by the rate
+ * measured against core_clock_ns since the system's first block. Consecutive calls of a
+ * unit share their boundary reading: the end of one call is the start of the next. */
+#if defined(__x86_64__) || defined(_M_X64)
+#if defined(_MSC_VER)
+#include <intrin.h>
+#else
+#include <x86intrin.h>
+#endif
+#define CORE_TSC 1
+static int64_t ticks(void) { return (int64_t)__rdtsc(); }
+#else
+#define CORE_TSC 0
+static int64_t ticks(void) { return core_clock_ns(); }
+#endif
+
 int32_t core_abi_version(void) { return CORE_ABI; }
 
 int64_t core_clock_ns(void)
@@ -164,58 +182,62 @@ static int transfer_call(const core_unit *u, const core_transfer *tr)
     return ((core_fmi2_get_set)tr->fn)(u->component, tr->vrs, (size_t)tr->n, tr->values);
 }
 
-/* the unit's sets from the input bank */
-static int set_inputs(core_system *s, int32_t ui, double t, core_stop *st)
+/* the time since *mark into *counter, and *mark to now */
+static void tick(int64_t *counter, int64_t *mark)
+{
+    int64_t now = ticks();
+    *counter += now - *mark;
+    *mark = now;
+}
+
+/* the unit's sets from the input bank (timed from *mark) */
+static int set_inputs(core_system *s, int32_t ui, double t, int64_t *mark, core_stop *st)
 {
     core_unit *u = &s->units[ui];
     int32_t i;
-    int64_t t_ns;
     if (s->beacon_ints)
         s->beacon_ints[0] = u->marks[0];
-    t_ns = core_clock_ns();
     for (i = 0; i < u->n_sets; i++) {
         const core_transfer *tr = &u->sets[i];
         int status;
         if (tr->staged && !stage_in(tr)) {
-            u->io_ns += core_clock_ns() - t_ns;
+            tick(&u->io_ticks, mark);
             return stop_at(st, CORE_STOP_RANGE, ui, CORE_CALL_SET, i, 0, t);
         }
         status = transfer_call(u, tr);
         if (status == 1) {
             u->warnings++;
         } else if (status != 0) {
-            u->io_ns += core_clock_ns() - t_ns;
+            tick(&u->io_ticks, mark);
             return stop_at(st, CORE_STOP_STATUS, ui, CORE_CALL_SET, i, status, t);
         }
     }
-    u->io_ns += core_clock_ns() - t_ns;
+    tick(&u->io_ticks, mark);
     return 0;
 }
 
-/* the unit's gets into the output bank */
-static int get_outputs(core_system *s, int32_t ui, double t, core_stop *st)
+/* the unit's gets into the output bank (timed from *mark) */
+static int get_outputs(core_system *s, int32_t ui, double t, int64_t *mark, core_stop *st)
 {
     core_unit *u = &s->units[ui];
     int32_t i;
-    int64_t t_ns;
     if (s->beacon_ints)
         s->beacon_ints[0] = u->marks[2];
-    t_ns = core_clock_ns();
     for (i = 0; i < u->n_gets; i++) {
         const core_transfer *tr = &u->gets[i];
         int status = transfer_call(u, tr);
         if (status == 1) {
             u->warnings++;
         } else if (status != 0) {
-            u->io_ns += core_clock_ns() - t_ns;
+            tick(&u->io_ticks, mark);
             return stop_at(st, CORE_STOP_STATUS, ui, CORE_CALL_GET, i, status, t);
         }
         if (tr->staged && !stage_out(tr)) {
-            u->io_ns += core_clock_ns() - t_ns;
+            tick(&u->io_ticks, mark);
             return stop_at(st, CORE_STOP_RANGE, ui, CORE_CALL_GET, i, 0, t);
         }
     }
-    u->io_ns += core_clock_ns() - t_ns;
+    tick(&u->io_ticks, mark);
     return 0;
 }
 
@@ -247,27 +269,25 @@ static void gather_unit(core_system *s, const core_unit *u)
 }
 
 /* ------------------------------------------------------------------ doStep */
-static int step_unit(core_system *s, int32_t ui, double t, double h, core_stop *st)
+static int step_unit(core_system *s, int32_t ui, double t, double h, int64_t *mark, core_stop *st)
 {
     core_unit *u = &s->units[ui];
     int status;
-    int64_t t_ns;
     if (s->beacon_ints) {
         s->beacon_ints[0] = u->marks[1];
         s->beacon_ints[1] += 1;
     }
     if (s->beacon_reals)
         s->beacon_reals[0] = t;
-    t_ns = core_clock_ns();
     if (u->fmi == 3) {
         status = ((core_fmi3_do_step)u->do_step)(u->component, t, h, u->no_prior_state != 0, u->event_needed,
                                                  u->terminate, u->early_return, u->last_successful_time);
-        u->step_ns += core_clock_ns() - t_ns;
+        tick(&u->step_ticks, mark);
         if (status > 1 || *u->terminate || *u->early_return)
             return stop_at(st, CORE_STOP_STATUS, ui, CORE_CALL_STEP, -1, status, t);
     } else {
         status = ((core_fmi2_do_step)u->do_step)(u->component, t, h, u->no_prior_state ? 1 : 0);
-        u->step_ns += core_clock_ns() - t_ns;
+        tick(&u->step_ticks, mark);
         if (status > 1)
             return stop_at(st, CORE_STOP_STATUS, ui, CORE_CALL_STEP, -1, status, t);
     }
@@ -299,10 +319,12 @@ static int converged(const core_banks *b, double rtol)
 
 static int visit_unit(core_system *s, int32_t ui, double t, core_stop *st)
 {
+    int64_t mark;
     gather_unit(s, &s->units[ui]);
-    if (set_inputs(s, ui, t, st))
+    mark = ticks();
+    if (set_inputs(s, ui, t, &mark, st))
         return 1;
-    return get_outputs(s, ui, t, st);
+    return get_outputs(s, ui, t, &mark, st);
 }
 
 static int sweep(core_system *s, core_visit *v, int32_t vi, double t, core_stop *st)
@@ -343,8 +365,10 @@ static int propagate(core_system *s, double t, core_stop *st)
     }
     for (i = 0; i < p->n_final; i++) {
         int32_t ui = p->final_sets[i];
+        int64_t mark;
         gather_unit(s, &s->units[ui]);
-        if (set_inputs(s, ui, t, st))
+        mark = ticks();
+        if (set_inputs(s, ui, t, &mark, st))
             return 1;
     }
     return 0;
@@ -354,19 +378,21 @@ static int propagate(core_system *s, double t, core_stop *st)
 static int jacobi_step(core_system *s, double t, double h, int32_t resume, core_stop *st)
 {
     int32_t i;
+    int64_t mark;
     if (resume == 0)
         for (i = 0; i < s->n_units; i++)
             gather_unit(s, &s->units[i]);
+    mark = ticks();
     for (i = resume; i < s->n_units; i++) {
-        if (set_inputs(s, i, t, st))
+        if (set_inputs(s, i, t, &mark, st))
             return 1;
-        if (step_unit(s, i, t, h, st)) {
+        if (step_unit(s, i, t, h, &mark, st)) {
             st->resume = i + 1;
             return 1;
         }
     }
     for (i = 0; i < s->n_units; i++)
-        if (get_outputs(s, i, t + h, st))
+        if (get_outputs(s, i, t + h, &mark, st))
             return 1;
     if (s->plan != NULL && propagate(s, t + h, st))
         return 1;
@@ -376,18 +402,20 @@ static int jacobi_step(core_system *s, double t, double h, int32_t resume, core_
 static int gauss_seidel_step(core_system *s, double t, double h, int32_t resume, core_stop *st)
 {
     int32_t i;
+    int64_t mark = ticks();
     for (i = resume > 0 ? resume - 1 : 0; i < s->n_order; i++) {
         int32_t ui = s->order[i];
         if (!(resume > 0 && i == resume - 1)) {
             gather_unit(s, &s->units[ui]);
-            if (set_inputs(s, ui, t, st))
+            mark = ticks();
+            if (set_inputs(s, ui, t, &mark, st))
                 return 1;
-            if (step_unit(s, ui, t, h, st)) {
+            if (step_unit(s, ui, t, h, &mark, st)) {
                 st->resume = i + 1;
                 return 1;
             }
         }
-        if (get_outputs(s, ui, t + h, st))
+        if (get_outputs(s, ui, t + h, &mark, st))
             return 1;
     }
     return 0;
@@ -404,8 +432,41 @@ static int screen_failed(const core_system *s)
 }
 
 /* ------------------------------------------------------------------ the block */
+/* every unit's ticks of this block into its nanoseconds */
+static void tally(core_system *s)
+{
+    int32_t i;
+    double per_tick = 1.0;
+#if CORE_TSC
+    int64_t dt = ticks() - s->clock_origin_ticks, dns = core_clock_ns() - s->clock_origin_ns;
+    per_tick = dt > 0 && dns > 0 ? (double)dns / (double)dt : 0.0;
+#endif
+    for (i = 0; i < s->n_units; i++) {
+        core_unit *u = &s->units[i];
+        u->step_ns += (int64_t)((double)u->step_ticks * per_tick + 0.5);
+        u->io_ns += (int64_t)((double)u->io_ticks * per_tick + 0.5);
+        u->step_ticks = u->io_ticks = 0;
+    }
+}
+
+static int64_t block(core_system *s, double t0, double h, int64_t k_first, int64_t k_end, int32_t resume,
+                     int64_t budget_ns, core_stop *stop);
+
 int64_t core_run_block(core_system *s, double t0, double h, int64_t k_first, int64_t k_end, int32_t resume,
                        int64_t budget_ns, core_stop *stop)
+{
+    int64_t k;
+    if (s->clock_origin_ns == 0) {
+        s->clock_origin_ns = core_clock_ns();
+        s->clock_origin_ticks = ticks();
+    }
+    k = block(s, t0, h, k_first, k_end, resume, budget_ns, stop);
+    tally(s);
+    return k;
+}
+
+static int64_t block(core_system *s, double t0, double h, int64_t k_first, int64_t k_end, int32_t resume,
+                     int64_t budget_ns, core_stop *stop)
 {
     int64_t k, start = budget_ns > 0 ? core_clock_ns() : 0;
     memset(stop, 0, sizeof(*stop));

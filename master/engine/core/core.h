@@ -67,7 +67,9 @@
  * that doStep.
  *
  * Timers: step_ns accumulates the time inside each doStep, io_ns inside the gets and sets
- * (CLOCK_MONOTONIC on POSIX, QueryPerformanceCounter on Windows).
+ * (counted in ticks of the time-stamp counter on x86-64, else of the monotonic clock, and
+ * added in nanoseconds when core_run_block returns; the nanosecond clock is
+ * CLOCK_MONOTONIC on POSIX, QueryPerformanceCounter on Windows).
  */
 #ifndef MASTER_CORE_H
 #define MASTER_CORE_H
@@ -185,6 +187,9 @@ typedef struct core_unit {
     bool *terminate;
     bool *early_return;
     double *last_successful_time;
+    /* the core's scratch: ticks of the block in progress */
+    int64_t step_ticks;
+    int64_t io_ticks;
 } core_unit;
 
 typedef struct core_banks {
@@ -232,6 +237,10 @@ typedef struct core_system {
     int64_t *beacon_ints;   /* the beacon (NULL: none) */
     double *beacon_reals;
     volatile const int32_t *stop_flag; /* checked after every step, NULL: never */
+    /* the core's: where its tick clock was calibrated (set by the first block; zero them
+     * to start again) */
+    int64_t clock_origin_ns;
+    int64_t clock_origin_ticks;
 } core_system;
 
 typedef struct core_stop {

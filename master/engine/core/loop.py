@@ -60,7 +60,6 @@ class CompiledLoop:
                     raise KeyboardInterrupt
                 k_end = k + 1 if ending else min(min(due, default=n), n)
                 k = run_block(system, t0, h, k, k_end, resume, budget, stop)
-                self.collect()
                 result.steps_taken = k
                 if self.stop.reason >= b.STOP_STATUS:
                     resume = self._stopped(state, h)
@@ -104,7 +103,8 @@ class CompiledLoop:
 
     def collect(self) -> None:
         """The core's timers, Warning counts and loop sweeps into the system's units and
-        the propagation (they then count from zero again)."""
+        the propagation (they then count from zero again): once, when the loop ends (only
+        the report reads them)."""
         for cu, u in zip(self.bound.units, self.python.units):
             u.step_ns += cu.step_ns
             u.io_ns += cu.io_ns
