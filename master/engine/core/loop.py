@@ -22,7 +22,8 @@ import ctypes
 
 from master.engine.algorithms.base import UnitEnded
 from master.engine.algorithms.propagation import loop_error
-from master.engine.core import binding as b
+from master.engine.core.binding import (CALL_SET, CALL_STEP, GAUSS_SEIDEL, JACOBI, STOP_LOOP, STOP_NON_FINITE,
+                                        STOP_RANGE, STOP_STATUS, Bound, Stop)
 from master.engine.outcome import NonFiniteOutput
 
 #: the longest a block of steps runs before Python looks at signals and observers [s]
@@ -37,10 +38,10 @@ class CompiledLoop:
         propagation = None if gauss_seidel else algorithm.propagation
         self.propagation = propagation
         self.labels = propagation.loop_labels() if propagation is not None else ()
-        self.bound = b.Bound(system, b.GAUSS_SEIDEL if gauss_seidel else b.JACOBI,
+        self.bound = Bound(system, GAUSS_SEIDEL if gauss_seidel else JACOBI,
                              order=algorithm.ordered if gauss_seidel else (), propagation=propagation,
                              screen=not scenario.allow_non_finite)
-        self.stop = b.Stop()
+        self.stop = Stop()
 
     def run(self, state) -> None:
         """Step 9 of the run (:mod:`master.engine.execution`) on the core; ``state`` is the
@@ -61,7 +62,7 @@ class CompiledLoop:
                 k_end = k + 1 if ending else min(min(due, default=n), n)
                 k = run_block(system, t0, h, k, k_end, resume, budget, stop)
                 result.steps_taken = k
-                if self.stop.reason >= b.STOP_STATUS:
+                if self.stop.reason >= STOP_STATUS:
                     resume = self._stopped(state, h)
                     continue
                 resume = 0
@@ -80,22 +81,22 @@ class CompiledLoop:
         """Python's answer to a stop inside a block (module doc): raises, or returns where
         the core continues the step."""
         stop, system = self.stop, state.system
-        if stop.reason == b.STOP_NON_FINITE:
+        if stop.reason == STOP_NON_FINITE:
             raise NonFiniteOutput(state._non_finite(state.scenario.start + (stop.k + 1) * state.scenario.step))
-        if stop.reason == b.STOP_LOOP:
+        if stop.reason == STOP_LOOP:
             raise loop_error(self.labels[stop.visit], stop.time)
-        if stop.reason not in (b.STOP_STATUS, b.STOP_RANGE):
+        if stop.reason not in (STOP_STATUS, STOP_RANGE):
             raise RuntimeError(f"the compiled core cannot run this system (stop reason {stop.reason})")
         u = system.units[stop.unit]
         inst = u.inst
-        if stop.call == b.CALL_STEP:
+        if stop.call == CALL_STEP:
             st = inst.step_outcome(stop.status, stop.time, h)
             if st:
                 inst.check(inst.DO_STEP, st, stop.time)
             return stop.resume
-        tr = (u.set_calls if stop.call == b.CALL_SET else u.get_calls)[stop.transfer]
-        if stop.reason == b.STOP_RANGE:
-            (tr.put if stop.call == b.CALL_SET else tr.get)(stop.time)  # raises the transfer's own error
+        tr = (u.set_calls if stop.call == CALL_SET else u.get_calls)[stop.transfer]
+        if stop.reason == STOP_RANGE:
+            (tr.put if stop.call == CALL_SET else tr.get)(stop.time)  # raises the transfer's own error
         else:
             inst.check(tr.name, stop.status, stop.time)
         raise RuntimeError(f"unit '{u.name}': the compiled core stopped at {tr.name} (status {stop.status}) "
