@@ -4,8 +4,9 @@ Contract: ``start(system, scenario)`` once after initialisation (values at t0 ar
 available), ``observe(k, t)`` after a communication step (k steps done, t = t0 + k h):
 after every one on the Python loop; on the compiled core (:mod:`master.engine.core`) at
 the points the observer asks for, ``next_observe(k)`` being the next one after k (default
-k + 1, every step; :data:`NEVER`: none before the run ends), ``finish(result)`` always, also after an error or Ctrl-C (possibly without
-``start`` when the run failed before stepping); ``abort(result)`` instead of ``finish``
+k + 1, every step; :data:`NEVER`: none before the run ends); ``finish(result)`` always,
+also after an error or Ctrl-C (possibly without ``start`` when the run failed before
+stepping); ``abort(result)`` instead of ``finish``
 when a second Ctrl-C abandons the run while a unit is inside a call
 (:mod:`master.engine.interrupts`).
 

@@ -283,3 +283,22 @@ def test_ctrl_c_during_a_compiled_run_keeps_the_steps_done(tmp_path, fmus):
     col = read_results(tmp_path / "out" / "results.csv")
     assert col["time"][-1] == pytest.approx(report["time_reached"], abs=1e-9)   # the last step done is the last row
     assert report["steps_taken"] > 0 and report["error"]["kind"] == "interrupted"
+
+
+# --------------------------------------------------------------------------- choosing the loop
+def test_the_loop_is_chosen_by_the_scenario_and_the_command_line(tmp_path, fmus, capsys):
+    from master.cli.main import main
+    report = tmp_path / "out" / "report.json"
+    path = write(tmp_path, {"units": {"i": str(fmus / "integrator.fmu")}, "loop": "python"})
+    assert main(["run", str(path), "--quiet", "--no-plots", "--in-process"]) == 0
+    assert json.loads(report.read_text())["loop"] == {"ran": "python", "why": "the scenario's loop: python"}
+    assert main(["run", str(path), "--quiet", "--no-plots", "--in-process", "--loop", "compiled"]) == 0
+    assert json.loads(report.read_text())["loop"]["ran"] == "compiled"
+    path = write(tmp_path, {"units": {"i": str(fmus / "integrator.fmu")}, "algorithm": "gauss-seidel-extrapolated"})
+    assert main(["run", str(path), "--quiet", "--no-plots", "--in-process"]) == 0
+    loop = json.loads(report.read_text())["loop"]
+    assert loop["ran"] == "python" and "gauss-seidel-extrapolated runs on the Python loop" in loop["why"]
+    path = write(tmp_path, {"units": {"i": str(fmus / "integrator.fmu")}, "loop": "fast"})
+    capsys.readouterr()
+    assert main(["run", str(path), "--quiet", "--no-plots", "--in-process"]) == 2
+    assert "loop: must be compiled or python, got 'fast'" in capsys.readouterr().err
