@@ -58,14 +58,11 @@ int64_t core_clock_ns(void)
 }
 
 /* ------------------------------------------------------------------ stops */
+/* fills the stop record; returns 1 (stopped) */
 static int stop_at(core_stop *st, int32_t reason, int32_t unit, int32_t call, int32_t transfer, int32_t status,
                    double time)
 {
-    st->reason = reason;
-    st->unit = unit;
-    st->call = call;
-    st->transfer = transfer;
-    st->status = status;
+    st->reason = reason, st->unit = unit, st->call = call, st->transfer = transfer, st->status = status;
     st->time = time;
     return 1;
 }
@@ -120,10 +117,9 @@ static int stage_in(const core_transfer *tr)
             v[i] = b[i] != 0;
         return 1;
     }
-    case CORE_F64: {
+    case CORE_F64:
         memcpy(tr->values, tr->bank, (size_t)n * sizeof(double));
         return 1;
-    }
     }
     return 0;
 }

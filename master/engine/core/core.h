@@ -182,7 +182,8 @@ typedef struct core_unit {
     int64_t step_ns;        /* time inside doStep [ns] */
     int64_t io_ns;          /* time inside gets and sets [ns] */
     int64_t warnings;       /* Warning statuses returned */
-    /* fmi3DoStep's out-arguments (the caller may point these at its own) */
+    /* fmi3DoStep's out-arguments (required for an FMI 3.0 unit; the caller may point
+     * them at its own, to read them after a CORE_STOP_STATUS of the doStep) */
     bool *event_needed;
     bool *terminate;
     bool *early_return;
