@@ -385,7 +385,7 @@ class JsonReport(Observer):
             "fmu_warnings": result.fmu_warnings,
             "terminated_units": result.terminate_called,
             "discarded_steps": result.discarded_steps,
-            "loop": {"ran": result.loop, "why": result.loop_reason},
+            "loop": {"ran": result.loop, "why": result.loop_reason or "the run ended before its stepping loop"},
             "warnings": result.warnings + ([self.plotter.error] if self.plotter and self.plotter.error else []),
             "units": {u.name: {"fmu": str(u.fmu), "parameters": dict(u.parameters), "start": dict(u.start),
                                "tolerance": u.tolerance, "tolerance_from": u.tolerance_from}

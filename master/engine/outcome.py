@@ -174,7 +174,8 @@ class RunResult:
     init_sweeps: Dict[str, int] = field(default_factory=dict)
     terminate_called: List[str] = field(default_factory=list)   # units given fmi2Terminate
     discarded_steps: List[dict] = field(default_factory=list)   # steps repeated in halves
-    loop: str = "python"      # the stepping loop that ran: "compiled" (master.engine.core) or "python"
+    #: the stepping loop: "compiled" (master.engine.core) or "python"; None: the run ended before it was chosen
+    loop: Optional[str] = None
     loop_reason: str = ""     # why that one
 
     def end(self, status: RunStatus, failure: Optional[Failure]) -> None:
