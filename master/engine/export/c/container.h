@@ -53,8 +53,8 @@ typedef struct cx_unit {
     char *resource_location;  /* what its instantiate is given */
     int entered, initialized, failed, fatal;
     /* life cycle (FMI 2.0 or 3.0 functions of this unit) */
-    void *instantiate, *free_instance, *setup, *enter, *exit_init, *terminate, *do_step;
-    void *get[CX_NKINDS], *set[CX_NKINDS];
+    core_fn instantiate, free_instance, setup, enter, exit_init, terminate, do_step;
+    core_fn get[CX_NKINDS], set[CX_NKINDS];
     /* the connected outputs and inputs of each bank kind (consecutive bank indices) */
     cx_port *outs[CORE_KINDS], *ins[CORE_KINDS];
     int n_outs[CORE_KINDS], n_ins[CORE_KINDS];

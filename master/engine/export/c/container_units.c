@@ -65,8 +65,8 @@ static void logger3(fmi3InstanceEnvironment env, fmi3Status status, fmi3String c
     forward((cx_unit *)env, (int)status, category, message);
 }
 
-static void *need(cx_container *c, cx_unit *u, const char *name, int *missing) {
-    void *f = lib_symbol(u->lib, name);
+static core_fn need(cx_container *c, cx_unit *u, const char *name, int *missing) {
+    core_fn f = (core_fn)lib_symbol(u->lib, name);
     if (!f) {
         cx_log(c, CX_ERROR, "unit '%s': its binary %s%s has no function %s", u->name, u->id, CX_EXT, name);
         *missing = 1;
@@ -104,7 +104,7 @@ static void file_uri(const char *path, char *out, size_t size) {
 int cx_load_unit(cx_container *c, cx_unit *u) {
     char path[4096], where[4096];
     const char *const *names = u->fmi == 3 ? NAMES3 : NAMES2;
-    void **slots[7];
+    core_fn *slots[7];
     int i, missing = 0;
     snprintf(path, sizeof path, "%s%s/binaries/%s/%s%s", c->resources, u->folder, PLATFORM[u->fmi], u->id, CX_EXT);
     u->lib = lib_open(path);
