@@ -9,6 +9,7 @@
     master reference SCENARIO ...      master sweep SCENARIO --steps ...
     master study STUDY.yaml [--workers N] [--scheduler ADDRESS] [--resume]
     master export-ssp SCENARIO -o FILE master paper-cases ...
+    master export-fmu SCENARIO -o FILE [--fmi 3] [--input/--output/--parameter PATTERN ...]
 
 Exit codes: see :mod:`master.cli.common`.
 """
@@ -21,12 +22,12 @@ import sys
 import threading
 from typing import List, Optional
 
-from master.cli import build, export_ssp, info, paper_cases, reference, run, study, sweep, validate
+from master.cli import build, export_fmu, export_ssp, info, paper_cases, reference, run, study, sweep, validate
 from master.cli.common import EXIT_HELP, EXIT_INTERRUPTED, EXIT_OK, EXIT_SIGTERM, err
 
 #: the distribution that installs the master command
 DISTRIBUTION = "endo-am-cosim"
-COMMANDS = (run, validate, info, build, reference, sweep, study, export_ssp, paper_cases)
+COMMANDS = (run, validate, info, build, reference, sweep, study, export_ssp, export_fmu, paper_cases)
 
 
 def build_parser() -> argparse.ArgumentParser:

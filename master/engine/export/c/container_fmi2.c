@@ -12,7 +12,7 @@ typedef struct {
     fmi2CallbackFunctions callbacks;
 } host2;
 
-static void log2(cx_container *c, int status, const char *category, const char *message) {
+static void host_log2(cx_container *c, int status, const char *category, const char *message) {
     host2 *h = (host2 *)c->host_env;
     char text[4096];
     size_t n = 0;
@@ -53,7 +53,7 @@ fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, f
         free(h);
         return NULL;
     }
-    c = cx_instantiate(name, path, log2, h, loggingOn != 0);
+    c = cx_instantiate(name, path, host_log2, h, loggingOn != 0);
     if (!c) { free(h); return NULL; }
     (void)guid;
     return c;
