@@ -1,0 +1,256 @@
+"""``master export-fmu``: a scenario as one FMI 2.0 / 3.0 co-simulation FMU whose master is
+the compiled core, simulated by fmpy against ``master run`` of the same scenario.
+
+Expected values come from ``master run`` (the engine's own loop, a separate
+implementation of the same schemes), from closed forms (the integrator chain: sums of
+the held inputs, module below), and from the FMI standard (fmpy's validation).
+"""
+from __future__ import annotations
+
+import zipfile
+from pathlib import Path
+
+import fmpy
+import numpy as np
+import pytest
+import yaml
+from fmpy.validation import validate_fmu
+
+from master.cli.main import main
+from master.engine import execution, loading, observers
+from master.engine.export import ExportError, ExportOptions, export_fmu, plan
+from master.engine.request import RunRequest, parse_set
+from master.engine.results import read_results
+from tests.helpers import build_c_test_fmu
+
+PROJECT = Path(__file__).resolve().parents[2]
+CASE1 = PROJECT / "scenarios" / "case1_native.yaml"
+COMPARED = ("arm.x_tip", "extruder.P_2", "arm.theta8")
+SHORT_STOP = 2.0
+
+
+def master_run(source: Path, out: Path, **overrides):
+    """``master run`` of a scenario (its engine loop): results.csv's columns."""
+    sc = loading.load(RunRequest(source=Path(source), output=out, **overrides))
+    rec = observers.CsvRecorder(sc.output)
+    result = execution.run(sc, [rec])
+    assert result.status == "ok", result.failure
+    return read_results(rec.path)
+
+
+def simulate(fmu: Path, stop: float, interval: float, outputs, **kw):
+    return fmpy.simulate_fmu(str(fmu), stop_time=stop, output_interval=interval, output=list(outputs), **kw)
+
+
+def assert_same(got, ref, names, rtol=1e-12):
+    assert len(got["time"]) == len(ref["time"]) and np.allclose(got["time"], ref["time"], rtol=0, atol=1e-12)
+    for name in names:
+        scale = max(np.max(np.abs(ref[name])), 1e-300)
+        assert np.max(np.abs(got[name] - ref[name])) <= rtol * scale, name
+
+
+# --------------------------------------------------------------------------- paper case I, C twins
+@pytest.fixture(scope="module")
+def case1_fmus(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("export_case1")
+    sc = loading.load(RunRequest(source=CASE1))
+    return {fmi: export_fmu(sc, folder / f"case1_native_fmi{fmi}.fmu", ExportOptions(fmi=fmi)).path for fmi in (2, 3)}
+
+
+@pytest.fixture(scope="module")
+def case1_short(tmp_path_factory):
+    return master_run(CASE1, tmp_path_factory.mktemp("case1_run"), stop=SHORT_STOP)
+
+
+@pytest.mark.parametrize("fmi", [2, 3])
+def test_exported_fmu_passes_fmpy_validation(case1_fmus, fmi):
+    assert validate_fmu(str(case1_fmus[fmi])) == []
+
+
+@pytest.mark.parametrize("fmi", [2, 3])
+def test_exported_case1_native_equals_master_run(case1_fmus, case1_short, fmi):
+    got = simulate(case1_fmus[fmi], SHORT_STOP, 0.01, COMPARED)
+    assert_same(got, case1_short, COMPARED)
+    assert np.ptp(case1_short["extruder.P_2"]) > 1e4   # the extruder builds up pressure: a live system
+
+
+@pytest.mark.slow
+def test_exported_case1_native_equals_master_run_over_the_whole_raster(case1_fmus, tmp_path):
+    ref = master_run(CASE1, tmp_path / "run")
+    got = simulate(case1_fmus[2], 112.0, 0.01, COMPARED)
+    assert_same(got, ref, COMPARED)
+
+
+def test_model_description_of_the_exported_fmu(case1_fmus):
+    sc = loading.load(RunRequest(source=CASE1))
+    md = fmpy.read_model_description(str(case1_fmus[2]))
+    assert md.coSimulation.canHandleVariableCommunicationStepSize is False
+    assert md.coSimulation.canGetAndSetFMUstate is False
+    de = md.defaultExperiment
+    assert (float(de.startTime), float(de.stopTime), float(de.stepSize)) == (0.0, 112.0, 0.01)  # 1 ms x 10
+    by_name = {v.name: v for v in md.modelVariables}
+    # the parameters the scenario sets, with its values
+    params = {v.name: float(v.start) for v in md.modelVariables if v.causality == "parameter"}
+    assert params == {"path.flow_pattern": 0.0, "arm.K": 0.249}
+    # the unconnected inputs: the flow controller's pressure measurement, at the scenario's start value
+    assert [v.name for v in md.modelVariables if v.causality == "input"] == ["flow_controller.P_meas"]
+    # the recorded outputs and locals, not the recorded connected inputs (arm.theta1_cmd ...)
+    outputs = [v.name for v in md.modelVariables if v.causality == "output"]
+    recorded = [f"{u}.{v}" for u, v in sc.recording.variables]
+    assert outputs == [r for r in recorded if not r.endswith("_cmd")]
+    arm = sc.infos["arm"].variables["x_tip"]
+    assert by_name["arm.x_tip"].unit == arm.unit and by_name["arm.x_tip"].description == arm.description
+    with zipfile.ZipFile(case1_fmus[2]) as z:
+        names = z.namelist()
+    for unit in ("path", "flow_controller", "extruder", "coupling", "arm"):
+        assert f"resources/{unit}/modelDescription.xml" in names
+    assert "binaries/linux64/case1_native_fmi2.so" in names and "binaries/win64/case1_native_fmi2.dll" in names
+
+
+def test_a_host_step_that_is_no_whole_number_of_inner_steps_is_refused(case1_fmus, tmp_path):
+    messages = []
+    with pytest.raises(Exception, match="fmi2DoStep"):
+        simulate(case1_fmus[2], 0.01, 0.0015, COMPARED,
+                 logger=lambda *args: messages.append(args[-1].decode() if isinstance(args[-1], bytes) else args[-1]))
+    assert any("not a whole number of the system's inner steps" in str(m) for m in messages), messages
+
+
+def test_a_parameter_set_by_the_host_replaces_the_scenarios(case1_fmus, tmp_path):
+    """arm.K exposed (the scenario sets it): the host's value reaches the arm, as master
+    run --set arm.K=... gives it."""
+    ref = master_run(CASE1, tmp_path / "run", stop=0.5, sets=(parse_set("arm.K=0.05"),))
+    got = simulate(case1_fmus[2], 0.5, 0.01, COMPARED, start_values={"arm.K": 0.05})
+    assert_same(got, ref, COMPARED)
+    default = simulate(case1_fmus[2], 0.5, 0.01, COMPARED)
+    assert np.max(np.abs(default["arm.theta8"] - got["arm.theta8"])) > 1e-6
+
+
+# --------------------------------------------------------------------------- two small systems
+MASS = {"m1": 1.0, "k1": 10.0, "d1": 0.2, "x1_0": 0.1}
+SPRING = {"m2": 2.0, "k2": 5.0, "d2": 0.1, "kc": 40.0, "dc": 0.5, "x2_0": 0.0}
+
+
+@pytest.fixture(scope="module")
+def small_fmus(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("export_small")
+    for name in ("feed_mass", "feed_spring", "integrator"):
+        build_c_test_fmu(name, folder)
+    return folder
+
+
+def write(path: Path, data) -> Path:
+    path.write_text(yaml.safe_dump({"output": str(path.parent / "out"), **data}, sort_keys=False))
+    return path
+
+
+TWO_MASS_RECORDED = ["mass.x1", "mass.v1", "mass.a1", "spring.F", "spring.x2", "spring.v2"]
+
+
+@pytest.mark.parametrize("algorithm", [{"name": "jacobi"}, {"name": "jacobi", "propagate": False},
+                                       {"name": "gauss-seidel"}, {"name": "gauss-seidel", "order": ["spring", "mass"]}])
+def test_two_mass_system_exported_equals_master_run(small_fmus, tmp_path, algorithm):
+    """feed_mass and feed_spring feed each other (a1 follows F at once: the propagation plan
+    has work to do); every scheme of the container against master run's."""
+    path = write(tmp_path / "two_mass.yaml", {
+        "units": {"mass": {"fmu": str(small_fmus / "feed_mass.fmu"), "parameters": MASS},
+                  "spring": {"fmu": str(small_fmus / "feed_spring.fmu"), "parameters": SPRING}},
+        "connections": ["mass.x1 -> spring.x1", "mass.v1 -> spring.v1", "mass.a1 -> spring.a1",
+                        "spring.F -> mass.F"],
+        "algorithm": algorithm, "start": 0.0, "stop": 2.0, "step": 1e-3,
+        "recording": {"variables": TWO_MASS_RECORDED}})
+    ref = master_run(path, tmp_path / "run")
+    fmu = export_fmu(loading.load(RunRequest(source=path)), tmp_path / "two_mass.fmu").path
+    got = simulate(fmu, 2.0, 1e-3, TWO_MASS_RECORDED)
+    assert_same(got, ref, TWO_MASS_RECORDED)
+    assert np.ptp(ref["spring.x2"]) > 0.01   # the coupling is live
+
+
+def integrator_chain(small_fmus, tmp_path, algorithm):
+    """ramp: x' = u (u an exposed input); acc: x' = k u with u = 3 ramp.x + 1 (a connection's
+    own factor and offset), k a parameter the scenario sets to 0.5."""
+    return write(tmp_path / "chain.yaml", {
+        "units": {"ramp": {"fmu": str(small_fmus / "integrator.fmu")},
+                  "acc": {"fmu": str(small_fmus / "integrator.fmu"), "parameters": {"k": 0.5}}},
+        "connections": [{"from": "ramp.x", "to": "acc.u", "factor": 3.0, "offset": 1.0, "unit_conversion": False}],
+        "algorithm": algorithm, "start": 0.0, "stop": 1.0, "step": 0.01,
+        "recording": {"variables": ["ramp.x", "acc.x"]}})
+
+
+@pytest.mark.parametrize("name", ["jacobi", "gauss-seidel"])
+def test_integrator_chain_gives_its_closed_form(small_fmus, tmp_path, name):
+    """With ramp.u = 2 from the host and acc.k = 0.25 from the host (replacing the
+    scenario's 0.5): ramp.x_n = 2 n h; acc holds u_k = 3 ramp.x + 1 over step k, where
+    ramp.x is that of t_k (Jacobi) or t_{k+1} (Gauss-Seidel, ramp first), so
+    acc.x_n = k h sum_{j<n} (6 h (j + s) + 1) = k (3 h^2 n (n - 1 + 2 s) + n h), s = 0 or 1."""
+    path = integrator_chain(small_fmus, tmp_path, name if name == "jacobi" else {"name": name,
+                                                                                 "order": ["ramp", "acc"]})
+    fmu = export_fmu(loading.load(RunRequest(source=path)), tmp_path / "chain.fmu").path
+    md = fmpy.read_model_description(str(fmu))
+    assert {v.name: v.causality for v in md.modelVariables} == {
+        "acc.k": "parameter", "ramp.u": "input", "ramp.x": "output", "acc.x": "output"}
+    got = simulate(fmu, 1.0, 0.01, ["ramp.x", "acc.x"], start_values={"ramp.u": 2.0, "acc.k": 0.25})
+    h, s = 0.01, (0 if name == "jacobi" else 1)
+    n = np.round(got["time"] / h)
+    assert np.allclose(got["ramp.x"], 2 * n * h, rtol=1e-13, atol=1e-15)
+    assert np.allclose(got["acc.x"], 0.25 * (3 * h * h * n * (n - 1 + 2 * s) + n * h), rtol=1e-12, atol=1e-15)
+
+
+def test_chosen_inputs_outputs_and_parameters(small_fmus, tmp_path):
+    path = integrator_chain(small_fmus, tmp_path, "jacobi")
+    sc = loading.load(RunRequest(source=path))
+    p = plan(sc, ExportOptions(inputs=(), outputs=("acc.*",), parameters=("*.x0", "ramp.k")))
+    assert [(e.name, e.causality) for e in p.exposed] == [
+        ("ramp.x0", "parameter"), ("ramp.k", "parameter"), ("acc.x0", "parameter"), ("acc.x", "output")]
+    with pytest.raises(ExportError, match=r"--output acc\.xx: matches no output.*did you mean .acc\.x."):
+        plan(sc, ExportOptions(outputs=("acc.xx",)))
+
+
+# --------------------------------------------------------------------------- refusals
+def refusal(source, tmp_path, **kw) -> str:
+    with pytest.raises(ExportError) as info:
+        plan(loading.load(RunRequest(source=Path(source), output=tmp_path / "out", **kw)))
+    return str(info.value)
+
+
+def test_python_fmus_are_refused_naming_the_unit_and_the_twins(tmp_path):
+    text = refusal(PROJECT / "scenarios" / "case1.yaml", tmp_path)
+    for unit in ("path", "flow_controller", "extruder", "coupling", "arm"):
+        assert f"unit '{unit}'" in text
+    assert "Python FMU (pythonfmu)" in text and "_native" in text
+
+
+def test_an_fmu_without_a_linux64_binary_is_refused(tmp_path):
+    win = tmp_path / "flow_controller_c.fmu"
+    with zipfile.ZipFile(PROJECT / "fmus" / "flow_controller_c.fmu") as src, zipfile.ZipFile(win, "w") as dst:
+        for item in src.infolist():
+            if not item.filename.startswith("binaries/linux64/"):
+                dst.writestr(item, src.read(item))
+    text = refusal(CASE1, tmp_path, fmu_dir=tmp_path)
+    assert "unit 'flow_controller'" in text and "no linux64 binary" in text and "win64" in text
+
+
+def test_table_units_are_refused(tmp_path):
+    text = refusal(PROJECT / "scenarios" / "case1_flow_table.yaml", tmp_path)
+    assert "is a table unit" in text and "not embedded" in text
+
+
+def test_other_algorithms_are_refused(small_fmus, tmp_path):
+    path = integrator_chain(small_fmus, tmp_path, {"name": "jacobi-extrapolated"})
+    text = refusal(path, tmp_path)
+    assert "algorithm 'jacobi-extrapolated'" in text and "jacobi or gauss-seidel" in text
+
+
+def test_model_exchange_units_are_refused(tmp_path):
+    from tests.helpers.me_fmus import build_me2_fmu
+
+    fmu = build_me2_fmu("me2_dahlquist", tmp_path)
+    path = write(tmp_path / "me.yaml", {"units": {"decay": {"fmu": str(fmu), "interface": "model-exchange"}},
+                                        "algorithm": "jacobi", "start": 0.0, "stop": 1.0, "step": 0.1})
+    text = refusal(path, tmp_path)
+    assert "unit 'decay'" in text and "model-exchange units are not embedded" in text
+
+
+def test_the_command_exits_2_naming_the_unit(tmp_path, capsys):
+    code = main(["export-fmu", str(PROJECT / "scenarios" / "case1.yaml"), "-o", str(tmp_path / "x.fmu")])
+    assert code == 2 and "unit 'arm'" in capsys.readouterr().err
+    assert not (tmp_path / "x.fmu").exists()
