@@ -106,7 +106,7 @@ fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 t, fmi3Float64 h, fmi3B
     if (eventHandlingNeeded) *eventHandlingNeeded = fmi3False;
     if (terminateSimulation) *terminateSimulation = fmi3False;
     if (earlyReturn) *earlyReturn = fmi3False;
-    if (lastSuccessfulTime) *lastSuccessfulTime = C->t0 + (double)C->k * C->step;
+    if (lastSuccessfulTime) *lastSuccessfulTime = st == CX_OK ? t + h : C->t0 + (double)C->k * C->step;
     return (fmi3Status)st;
 }
 
