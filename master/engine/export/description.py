@@ -5,7 +5,6 @@ times the recording interval), ``canHandleVariableCommunicationStepSize="false"`
 FMU state."""
 from __future__ import annotations
 
-import math
 from typing import Dict, List
 from xml.etree import ElementTree as ET
 
@@ -158,7 +157,3 @@ def model_description(p: ContainerPlan, token: str, identifier: str) -> bytes:
     root = (_fmi3 if p.options.fmi == 3 else _fmi2)(p, token, identifier)
     ET.indent(root)
     return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
-
-
-def finite(x) -> bool:
-    return isinstance(x, (int, float)) and math.isfinite(x)
