@@ -115,14 +115,42 @@ def test_a_host_step_that_is_no_whole_number_of_inner_steps_is_refused(case1_fmu
     assert any("not a whole number of the system's inner steps" in str(m) for m in messages), messages
 
 
-def test_a_parameter_set_by_the_host_replaces_the_scenarios(case1_fmus, tmp_path):
+def stepped_by_hand(fmu: Path, k_value: float, before_setup: bool, stop: float, h: float):
+    """fmpy's FMU2Slave on the exported FMU, arm.K set before or after fmi2SetupExperiment
+    (FMI 2.0 allows both); theta8 after every step."""
+    from fmpy.fmi2 import FMU2Slave
+
+    md = fmpy.read_model_description(str(fmu))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    slave = FMU2Slave(guid=md.guid, unzipDirectory=fmpy.extract(str(fmu)),
+                      modelIdentifier=md.coSimulation.modelIdentifier, instanceName="system")
+    slave.instantiate()
+    if before_setup:
+        slave.setReal([vr["arm.K"]], [k_value])
+    slave.setupExperiment(startTime=0.0)
+    if not before_setup:
+        slave.setReal([vr["arm.K"]], [k_value])
+    slave.enterInitializationMode()
+    slave.exitInitializationMode()
+    rows = [slave.getReal([vr["arm.theta8"]])[0]]
+    for k in range(round(stop / h)):
+        slave.doStep(k * h, h)
+        rows.append(slave.getReal([vr["arm.theta8"]])[0])
+    slave.terminate()
+    slave.freeInstance()
+    return np.array(rows)
+
+
+@pytest.mark.parametrize("before_setup", [True, False])
+def test_a_parameter_set_by_the_host_replaces_the_scenarios(case1_fmus, tmp_path, before_setup):
     """arm.K exposed (the scenario sets it): the host's value reaches the arm, as master
-    run --set arm.K=... gives it."""
+    run --set arm.K=... gives it, whether the host sets it before the set-up (kept until
+    the units are set up, then applied after the scenario's values) or after."""
     ref = master_run(CASE1, tmp_path / "run", stop=0.5, sets=(parse_set("arm.K=0.05"),))
-    got = simulate(case1_fmus[2], 0.5, 0.01, COMPARED, start_values={"arm.K": 0.05})
-    assert_same(got, ref, COMPARED)
+    got = stepped_by_hand(case1_fmus[2], 0.05, before_setup, 0.5, 0.01)
+    assert np.max(np.abs(got - ref["arm.theta8"])) <= 1e-12 * np.max(np.abs(ref["arm.theta8"]))
     default = simulate(case1_fmus[2], 0.5, 0.01, COMPARED)
-    assert np.max(np.abs(default["arm.theta8"] - got["arm.theta8"])) > 1e-6
+    assert np.max(np.abs(default["arm.theta8"] - got)) > 1e-6
 
 
 # --------------------------------------------------------------------------- two small systems
@@ -178,8 +206,8 @@ def integrator_chain(small_fmus, tmp_path, algorithm):
 
 @pytest.mark.parametrize("name", ["jacobi", "gauss-seidel"])
 def test_integrator_chain_gives_its_closed_form(small_fmus, tmp_path, name):
-    """With ramp.u = 2 from the host and acc.k = 0.25 from the host (replacing the
-    scenario's 0.5): ramp.x_n = 2 n h; acc holds u_k = 3 ramp.x + 1 over step k, where
+    """With ramp.u = 2 from the host, and acc.k = 0.25 from the host (replacing the
+    scenario's 0.5) or the scenario's 0.5: ramp.x_n = 2 n h; acc holds u_k = 3 ramp.x + 1 over step k, where
     ramp.x is that of t_k (Jacobi) or t_{k+1} (Gauss-Seidel, ramp first), so
     acc.x_n = k h sum_{j<n} (6 h (j + s) + 1) = k (3 h^2 n (n - 1 + 2 s) + n h), s = 0 or 1."""
     path = integrator_chain(small_fmus, tmp_path, name if name == "jacobi" else {"name": name,
@@ -188,11 +216,12 @@ def test_integrator_chain_gives_its_closed_form(small_fmus, tmp_path, name):
     md = fmpy.read_model_description(str(fmu))
     assert {v.name: v.causality for v in md.modelVariables} == {
         "acc.k": "parameter", "ramp.u": "input", "ramp.x": "output", "acc.x": "output"}
-    got = simulate(fmu, 1.0, 0.01, ["ramp.x", "acc.x"], start_values={"ramp.u": 2.0, "acc.k": 0.25})
     h, s = 0.01, (0 if name == "jacobi" else 1)
-    n = np.round(got["time"] / h)
-    assert np.allclose(got["ramp.x"], 2 * n * h, rtol=1e-13, atol=1e-15)
-    assert np.allclose(got["acc.x"], 0.25 * (3 * h * h * n * (n - 1 + 2 * s) + n * h), rtol=1e-12, atol=1e-15)
+    for k, start_values in ((0.25, {"ramp.u": 2.0, "acc.k": 0.25}), (0.5, {"ramp.u": 2.0})):  # 0.5: the scenario's
+        got = simulate(fmu, 1.0, 0.01, ["ramp.x", "acc.x"], start_values=start_values)
+        n = np.round(got["time"] / h)
+        assert np.allclose(got["ramp.x"], 2 * n * h, rtol=1e-13, atol=1e-15)
+        assert np.allclose(got["acc.x"], k * (3 * h * h * n * (n - 1 + 2 * s) + n * h), rtol=1e-12, atol=1e-15)
 
 
 def test_chosen_inputs_outputs_and_parameters(small_fmus, tmp_path):
