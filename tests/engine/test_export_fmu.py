@@ -283,3 +283,45 @@ def test_the_command_exits_2_naming_the_unit(tmp_path, capsys):
     code = main(["export-fmu", str(PROJECT / "scenarios" / "case1.yaml"), "-o", str(tmp_path / "x.fmu")])
     assert code == 2 and "unit 'arm'" in capsys.readouterr().err
     assert not (tmp_path / "x.fmu").exists()
+
+
+# --------------------------------------------------------------------------- messages
+def test_an_embedded_units_message_reaches_the_host_naming_the_unit(small_fmus, tmp_path):
+    """acc.x0 (a fixed parameter, exposed) set in step mode: the integrator's own slave
+    refuses it with a message of its own, which the host gets prefixed with the unit."""
+    from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2CallbackAllocateMemoryTYPE, \
+        fmi2CallbackFreeMemoryTYPE, calloc, free
+
+    path = integrator_chain(small_fmus, tmp_path, "jacobi")
+    fmu = export_fmu(loading.load(RunRequest(source=path)), tmp_path / "chain.fmu",
+                     ExportOptions(parameters=("acc.x0",))).path
+    md = fmpy.read_model_description(str(fmu))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    messages = []
+    callbacks = fmi2CallbackFunctions()
+    callbacks.logger = fmi2CallbackLoggerTYPE(lambda env, name, status, category, message:
+                                              messages.append(message.decode()))
+    callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+    callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+    slave = FMU2Slave(guid=md.guid, unzipDirectory=fmpy.extract(str(fmu)),
+                      modelIdentifier=md.coSimulation.modelIdentifier, instanceName="system")
+    slave.instantiate(callbacks=callbacks)
+    slave.setupExperiment(startTime=0.0)
+    slave.enterInitializationMode()
+    slave.exitInitializationMode()
+    with pytest.raises(Exception, match="fmi2SetReal"):
+        slave.setReal([vr["acc.x0"]], [1.0])
+    slave.terminate()
+    slave.freeInstance()
+    assert any(m.startswith("unit 'acc': fmi2SetReal: variable x0 cannot be set") for m in messages), messages
+
+
+def test_a_non_finite_exchanged_output_stops_the_step_naming_unit_and_variable(small_fmus, tmp_path):
+    """ramp.x = n h u overflows to inf after step 106 with u = 1.7e308, h = 0.01."""
+    path = integrator_chain(small_fmus, tmp_path, "jacobi")
+    fmu = export_fmu(loading.load(RunRequest(source=path)), tmp_path / "chain.fmu").path
+    messages = []
+    with pytest.raises(Exception, match="fmi2DoStep"):
+        simulate(fmu, 2.0, 0.01, ["ramp.x"], start_values={"ramp.u": 1.7e308},
+                 logger=lambda *args: messages.append(args[-1].decode() if isinstance(args[-1], bytes) else args[-1]))
+    assert any("unit 'ramp': output 'x' is inf at t = 1.06 s" in str(m) for m in messages), messages
