@@ -6,8 +6,9 @@ same output interval (10 ms) and the same recorded output, in one run.
 
     python benchmarks/bench_export_fmu.py [--stop T] [--repeat N]
 
-Prints for each FMU the wall time of ``simulate_fmu`` (best of N, instantiation and
-initialisation included) and its real-time factor, the largest difference of the two in
+Prints for each FMU the wall time of ``simulate_fmu`` on the unpacked FMU (best of N,
+the two taking turns; instantiation and initialisation included, unpacking not) and its
+real-time factor, the largest difference of the two in
 x_tip (the peer steps Jacobi without propagation, the scenario Gauss-Seidel: they are
 not the same scheme), and last the headline
 ``export_fmu_speedup = X x`` (real-time factor of ours over the peer's).
@@ -40,6 +41,7 @@ from master.engine.ssp import export_ssp  # noqa: E402
 
 SCENARIO = ROOT / "scenarios" / "case1_native.yaml"
 INTERVAL = 0.01
+OURS, PEER = "master export-fmu (compiled core)", "fmu-manipulation-toolbox container"
 
 
 def peer_container(ssp: Path, step: float) -> Path:
@@ -55,19 +57,25 @@ def peer_container(ssp: Path, step: float) -> Path:
     return ssp.with_suffix(".fmu")
 
 
-def timed(fmu: Path, stop: float, output: str, repeat: int):
-    best, result = float("inf"), None
+def timed(fmus, stop: float, repeat: int):
+    """label -> (best wall time, result) of fmpy's simulate_fmu on each unpacked FMU
+    (fmus: label -> (folder, recorded output)), the FMUs taking turns so that a change of
+    the machine's load falls on both."""
+    best = {label: (float("inf"), None) for label in fmus}
     for _ in range(repeat):
-        t = time.perf_counter()
-        result = fmpy.simulate_fmu(str(fmu), stop_time=stop, output_interval=INTERVAL, output=[output])
-        best = min(best, time.perf_counter() - t)
-    return best, result
+        for label, (folder, output) in fmus.items():
+            t = time.perf_counter()
+            result = fmpy.simulate_fmu(str(folder), stop_time=stop, output_interval=INTERVAL, output=[output])
+            seconds = time.perf_counter() - t
+            if seconds < best[label][0]:
+                best[label] = (seconds, result)
+    return best
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--stop", type=float, default=112.0, help="stop time [s] (default: the whole raster)")
-    parser.add_argument("--repeat", type=int, default=3, help="runs of each FMU; the best is reported")
+    parser.add_argument("--repeat", type=int, default=5, help="runs of each FMU; the best is reported")
     args = parser.parse_args()
     sc = loading.load(RunRequest(source=SCENARIO))
     with tempfile.TemporaryDirectory(prefix="bench_export_fmu_") as tmp:
@@ -76,11 +84,12 @@ def main() -> None:
         peer = peer_container(export_ssp(sc, tmp / "peer" / "case1_native.ssp"), sc.step)
         print(f"case I native, {args.stop:g} s, inner step {sc.step * 1e3:g} ms, fmpy output interval "
               f"{INTERVAL * 1e3:g} ms, best of {args.repeat}; cores: {os.cpu_count()}")
-        ours_s, ours_r = timed(ours, args.stop, "arm.x_tip", args.repeat)
-        peer_s, peer_r = timed(peer, args.stop, "x_tip", args.repeat)
-        for label, seconds in (("master export-fmu (compiled core)", ours_s),
-                               ("fmu-manipulation-toolbox container", peer_s)):
+        fmus = {OURS: (fmpy.extract(str(ours), str(tmp / "ours")), "arm.x_tip"),
+                PEER: (fmpy.extract(str(peer), str(tmp / "peer_fmu")), "x_tip")}
+        best = timed(fmus, args.stop, args.repeat)
+        for label, (seconds, _) in best.items():
             print(f"  {label:<36} {seconds:8.3f} s  real-time factor {args.stop / seconds:8.1f}")
+        (ours_s, ours_r), (peer_s, peer_r) = best[OURS], best[PEER]
         diff = np.max(np.abs(ours_r["arm.x_tip"] - peer_r["x_tip"]))
         print(f"  x_tip: largest difference {diff:.3g} m (Gauss-Seidel against the peer's Jacobi)")
     print(f"export_fmu_speedup = {peer_s / ours_s:.2f} x")

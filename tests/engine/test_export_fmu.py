@@ -74,6 +74,19 @@ def test_exported_case1_native_equals_master_run(case1_fmus, case1_short, fmi):
     assert np.ptp(case1_short["extruder.P_2"]) > 1e4   # the extruder builds up pressure: a live system
 
 
+@pytest.mark.parametrize("fmi", [2, 3])
+def test_embedded_fmi3_units_exported_equal_master_run(tmp_path, fmi):
+    """Case I with the FMI 3.0 twins (fmus/*_c3.fmu) embedded: the container calls the
+    units' fmi3 functions (whatever its own version)."""
+    twins = {u: str(PROJECT / "fmus" / f"{u}_c3.fmu") for u in ("path", "flow_controller", "extruder", "coupling", "arm")}
+    request = RunRequest(source=CASE1, fmus=twins, stop=1.0)
+    sc = loading.load(request)
+    assert {sc.infos[u].fmi_major for u in twins} == {3}
+    fmu = export_fmu(sc, tmp_path / "c3.fmu", ExportOptions(fmi=fmi)).path
+    ref = master_run(CASE1, tmp_path / "run", fmus=twins, stop=1.0)
+    assert_same(simulate(fmu, 1.0, 0.01, COMPARED), ref, COMPARED)
+
+
 @pytest.mark.slow
 def test_exported_case1_native_equals_master_run_over_the_whole_raster(case1_fmus, tmp_path):
     ref = master_run(CASE1, tmp_path / "run")
