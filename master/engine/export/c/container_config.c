@@ -223,6 +223,19 @@ static void allocate(cx_container *c) {
     c->plan.visits = (core_visit *)calloc((size_t)c->plan.n_visits + 1, sizeof(core_visit));
 }
 
+/* a visit of the propagation plan: its units appended to the plan's unit list */
+static void visit(reader *r, cx_container *c, char **f, int n, core_visit *v, int32_t **plan_units,
+                  int *n_plan_units) {
+    int32_t *more = unit_list(r, c, f + 2, n - 2);
+    v->loop = (int)int_field(r, f[1], 0, 1);
+    v->first = *n_plan_units;
+    v->n = n - 2;
+    *plan_units = (int32_t *)realloc(*plan_units, (size_t)(*n_plan_units + n - 2) * sizeof(int32_t));
+    memcpy(*plan_units + *n_plan_units, more, (size_t)(n - 2) * sizeof(int32_t));
+    *n_plan_units += n - 2;
+    free(more);
+}
+
 static void record(reader *r, cx_container *c, char **f, int n, int *counters, int32_t **plan_units,
                    int *n_plan_units) {
     const char *w = f[0];
@@ -266,15 +279,7 @@ static void record(reader *r, cx_container *c, char **f, int n, int *counters, i
         g->n = n - 2;
         g->units = unit_list(r, c, f + 2, n - 2);
     } else if (strcmp(w, "visit") == 0 && n >= 3) {
-        core_visit *v = &c->plan.visits[counters[4]++];
-        int32_t *more = unit_list(r, c, f + 2, n - 2);
-        v->loop = (int)int_field(r, f[1], 0, 1);
-        v->first = *n_plan_units;
-        v->n = n - 2;
-        *plan_units = (int32_t *)realloc(*plan_units, (size_t)(*n_plan_units + n - 2) * sizeof(int32_t));
-        memcpy(*plan_units + *n_plan_units, more, (size_t)(n - 2) * sizeof(int32_t));
-        *n_plan_units += n - 2;
-        free(more);
+        visit(r, c, f, n, &c->plan.visits[counters[4]++], plan_units, n_plan_units);
     } else if (strcmp(w, "final") == 0 && n >= 2) {
         c->plan.final_sets = unit_list(r, c, f + 1, n - 1);
         c->plan.n_final = n - 1;
