@@ -7,9 +7,15 @@ shared library per platform: linux64 with gcc (``CC``), win64 with
 offset`` is rounded twice, as numpy computes it, so the FMU gives the master's numbers.
 The core's entry points are compiled without export (``CORE_API`` empty): the library
 exports the FMI functions only.
+
+A library does not depend on the scenario (the configuration is read at instantiation)
+nor on its file name, so each (platform, FMI version) is compiled once per version of
+the sources, compiler and flags into the cache folder (``MASTER_CACHE`` or
+``~/.cache/endo-am-master``, as the core's library) and copied from there.
 """
 from __future__ import annotations
 
+import hashlib
 import os
 import shutil
 import subprocess
@@ -20,6 +26,7 @@ from typing import Dict, List, Optional
 import fmpy
 
 from master.engine.core.build import HERE as CORE_DIR
+from master.engine.separate import cache_folder
 
 C_DIR = Path(__file__).resolve().parent / "c"
 FMI_HEADERS = Path(fmpy.__file__).resolve().parent / "c-code"
@@ -65,15 +72,24 @@ def compile_library(platform: str, fmi: int, out: Path) -> Path:
     return out
 
 
+def cached_library(platform: str, fmi: int) -> Path:
+    """The container library of a platform and FMI version, compiled once per version of
+    the sources, compiler and flags (module doc)."""
+    digest = hashlib.sha256()
+    for path in [*sources(fmi), *C_DIR.glob("*.h"), CORE_DIR / "core.h"]:
+        digest.update(path.name.encode() + path.read_bytes())
+    digest.update(" ".join((str(compilers()[platform]), platform, str(fmi), *FLAGS)).encode())
+    target = cache_folder() / f"fmu_container_{digest.hexdigest()[:16]}" / f"container{FOLDERS[platform][2]}"
+    if not target.is_file():
+        target.parent.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryDirectory(dir=target.parent) as tmp:
+            out = compile_library(platform, fmi, Path(tmp) / target.name)
+            os.replace(out, target)   # no half-built library is ever used
+    return target
+
+
 def libraries(fmi: int, identifier: str, platforms) -> Dict[str, bytes]:
     """Archive member -> library bytes for every platform in ``platforms`` that has a
     compiler here (linux64 always needs one)."""
-    found = {}
-    with tempfile.TemporaryDirectory(prefix="fmu_container_") as tmp:
-        for platform in platforms:
-            if compilers()[platform] is None and platform != "linux64":
-                continue
-            out = Path(tmp) / f"{identifier}{FOLDERS[platform][2]}"
-            compile_library(platform, fmi, out)
-            found[binary_member(platform, fmi, identifier)] = out.read_bytes()
-    return found
+    return {binary_member(platform, fmi, identifier): cached_library(platform, fmi).read_bytes()
+            for platform in platforms if compilers()[platform] is not None or platform == "linux64"}
