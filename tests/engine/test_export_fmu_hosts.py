@@ -1,7 +1,8 @@
 """The exported FMU of paper case I (C twins) outside Python: the C test hosts
 (tests/helpers/c/host.c for FMI 2.0, host3.c for FMI 3.0) load the container library,
-which loads the five embedded FMUs from its resources; and the win64 container under Wine
-(as tests/engine/test_wine.py runs the twins' win64 DLLs).
+which loads the five embedded FMUs from its resources; and the win64 containers (FMI 2.0
+and 3.0) under Wine in the same hosts built with mingw-w64 (as tests/engine/test_wine.py
+runs the twins' win64 DLLs).
 
 Expected values: ``master run`` of the same scenario to the same time. The linux64
 container gives them bit for bit; under Wine, mingw-w64's libm may round exp, sin, cos,
@@ -90,11 +91,14 @@ def test_the_c_host_runs_the_exported_fmu(exported, reference, tmp_path, fmi):
 
 
 @pytest.mark.skipif(not (MINGW and WINE), reason="needs x86_64-w64-mingw32-gcc and wine")
-def test_the_win64_container_runs_under_wine(exported, reference, tmp_path):
-    fmu, unzip, md = exported[2]
-    host = compile_host(MINGW, HOST_SOURCE, tmp_path / "host.exe")
-    dll = "Z:" + str(unzip / "binaries" / "win64" / f"{fmu.stem}.dll").replace("/", "\\")
-    resources = "file:///Z:" + str(unzip / "resources")
+@pytest.mark.parametrize("fmi", [2, 3])
+def test_the_win64_container_runs_under_wine(exported, reference, tmp_path, fmi):
+    fmu, unzip, md = exported[fmi]
+    host = compile_host(MINGW, HOST_SOURCE if fmi == 2 else C_DIR / "host3.c", tmp_path / "host.exe")
+    folder = "win64" if fmi == 2 else "x86_64-windows"
+    dll = "Z:" + str(unzip / "binaries" / folder / f"{fmu.stem}.dll").replace("/", "\\")
+    resources = ("file:///Z:" + str(unzip / "resources") if fmi == 2
+                 else "Z:" + str(unzip / "resources").replace("/", "\\") + "\\")
     proc = subprocess.run(["wine", str(host), *host_args(md, dll, resources)], capture_output=True, text=True,
                           timeout=300, env={**os.environ, "WINEDEBUG": "-all"})
     got = parse(proc, md)
