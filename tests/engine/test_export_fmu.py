@@ -174,7 +174,7 @@ SPRING = {"m2": 2.0, "k2": 5.0, "d2": 0.1, "kc": 40.0, "dc": 0.5, "x2_0": 0.0}
 @pytest.fixture(scope="module")
 def small_fmus(tmp_path_factory):
     folder = tmp_path_factory.mktemp("export_small")
-    for name in ("feed_mass", "feed_spring", "integrator"):
+    for name in ("feed_mass", "feed_spring", "integrator", "ssp_gain", "ssp_add", "ssp_sine"):
         build_c_test_fmu(name, folder)
     return folder
 
@@ -245,6 +245,27 @@ def test_chosen_inputs_outputs_and_parameters(small_fmus, tmp_path):
         ("ramp.x0", "parameter"), ("ramp.k", "parameter"), ("acc.x0", "parameter"), ("acc.x", "output")]
     with pytest.raises(ExportError, match=r"--output acc\.xx: matches no output.*did you mean .acc\.x."):
         plan(sc, ExportOptions(outputs=("acc.xx",)))
+
+
+def test_an_algebraic_loop_is_swept_to_its_fixed_point(small_fmus, tmp_path):
+    """sine -> add.u1; add.y -> gain.u; gain.y -> add.u2, gain 0.5: add and gain feed each
+    other with direct feedthrough, so Jacobi's propagation sweeps the loop at every point
+    until it settles at add.y = s + 0.5 add.y, i.e. add.y = 2 s(t), gain.y = s(t)."""
+    path = write(tmp_path / "loop.yaml", {
+        "units": {"sine": {"fmu": str(small_fmus / "ssp_sine.fmu")},
+                  "add": {"fmu": str(small_fmus / "ssp_add.fmu")},
+                  "gain": {"fmu": str(small_fmus / "ssp_gain.fmu"), "parameters": {"k": 0.5}}},
+        "connections": ["sine.y -> add.u1", "add.y -> gain.u", "gain.y -> add.u2"],
+        "algorithm": "jacobi", "start": 0.0, "stop": 0.5, "step": 0.01,
+        "recording": {"variables": ["sine.y", "add.y", "gain.y"]}})
+    sc = loading.load(RunRequest(source=path))
+    assert [v.loop for v in plan(sc).propagation.visits] == [True]
+    fmu = export_fmu(sc, tmp_path / "loop.fmu").path
+    got = simulate(fmu, 0.5, 0.01, ["add.y", "gain.y"])
+    s = np.sin(2 * np.pi * got["time"])
+    assert np.allclose(got["add.y"], 2 * s, rtol=1e-10, atol=1e-12) and np.allclose(got["gain.y"], s, rtol=1e-10,
+                                                                                     atol=1e-12)
+    assert_same(got, master_run(path, tmp_path / "run"), ["add.y", "gain.y"])
 
 
 # --------------------------------------------------------------------------- refusals
