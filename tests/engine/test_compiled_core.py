@@ -269,14 +269,36 @@ def test_ctrl_c_during_a_compiled_run_keeps_the_steps_done(tmp_path, fmus):
                              "--in-process"], cwd=PROJECT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     report_path = tmp_path / "out" / "report.json"
     deadline = time.monotonic() + 60
-    while time.monotonic() < deadline and not (tmp_path / "out" / "results.csv").exists():
+    while time.monotonic() < deadline and not report_path.exists():   # the provisional report: started
         time.sleep(0.05)
-    time.sleep(0.5)
+    time.sleep(1.0)
     proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=60)
+    try:
+        _, err = proc.communicate(timeout=60)
+    finally:
+        proc.kill()   # still running: the signal did not end it (the test fails)
     assert proc.returncode == 130, err
     report = json.loads(report_path.read_text())
     assert report["status"] == "interrupted" and report["loop"]["ran"] == core.COMPILED
     col = read_results(tmp_path / "out" / "results.csv")
     assert col["time"][-1] == pytest.approx(report["time_reached"], abs=1e-9)   # the last step done is the last row
     assert report["steps_taken"] > 0 and report["error"]["kind"] == "interrupted"
+
+
+# --------------------------------------------------------------------------- choosing the loop
+def test_the_loop_is_chosen_by_the_scenario_and_the_command_line(tmp_path, fmus, capsys):
+    from master.cli.main import main
+    report = tmp_path / "out" / "report.json"
+    path = write(tmp_path, {"units": {"i": str(fmus / "integrator.fmu")}, "loop": "python"})
+    assert main(["run", str(path), "--quiet", "--no-plots", "--in-process"]) == 0
+    assert json.loads(report.read_text())["loop"] == {"ran": "python", "why": "the scenario's loop: python"}
+    assert main(["run", str(path), "--quiet", "--no-plots", "--in-process", "--loop", "compiled"]) == 0
+    assert json.loads(report.read_text())["loop"]["ran"] == "compiled"
+    path = write(tmp_path, {"units": {"i": str(fmus / "integrator.fmu")}, "algorithm": "gauss-seidel-extrapolated"})
+    assert main(["run", str(path), "--quiet", "--no-plots", "--in-process"]) == 0
+    loop = json.loads(report.read_text())["loop"]
+    assert loop["ran"] == "python" and "gauss-seidel-extrapolated runs on the Python loop" in loop["why"]
+    path = write(tmp_path, {"units": {"i": str(fmus / "integrator.fmu")}, "loop": "fast"})
+    capsys.readouterr()
+    assert main(["run", str(path), "--quiet", "--no-plots", "--in-process"]) == 2
+    assert "loop: must be compiled or python, got 'fast'" in capsys.readouterr().err
