@@ -1,12 +1,13 @@
 """``master export-fmu``: a scenario as one FMI 2.0 / 3.0 co-simulation FMU whose master is
 the compiled core, simulated by fmpy against ``master run`` of the same scenario.
 
-Expected values come from ``master run`` (the engine's own loop, a separate
+Expected values come from ``master run`` with its Python stepping loop (a separate
 implementation of the same schemes), from closed forms (the integrator chain: sums of
 the held inputs, module below), and from the FMI standard (fmpy's validation).
 """
 from __future__ import annotations
 
+import dataclasses
 import zipfile
 from pathlib import Path
 
@@ -30,8 +31,10 @@ SHORT_STOP = 2.0
 
 
 def master_run(source: Path, out: Path, **overrides):
-    """``master run`` of a scenario (its engine loop): results.csv's columns."""
-    sc = loading.load(RunRequest(source=Path(source), output=out, **overrides))
+    """``master run`` of a scenario with its Python stepping loop (``loop: python``, an
+    implementation of the schemes independent of the compiled core inside the FMU):
+    results.csv's columns."""
+    sc = dataclasses.replace(loading.load(RunRequest(source=Path(source), output=out, **overrides)), loop="python")
     rec = observers.CsvRecorder(sc.output)
     result = execution.run(sc, [rec])
     assert result.status == "ok", result.failure
