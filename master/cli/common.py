@@ -8,7 +8,7 @@ from pathlib import Path
 
 from master.endo_am.figures import FIGURES
 from master.engine import loading
-from master.engine.request import RunRequest, parse_set
+from master.engine.request import RunRequest, parse_algorithm, parse_set
 
 #: exit codes (stable, for scripts)
 EXIT_OK, EXIT_USAGE, EXIT_FMU, EXIT_INTERRUPTED, EXIT_SIGTERM = 0, 2, 3, 130, 143
@@ -25,6 +25,14 @@ def set_argument(text: str):
     """``--set unit.var=value`` read once into a typed value (argparse: exit 2 when malformed)."""
     try:
         return parse_set(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def algorithm_argument(text: str):
+    """argparse type of --algorithm: (name, options) of ``name:key=value;key=value``."""
+    try:
+        return parse_algorithm(text)
     except ValueError as exc:
         raise argparse.ArgumentTypeError(str(exc)) from None
 
@@ -46,7 +54,8 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--step", type=float, help="communication step [s] (overrides the file)")
     p.add_argument("--stop", type=float, help="stop time [s]")
     p.add_argument("--start", type=float, help="start time [s]")
-    p.add_argument("--algorithm", help="master algorithm (jacobi, gauss-seidel, ...)")
+    p.add_argument("--algorithm", type=algorithm_argument, help="master algorithm (jacobi, gauss-seidel, ...), with options as "
+                                       "name:key=value;key=value (e.g. jacobi:propagate=false)")
     add_set_argument(p)
     add_fmu_dir_argument(p)
     p.add_argument("--out", type=Path, help="output folder (relative to the current directory)")
@@ -56,9 +65,10 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
 
 def run_request(args, source=None) -> RunRequest:
     """The run request of the arguments added by :func:`add_run_arguments` (or some of them)."""
+    algorithm, options = getattr(args, "algorithm", None) or (None, None)
     return RunRequest(source=Path(source if source is not None else args.scenario), sets=tuple(getattr(args, "set", None) or ()),
                       step=getattr(args, "step", None), stop=getattr(args, "stop", None),
-                      start=getattr(args, "start", None), algorithm=getattr(args, "algorithm", None),
+                      start=getattr(args, "start", None), algorithm=algorithm, algorithm_options=options or None,
                       fmu_dir=getattr(args, "fmu_dir", None), output=getattr(args, "out", None),
                       strict=getattr(args, "strict", False), figures=tuple(FIGURES))
 

@@ -87,6 +87,17 @@ def test_single_fmu_without_default_experiment_asks_for_stop_and_step(fmus, tmp_
     assert np.allclose(data[:, 0], [0, 0.25, 0.5, 0.75, 1.0]) and np.allclose(data[:, 1], 4.0 * data[:, 0])
 
 
+def test_algorithm_options_on_the_command_line(fmus, tmp_path, capsys):
+    """--algorithm name:key=value;key=value gives the options, and a malformed item is a usage error."""
+    out = tmp_path / "opts"
+    assert main(["run", str(fmus / "integrator.fmu"), "-q", "--no-plots", "--out", str(out),
+                 "--algorithm", "jacobi:propagate=false"]) == 0
+    algorithm = json.loads((out / "report.json").read_text())["algorithm"]
+    assert algorithm["name"] == "jacobi" and algorithm["options"]["propagate"] is False
+    assert main(["run", str(fmus / "integrator.fmu"), "-q", "--out", str(out), "--algorithm", "jacobi:propagate"]) == 2
+    assert "expected key=value, got 'propagate'" in capsys.readouterr().err
+
+
 # --------------------------------------------------------------------------- master validate
 def without_linux_binary(fmu: Path, dest: Path) -> Path:
     with zipfile.ZipFile(fmu) as src, zipfile.ZipFile(dest, "w") as out:
