@@ -15,7 +15,8 @@ Call order (every status checked; an error names unit, function, time, FMU log):
 7. ``fmi2ExitInitializationMode`` unit by unit in the same dependency order, each
    unit's inputs set from the outputs of the units that exited before it and its outputs
    read right after its exit (FMUs may compute outputs only on exit, as our pythonfmu
-   units do); finally every connected input is set once more from the outputs at t0;
+   units do); the components with a loop are swept once more (step mode, t0); finally
+   every connected input is set once more from the outputs at t0;
 8. observers ``start`` (they record t0), the algorithm's ``initialize``;
 9. for k = 0 .. n-1: ``algorithm.step(k, t0 + k h, h)`` then each observer's
    ``observe(k + 1, t0 + (k + 1) h)``; on the compiled core (:mod:`master.engine.core`,

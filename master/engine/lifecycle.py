@@ -93,14 +93,31 @@ def initialize(system: System, scenario: Scenario) -> Dict[str, int]:
     _each(units, "setting parameters and start values", set_values)
     _each(units, phase(units, "enter"), lambda u: u.inst.enter_initialization_mode())
 
-    sweeps = {}
     t0 = scenario.start
+    comps = dependency_order([u.name for u in units], [(c.src_unit, c.dst_unit) for c in scenario.connections])
+    sweeps = _propagate(system, scenario, comps, t0, loops_only=False)
+    _exit_initialization(system, comps, t0)
+    # FMUs that compute their outputs only on exit: their loops are swept again, in step mode at t0
+    for label, n in _propagate(system, scenario, comps, t0, loops_only=True).items():
+        sweeps[label] += n
+    # loop members that exited before their upstream units see the final values too
+    system.gather()
+    _each(units, "setting inputs after initialisation", lambda u: system.set_inputs(u, t0))
+    return sweeps
+
+
+def _propagate(system: System, scenario: Scenario, comps, t0: float, loops_only: bool) -> Dict[str, int]:
+    """Step 6: outputs propagated to inputs component by component in dependency order (a
+    component with a loop swept until its outputs change by less than INIT_RTOL relative,
+    at most INIT_MAX_SWEEPS times); ``loops_only``: the components with a loop alone.
+    Returns the sweeps per loop component."""
+    sweeps = {}
     try:
-        comps = dependency_order([u.name for u in units],
-                                 [(c.src_unit, c.dst_unit) for c in scenario.connections])
         for comp in comps:
             members = [system.unit(n) for n in comp]
             loop = len(comp) > 1 or any(c.src_unit == c.dst_unit == comp[0] for c in scenario.connections)
+            if loops_only and not loop:
+                continue
             for sweep in range(1, (INIT_MAX_SWEEPS if loop else 1) + 1):  # noqa: B007 - the count is reported
                 before = [system.out_bank[k].copy() for k in ("real", "int", "bool")] if loop else None
                 for u in members:
@@ -116,10 +133,6 @@ def initialize(system: System, scenario: Scenario) -> Dict[str, int]:
                 sweeps["+".join(comp)] = sweep
     except FmiError as exc:
         raise RunError("initialisation (propagating outputs to inputs)", [exc]) from exc
-    _exit_initialization(system, comps, t0)
-    # loop members that exited before their upstream units see the final values too
-    system.gather()
-    _each(units, "setting inputs after initialisation", lambda u: system.set_inputs(u, t0))
     return sweeps
 
 

@@ -163,7 +163,8 @@ def test_an_algebraic_loop_is_swept_the_same_both_ways(tmp_path, fmus):
     result, report = both_ways(scenario.load(loop_of_gains(tmp_path, fmus, k)), tmp_path)
     assert result.status == "ok" and report["algorithm"]["stats"]["loop_sweeps_max"]["a+g"] > 10
     col = read_results(tmp_path / core.COMPILED / "results.csv")
-    assert np.allclose(col["a.y"][1:], col["d.x"][1:] / (1 - k), rtol=1e-11)   # t0: the initialisation's
+    # t0 too: the initialisation sweeps the loop again after exit (the gain computes its output there)
+    assert np.allclose(col["a.y"], col["d.x"] / (1 - k), rtol=1e-11)
 
 
 def test_an_algebraic_loop_that_does_not_converge_ends_the_same_both_ways(tmp_path, fmus):

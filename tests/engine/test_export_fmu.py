@@ -23,6 +23,7 @@ from master.engine.export import ExportError, ExportOptions, export_fmu, plan
 from master.engine.request import RunRequest, parse_set
 from master.engine.results import read_results
 from tests.helpers import build_c_test_fmu
+from tests.helpers.fmi3_fmus import build_fmi3_fmu
 
 PROJECT = Path(__file__).resolve().parents[2]
 CASE1 = PROJECT / "scenarios" / "case1_native.yaml"
@@ -179,6 +180,7 @@ def small_fmus(tmp_path_factory):
     folder = tmp_path_factory.mktemp("export_small")
     for name in ("feed_mass", "feed_spring", "integrator", "ssp_gain", "ssp_add", "ssp_sine"):
         build_c_test_fmu(name, folder)
+    build_fmi3_fmu("fmi3_dahlquist", folder)
     return folder
 
 
@@ -269,6 +271,27 @@ def test_an_algebraic_loop_is_swept_to_its_fixed_point(small_fmus, tmp_path):
     assert np.allclose(got["add.y"], 2 * s, rtol=1e-10, atol=1e-12) and np.allclose(got["gain.y"], s, rtol=1e-10,
                                                                                      atol=1e-12)
     assert_same(got, master_run(path, tmp_path / "run"), ["add.y", "gain.y"])
+
+
+def test_an_algebraic_loop_holds_its_fixed_point_from_the_start(small_fmus, tmp_path):
+    """The loop fed by the FMI 3.0 Dahlquist unit x' = lambda x, whose output x = x0
+    exp(lambda t) is computed when it leaves initialisation: the loop is swept again after
+    exit, so add.y = 2 x holds at t0 too (the fixed point of add.y = x + 0.5 add.y), in the
+    container as in ``master run``."""
+    path = write(tmp_path / "loop3.yaml", {
+        "units": {"d": {"fmu": str(small_fmus / "fmi3_dahlquist.fmu"), "parameters": {"lambda": -1.0, "x0": 2.0}},
+                  "add": {"fmu": str(small_fmus / "ssp_add.fmu")},
+                  "gain": {"fmu": str(small_fmus / "ssp_gain.fmu"), "parameters": {"k": 0.5}}},
+        "connections": [{"from": "d.x", "to": "add.u1", "unit_conversion": False}, "add.y -> gain.u",
+                        "gain.y -> add.u2"],
+        "algorithm": "jacobi", "stop": 0.25, "step": 0.0125,
+        "recording": {"variables": ["d.x", "add.y", "gain.y"]}})
+    fmu = export_fmu(loading.load(RunRequest(source=path)), tmp_path / "loop3.fmu").path
+    got = simulate(fmu, 0.25, 0.0125, ["d.x", "add.y", "gain.y"])
+    assert got["d.x"][0] == 2.0 and np.allclose(got["add.y"], 2 * got["d.x"], rtol=1e-10, atol=0)
+    ref = master_run(path, tmp_path / "run3")
+    assert ref["add.y"][0] == pytest.approx(4.0, rel=1e-10) and np.allclose(ref["add.y"], 2 * ref["d.x"], rtol=1e-10, atol=0)
+    assert_same(got, ref, ["d.x", "add.y", "gain.y"])
 
 
 # --------------------------------------------------------------------------- refusals

@@ -136,11 +136,14 @@ static void copy_aside(cx_container *c) {
     memcpy(b->before_bool, b->out_bool, (size_t)b->n_out[CORE_BOOL] * sizeof(int32_t));
 }
 
-/* step 6 of the call order: outputs propagated to inputs, component by component */
-static int propagate_initial(cx_container *c) {
+/* step 6 of the call order: outputs propagated to inputs, component by component
+ * (loops_only: the components with a loop alone, swept again after exit for FMUs that
+ * compute their outputs only there) */
+static int propagate_initial(cx_container *c, int loops_only) {
     int g, j, sweep;
     for (g = 0; g < c->n_init; g++) {
         const cx_group *grp = &c->init[g];
+        if (loops_only && !grp->loop) continue;
         for (sweep = 1; sweep <= (grp->loop ? c->init_max_sweeps : 1); sweep++) {
             if (grp->loop) copy_aside(c);
             for (j = 0; j < grp->n; j++)
@@ -152,10 +155,10 @@ static int propagate_initial(cx_container *c) {
 }
 
 /* step 7: exit in the same order, each unit's inputs from the units that exited before it;
- * then every connected input set once more from the outputs at t0 */
+ * the loops swept once more; then every connected input set once more from the outputs at t0 */
 int cx_exit(cx_container *c) {
     int g, j, st = CX_OK;
-    if (propagate_initial(c) != CX_OK) {
+    if (propagate_initial(c, 0) != CX_OK) {
         cx_log(c, CX_ERROR, "initialisation (propagating outputs to inputs) failed");
         c->failed = 1;
         return CX_ERROR;
@@ -168,6 +171,10 @@ int cx_exit(cx_container *c) {
             if (cx_set_inputs(c, u) != CX_OK || cx_unit_exit(c, &c->units[u]) != CX_OK || cx_get_outputs(c, u) != CX_OK)
                 st = CX_ERROR;
         }
+    }
+    if (st == CX_OK && propagate_initial(c, 1) != CX_OK) {
+        cx_log(c, CX_ERROR, "initialisation (propagating outputs to inputs after exit) failed");
+        st = CX_ERROR;
     }
     if (st == CX_OK) {
         for (j = 0; j < c->n_units; j++) cx_gather_unit(c, j);
