@@ -41,15 +41,27 @@ class RunTimeout(Exception):
 
 
 class Deadline(observers.Observer):
-    """Stops a run (between two steps) once ``seconds`` of wall time have passed."""
+    """Stops a run (between two steps) once ``seconds`` of wall time have passed. It asks
+    to be called about every :data:`CHECK_SECONDS` at the step rate measured so far, so
+    that the compiled core takes long blocks of steps between two looks at the clock."""
+
+    #: about how often the deadline looks at the clock [s]
+    CHECK_SECONDS = 0.05
 
     def __init__(self, seconds: float):
         self.seconds = seconds
         self.t0 = time.perf_counter()
+        self._stride = 1
 
     def observe(self, k, t):
-        if time.perf_counter() - self.t0 > self.seconds:
+        elapsed = time.perf_counter() - self.t0
+        if elapsed > self.seconds:
             raise RunTimeout(f"timed out after {self.seconds:g} s of wall time (t = {t:g} s)")
+        if elapsed > 0:
+            self._stride = max(1, int(k / elapsed * self.CHECK_SECONDS))
+
+    def next_observe(self, k):
+        return k + self._stride
 
 
 @dataclass(frozen=True)
