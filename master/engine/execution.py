@@ -359,7 +359,8 @@ def run(scenario: Scenario, observers: Sequence = (), logging_on: bool = True) -
     observers have been finished (results flushed)."""
     state = _Run(scenario, observers, logging_on)
     previous = _catch_signals(state.control)
-    watch = AbortWatch(_ender(state))  # a second signal while a unit is inside a long call
+    # the first signal reaches the compiled core at once; a second one inside a long call ends the run
+    watch = AbortWatch(_ender(state), on_first=state.control.flag_stop)
     try:
         state.prepare()
         state.loop()

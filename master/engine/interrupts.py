@@ -9,6 +9,9 @@ second is meant to end the run now. :class:`AbortWatch` makes that possible:
 * ``signal.set_wakeup_fd`` has the interpreter's C-level handler write the number of
   every signal into a pipe the moment it arrives; a watcher thread reads it (ctypes
   releases the GIL during FMU calls, so the thread runs while the main thread waits);
+* on the first, the watcher calls ``on_first()`` (the run control's flag, which the
+  compiled core looks at after every step: it returns, and the main thread's handler then
+  stops the run after that step);
 * on the second stop signal the watcher gives the main thread ``GRACE`` seconds to take
   it itself (it does at once when it is running Python code: the run then ends through
   its ordinary path, which marks the watch ``closing``);
@@ -28,7 +31,7 @@ import os
 import signal
 import threading
 from contextlib import contextmanager
-from typing import Callable
+from typing import Callable, Optional
 
 #: seconds the main thread has to take the second signal itself before the watcher ends
 #: the process
@@ -40,8 +43,9 @@ class AbortWatch:
     """Watches the stop signals of one run; ``on_abort(signum)`` ends it from the watcher
     thread (it does not return: the process ends)."""
 
-    def __init__(self, on_abort: Callable[[int], None], grace: float = GRACE):
-        self.on_abort, self.grace = on_abort, grace
+    def __init__(self, on_abort: Callable[[int], None], grace: float = GRACE,
+                 on_first: Optional[Callable[[], None]] = None):
+        self.on_abort, self.grace, self.on_first = on_abort, grace, on_first
         self._handled = threading.Event()   # the main thread is ending the run itself
         self._lock = threading.Lock()       # held while the run's observers finish
         self._thread = None
@@ -64,7 +68,10 @@ class AbortWatch:
             data = os.read(self._r, 64)
             if not data or self._handled.is_set():
                 return
-            seen += sum(1 for b in data if b in _STOP_NUMBERS)
+            now = seen + sum(1 for b in data if b in _STOP_NUMBERS)
+            if seen == 0 < now and self.on_first is not None:
+                self.on_first()
+            seen = now
             if seen < 2:
                 continue
             if self._handled.wait(self.grace):

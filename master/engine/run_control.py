@@ -11,6 +11,7 @@ owns and hands to the :class:`master.engine.system.System`:
 """
 from __future__ import annotations
 
+import ctypes
 from typing import FrozenSet, Iterable, List
 
 
@@ -24,10 +25,19 @@ class RunControl:
         self.terminate_requests: List[str] = []
         #: units whose steps may be repeated from a saved state
         self.rollback_units: FrozenSet[str] = frozenset(rollback_units)
+        #: non-zero once a stop signal arrived: the compiled core looks at it after every step
+        self.stop_flag = ctypes.c_int32(0)
 
     # -- stop request ------------------------------------------------------------------
     def request_stop(self, signum: int) -> None:
         self.stop_signals.append(signum)
+        self.stop_flag.value = 1
+
+    def flag_stop(self) -> None:
+        """A stop signal arrived while the main thread may be inside C (called from the
+        abort watch's thread): the compiled core ends its block after the step in
+        progress, and the signal's handler then stops the run there."""
+        self.stop_flag.value = 1
 
     @property
     def stop_requested(self) -> bool:

@@ -108,6 +108,7 @@ class Bound:
         self.beacon = ((c_int64 * len(system.where)).from_buffer(system.where),
                        (c_double * len(system.where_time)).from_buffer(system.where_time))
         s.beacon_ints, s.beacon_reals = ctypes.addressof(self.beacon[0]), ctypes.addressof(self.beacon[1])
+        s.stop_flag = ctypes.addressof(system.control.stop_flag)
 
     def release(self) -> None:
         """Let go of the beacon's memory (its buffer may be closed after the run)."""

@@ -3,8 +3,9 @@
 A block runs from the current step to the next communication point at which an observer
 needs :meth:`master.engine.observers.Observer.observe` (its ``next_observe``), or until
 :data:`BLOCK_SECONDS` have passed, whichever comes first; between blocks Python checks
-the stop signals (a Ctrl-C ends the run after the block in progress, at most about
-``BLOCK_SECONDS`` later, at its last completed step) and calls the observers that are due.
+the stop signals and calls the observers that are due. A first stop signal sets the run
+control's ``stop_flag`` (from the abort watch's thread), which the core reads after every
+step: the block returns after the step in progress and the run ends there.
 
 When the core stops inside a block (core.h: the stop reasons), Python acts exactly as the
 Python loop does at that call: a status of a get or set raises the same
