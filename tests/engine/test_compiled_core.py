@@ -41,7 +41,7 @@ STOP_NATIVE, STOP_PYTHON = 1.0, 0.3
 @pytest.fixture(scope="module")
 def fmus(tmp_path_factory):
     folder = tmp_path_factory.mktemp("core_fmus")
-    for name in ("integrator", "integrator_degC", "integrator_K", "stair", "stopper", "ssp_add", "signaller"):
+    for name in ("integrator", "integrator_degC", "integrator_K", "stair", "stopper", "ssp_add", "slow"):
         build_c_test_fmu(name, folder)
     build_call_log_fmu("fatal", folder)
     for name in ("fmi3_gain", "fmi3_dahlquist", "fmi3_stair", "fmi3_blowup", "fmi3_stopper"):
@@ -288,12 +288,12 @@ def test_ctrl_c_during_a_compiled_run_keeps_the_steps_done(tmp_path, fmus):
 
 @pytest.mark.parametrize("loop", [core.COMPILED, core.PYTHON])
 def test_a_ctrl_c_ends_the_run_after_the_step_in_progress(tmp_path, fmus, loop):
-    """The unit's step from t = 1 s (step 1000) sends SIGINT and computes 50 ms more: the
+    """The unit's step from t = 1 s (step 1000) sends SIGINT and computes 50 ms: the
     run ends after that step, at step 1001, on either loop. The compiled core's block
     would run on to the next recorded point (step 2000) if the first signal reached it
     only when the block returns."""
-    path = write(tmp_path, {"units": {"s": {"fmu": str(fmus / "signaller.fmu"),
-                                            "parameters": {"at": 1.0, "seconds": 0.05}}},
+    path = write(tmp_path, {"units": {"s": {"fmu": str(fmus / "slow.fmu"),
+                                            "parameters": {"signal_at": 1.0, "slow_from": 1.0, "seconds": 0.05}}},
                             "stop": 100.0, "step": 1e-3, "loop": loop,
                             "recording": {"variables": ["s.y"], "interval": 1000}})
     proc = subprocess.run([sys.executable, "-m", "master.cli.main", "run", str(path), "--quiet", "--no-plots",
