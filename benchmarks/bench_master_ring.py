@@ -210,7 +210,9 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--units", type=int, default=10)
     p.add_argument("--steps", type=int, default=2000, help="steps of the pythonfmu ring")
-    p.add_argument("--c-steps", type=int, default=20000, help="steps of the C ring")
+    p.add_argument("--c-steps", type=int, default=100000,
+                   help="steps of the C ring (a step of its loops takes microseconds: enough that a run outlasts "
+                        "the machine's noise)")
     p.add_argument("--repeat", type=int, default=3)
     p.add_argument("--no-libcosim", action="store_true")
     args = p.parse_args(argv)
