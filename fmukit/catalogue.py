@@ -16,6 +16,36 @@ from fmukit.slave import UnitSlave
 
 
 @dataclass(frozen=True)
+class State:
+    """One continuous state of a twin's model-exchange interface: an existing Real variable
+    of the twin (an output such as a pressure) or, when the Python unit has no variable
+    of that name, a local one added after the Python unit's variables. unit and
+    description are those of an added variable (an existing one keeps its own)."""
+
+    name: str
+    unit: str = "1"
+    description: str = ""
+
+
+@dataclass(frozen=True)
+class ModelExchange:
+    """What a twin's model-exchange interface declares beyond its co-simulation one.
+
+    states: the continuous states in the order of ModelStructure/Derivatives (each gets a
+    derivative variable ``der(<name>)``; none: an algebraic model, outputs from inputs and
+    time). event_indicators: their number (the C model's ``cfmu_me_event_indicators``).
+    feedthrough: output -> inputs it depends on directly in continuous time beyond the
+    adapter's ``FEEDTHROUGH`` (a co-simulation step computes such an output at the
+    step's end only, model exchange whenever it is read); the model description declares
+    the union, which holds for both interfaces.
+    """
+
+    states: Tuple[State, ...] = ()
+    event_indicators: int = 0
+    feedthrough: Mapping[str, Tuple[str, ...]] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
 class Twin:
     """One C twin: the Python adapter it mirrors and the constants its C code needs.
 
@@ -25,13 +55,15 @@ class Twin:
     inputs is the adapter's ``FEEDTHROUGH``. fmi3: the twin is also built as an FMI 3.0
     co-simulation FMU (unit :attr:`fmi3_identifier`), from the same C source. headers:
     further headers of the catalogue's ``c_dir`` the twin includes (one C function shared
-    by several twins has one file).
+    by several twins has one file). model_exchange: the FMI 2.0 twin offers model exchange
+    too, from the same binary (:class:`ModelExchange`; None: co-simulation only).
     """
 
     role: str
     constants: Callable[[], Mapping[str, object]] = dict
     fmi3: bool = True
     headers: Tuple[str, ...] = ()
+    model_exchange: Optional[ModelExchange] = None
 
     @property
     def identifier(self) -> str:

@@ -45,6 +45,7 @@ from xml.etree import ElementTree as ET
 import pythonfmu
 
 from fmukit import c_slave
+from fmukit import me_description
 from fmukit import model_description as md
 from fmukit import slave
 from fmukit import catalogue as catalogue_module
@@ -134,15 +135,21 @@ FMI3_COSIMULATION = {"canHandleVariableCommunicationStepSize": "true", "canBeIns
 
 
 def model_description(catalogue: Catalogue, unit: str) -> str:
-    """modelDescription.xml of the C twin ``unit`` (FMI 2.0 ``<role>_c`` or FMI 3.0 ``<role>_c3``)."""
+    """modelDescription.xml of the C twin ``unit`` (FMI 2.0 ``<role>_c`` or FMI 3.0 ``<role>_c3``;
+    an FMI 2.0 twin with :attr:`Twin.model_exchange` offers model exchange too)."""
     twin, version = catalogue.twin_unit(unit)
     root = _twin_root(catalogue, twin, unit)
     if version == 3:
         root = md.to_fmi3(root, token=root.get("guid"), cosimulation={"modelIdentifier": unit, **FMI3_COSIMULATION})
     else:
-        files = ET.SubElement(root.find("CoSimulation"), "SourceFiles")
-        for name in source_file_names(catalogue, twin):
-            ET.SubElement(files, "File", name=name)
+        if twin.model_exchange is not None:
+            me_description.add_model_exchange(root, twin.model_exchange, unit)
+            root.set("guid", _token(catalogue, unit, root.find("ModelVariables")))
+        for element in ("ModelExchange", "CoSimulation"):
+            if root.find(element) is not None:
+                files = ET.SubElement(root.find(element), "SourceFiles")
+                for name in source_file_names(catalogue, twin):
+                    ET.SubElement(files, "File", name=name)
     ET.indent(root)
     return ET.tostring(root, encoding="unicode", xml_declaration=True) + "\n"
 
@@ -209,6 +216,7 @@ def twin_sources(catalogue: Catalogue, unit: str) -> Dict[str, Path]:
     files = {f"c/{p.name}": p for p in own_sources(catalogue, twin)}
     files.update({f"fmukit/{p.relative_to(kit).as_posix()}": p
                   for p in [*c_slave.slave_sources(version), Path(c_slave.__file__), Path(__file__), Path(md.__file__),
+                            Path(me_description.__file__),
                             Path(slave.__file__), Path(catalogue_module.__file__)]})
     files.update({f"{catalogue.package}/{p.relative_to(package).as_posix()}": p
                   for p in sorted(package.rglob("*.py")) if "__pycache__" not in p.parts})

@@ -42,7 +42,10 @@ typedef fmi3Boolean fmi2Boolean;
 #include "fmi2Functions.h"
 #endif
 
-typedef enum { CFMU_INSTANTIATED, CFMU_INIT, CFMU_STEP, CFMU_TERMINATED, CFMU_ERROR } CfmuMode;
+/* CFMU_STEP: co-simulation step mode; CFMU_EVENT, CFMU_CONTINUOUS: model exchange's event
+ * and continuous-time modes */
+typedef enum { CFMU_INSTANTIATED, CFMU_INIT, CFMU_STEP, CFMU_TERMINATED, CFMU_ERROR, CFMU_EVENT,
+               CFMU_CONTINUOUS } CfmuMode;
 
 typedef struct {
     ModelValues v;       /* every variable value: the whole FMU state */
@@ -67,6 +70,10 @@ typedef struct ModelInstance {
     int logging_on;
     int outputs_stale;           /* initialization mode: a value was set since outputs were computed */
     int deferring;               /* outputs computed in initialization mode: errors wait for its exit */
+#ifdef CFMU_MODEL_EXCHANGE
+    int model_exchange;          /* instantiated as fmi2ModelExchange */
+    int me_stale;                /* time, a state or an input changed since cfmu_me_evaluate */
+#endif
 } ModelInstance;
 
 #define R(name) (m->s.v.r[V_##name])
@@ -86,6 +93,29 @@ fmi2Status cfmu_advance(ModelInstance *m, double t, double h);
 /* optional hook, if cfmu_vars.h defines CFMU_HAS_INPUT_HOOK: after every fmi2Set* / fmi3Set*
  * in step mode (outputs with direct feedthrough) */
 fmi2Status cfmu_inputs_set(ModelInstance *m);
+
+#ifdef CFMU_MODEL_EXCHANGE
+/* Model-exchange hooks (FMI 2.0, when the model description has <ModelExchange>: cfmu_vars.h
+ * defines CFMU_MODEL_EXCHANGE, CFMU_N_STATES, CFMU_N_EVENT_INDICATORS and the Real slots of
+ * the states and their derivatives, CFMU_STATE_SLOT / CFMU_DERIVATIVE_SLOT). The states
+ * are FMI variables: the slave reads and writes them in their slots. A model computes
+ * with the same functions its cfmu_advance uses (one right-hand side per model).
+ *
+ *   cfmu_me_start(m)        after cfmu_initialize (fmi2ExitInitializationMode): the state
+ *                           variables from the initialised model
+ *   cfmu_me_evaluate(m)     at m->s.time from the states, inputs and discrete states: the
+ *                           outputs and the derivative variables (called when a getter
+ *                           needs them after fmi2SetTime, fmi2SetContinuousStates or a set)
+ *   cfmu_me_event_indicators(m, z)   after cfmu_me_evaluate: z[CFMU_N_EVENT_INDICATORS]
+ *   cfmu_me_event(m, &next)  event mode (fmi2NewDiscreteStates) at m->s.time: update the
+ *                           discrete states; next = the next time event, or -1 for none
+ *   cfmu_me_nominals(m, x)  typical magnitudes of the states (absolute tolerances) */
+fmi2Status cfmu_me_start(ModelInstance *m);
+fmi2Status cfmu_me_evaluate(ModelInstance *m);
+void cfmu_me_event_indicators(ModelInstance *m, fmi2Real z[]);
+fmi2Status cfmu_me_event(ModelInstance *m, double *next_event_time);
+void cfmu_me_nominals(ModelInstance *m, fmi2Real nominal[]);
+#endif
 
 /* log through the host's callback; debug-level messages (fmi2OK) only if logging is on */
 void cfmu_log(ModelInstance *m, fmi2Status status, const char *category, const char *fmt, ...)

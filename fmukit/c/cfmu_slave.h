@@ -21,7 +21,10 @@
 #define M_STEP (1u << CFMU_STEP)
 #define M_TERM (1u << CFMU_TERMINATED)
 #define M_ERR (1u << CFMU_ERROR)
-#define M_ANY (M_INST | M_INIT | M_STEP | M_TERM | M_ERR)
+#define M_EVENT (1u << CFMU_EVENT)
+#define M_CONT (1u << CFMU_CONTINUOUS)
+#define M_RUN (M_STEP | M_EVENT | M_CONT)  /* after initialisation, before termination */
+#define M_ANY (M_INST | M_INIT | M_RUN | M_TERM | M_ERR)
 
 /* a model with direct feedthrough defines CFMU_HAS_INPUT_HOOK: its outputs follow the
  * inputs as soon as they are set in step mode */
@@ -31,8 +34,12 @@
 #define INPUTS_SET(m) fmi2OK
 #endif
 
+/* the mode in which values are set as in step mode (inputs, tunable parameters) */
+#define IN_RUN(mode) ((mode) == CFMU_STEP || (mode) == CFMU_EVENT || (mode) == CFMU_CONTINUOUS)
+
 static const char *mode_name(CfmuMode mode) {
-    static const char *names[] = {"instantiated", "initialization", "step", "terminated", "error"};
+    static const char *names[] = {"instantiated", "initialization", "step", "terminated", "error", "event",
+                                  "continuous-time"};
     return names[mode];
 }
 

@@ -6,6 +6,14 @@
  * (a memcpy of CfmuState), logging through the host's callback. Compiled together with
  * one model file by fmukit/c_slave.py, which also generates cfmu_vars.h and passes
  * -DCFMU_GUID="..." from the model description.
+ *
+ * When the model description also has <ModelExchange> (cfmu_vars.h defines
+ * CFMU_MODEL_EXCHANGE) the same binary is an FMI 2.0 model-exchange FMU too, chosen by
+ * fmi2Instantiate's fmuType: event and continuous-time modes, fmi2SetTime,
+ * fmi2Get/SetContinuousStates, fmi2GetDerivatives, fmi2GetEventIndicators,
+ * fmi2NewDiscreteStates, fmi2CompletedIntegratorStep, on the model's cfmu_me_* hooks
+ * (cfmu.h). The outputs and derivatives are evaluated lazily: once after the time, a
+ * state or an input changed, when a getter needs them.
  */
 #include <stdarg.h>
 #include <stdio.h>
@@ -61,10 +69,19 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     m->instance_name = copy_string(instanceName);
     m->resource_location = copy_string(fmuResourceLocation);
     if (!m->instance_name || !m->resource_location) goto error;
+#ifdef CFMU_MODEL_EXCHANGE
+    m->model_exchange = fmuType == fmi2ModelExchange;
+    if (fmuType != fmi2CoSimulation && fmuType != fmi2ModelExchange) {
+        cfmu_log(m, fmi2Error, "logStatusError", "fmi2Instantiate: fmuType %d is neither co-simulation nor "
+                 "model exchange", (int)fmuType);
+        goto error;
+    }
+#else
     if (fmuType != fmi2CoSimulation) {
         cfmu_log(m, fmi2Error, "logStatusError", "fmi2Instantiate: only co-simulation is supported");
         goto error;
     }
+#endif
     if (!fmuGUID || strcmp(fmuGUID, CFMU_GUID) != 0) {
         cfmu_log(m, fmi2Error, "logStatusError", "fmi2Instantiate: GUID %s does not match the binary's %s",
                  fmuGUID ? fmuGUID : "(null)", CFMU_GUID);
@@ -132,12 +149,21 @@ fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
     status = cfmu_initialize(m);
     if (status > fmi2Warning) { m->s.mode = CFMU_ERROR; return status; }
     m->s.mode = CFMU_STEP;
+#ifdef CFMU_MODEL_EXCHANGE
+    if (m->model_exchange) {   /* model exchange: event mode, the state variables set */
+        fmi2Status started = cfmu_me_start(m);
+        if (started > fmi2Warning) { m->s.mode = CFMU_ERROR; return started; }
+        if (started > status) status = started;
+        m->s.mode = CFMU_EVENT;
+        m->me_stale = 1;
+    }
+#endif
     return status;
 }
 
 fmi2Status fmi2Terminate(fmi2Component c) {
     ModelInstance *m = (ModelInstance *)c;
-    if (!allowed(m, "fmi2Terminate", M_STEP)) return fmi2Error;
+    if (!allowed(m, "fmi2Terminate", M_RUN)) return fmi2Error;
     m->s.mode = CFMU_TERMINATED;
     return fmi2OK;
 }
@@ -150,14 +176,33 @@ fmi2Status fmi2Reset(fmi2Component c) {
     return fmi2OK;
 }
 
+/* ---- model exchange: the outputs and derivatives at the current time and states ---------- */
+#ifdef CFMU_MODEL_EXCHANGE
+static fmi2Status me_refresh(ModelInstance *m) {
+    fmi2Status status;
+    if (!m->model_exchange || !m->me_stale || !(m->s.mode == CFMU_EVENT || m->s.mode == CFMU_CONTINUOUS))
+        return fmi2OK;
+    status = cfmu_me_evaluate(m);
+    if (status > fmi2Warning) { m->s.mode = CFMU_ERROR; return status; }
+    m->me_stale = 0;
+    return status;
+}
+#define ME_REFRESH(m) (me_refresh(m) > fmi2Warning)
+#define ME_CHANGED(m) ((m)->me_stale = 1)
+#else
+#define ME_REFRESH(m) 0
+#define ME_CHANGED(m) ((void)0)
+#endif
+
 /* ---- get / set by value reference ------------------------------------------------------- */
 #define GET_SET(Type, fmiType, TABLE, field)                                                   \
 fmi2Status fmi2Get##Type(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,          \
                          fmiType value[]) {                                                    \
     ModelInstance *m = (ModelInstance *)c;                                                     \
     size_t k;                                                                                  \
-    if (!allowed(m, "fmi2Get" #Type, M_INST | M_INIT | M_STEP | M_TERM | M_ERR)) return fmi2Error; \
+    if (!allowed(m, "fmi2Get" #Type, M_ANY)) return fmi2Error;                                \
     if (m->outputs_stale && refresh_initial_outputs(m) > fmi2Warning) return fmi2Error;       \
+    if (ME_REFRESH(m)) return fmi2Error;                                                       \
     for (k = 0; k < nvr; k++) {                                                                \
         long slot = find_slot(CFMU_##TABLE##_VR, CFMU_N_##TABLE, vr[k]);                       \
         if (slot < 0) {                                                                        \
@@ -172,10 +217,10 @@ fmi2Status fmi2Set##Type(fmi2Component c, const fmi2ValueReference vr[], size_t 
                          const fmiType value[]) {                                              \
     ModelInstance *m = (ModelInstance *)c;                                                     \
     size_t k;                                                                                  \
-    if (!allowed(m, "fmi2Set" #Type, M_INST | M_INIT | M_STEP)) return fmi2Error;             \
+    if (!allowed(m, "fmi2Set" #Type, M_INST | M_INIT | M_RUN)) return fmi2Error;              \
     for (k = 0; k < nvr; k++) {                                                                \
         long slot = find_slot(CFMU_##TABLE##_VR, CFMU_N_##TABLE, vr[k]);                       \
-        unsigned need = m->s.mode == CFMU_STEP ? SET_IN_STEP : SET_BEFORE_STEP;                \
+        unsigned need = IN_RUN(m->s.mode) ? SET_IN_STEP : SET_BEFORE_STEP;                     \
         if (slot < 0) {                                                                        \
             char text[32]; snprintf(text, sizeof text, "%u", (unsigned)vr[k]);                 \
             return fail(m, "fmi2Set" #Type ": unknown value reference %s", text);              \
@@ -189,6 +234,7 @@ fmi2Status fmi2Set##Type(fmi2Component c, const fmi2ValueReference vr[], size_t 
         m->s.v.field[slot] = value[k];                                                         \
     }                                                                                          \
     m->outputs_stale = m->s.mode == CFMU_INIT;                                                 \
+    ME_CHANGED(m);                                                                             \
     return INPUTS_SET(m);                                                                      \
 }
 
@@ -211,10 +257,10 @@ fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
 fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2String value[]) {
     ModelInstance *m = (ModelInstance *)c;
     size_t k;
-    if (!allowed(m, "fmi2SetString", M_INST | M_INIT | M_STEP)) return fmi2Error;
+    if (!allowed(m, "fmi2SetString", M_INST | M_INIT | M_RUN)) return fmi2Error;
     for (k = 0; k < nvr; k++) {
         long slot = find_slot(CFMU_STRING_VR, CFMU_N_STRING, vr[k]);
-        unsigned need = m->s.mode == CFMU_STEP ? SET_IN_STEP : SET_BEFORE_STEP;
+        unsigned need = IN_RUN(m->s.mode) ? SET_IN_STEP : SET_BEFORE_STEP;
         if (slot < 0) return fail(m, "fmi2SetString: unknown value reference %s", "");
         if (!(CFMU_STRING_SET[slot] & need)) return fail(m, "fmi2SetString: variable %s cannot be set now", CFMU_STRING_NAME[slot]);
         if (!value[k] || strlen(value[k]) >= CFMU_STRING_MAX)
@@ -228,7 +274,7 @@ fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
 fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *state) {
     ModelInstance *m = (ModelInstance *)c;
     CfmuState *copy;
-    if (!allowed(m, "fmi2GetFMUstate", M_INST | M_INIT | M_STEP | M_TERM)) return fmi2Error;
+    if (!allowed(m, "fmi2GetFMUstate", M_INST | M_INIT | M_RUN | M_TERM)) return fmi2Error;
     copy = *state ? (CfmuState *)*state : malloc(sizeof *copy);  /* reuse a given state */
     if (!copy) return fail(m, "fmi2GetFMUstate: %s", "out of memory");
     memcpy(copy, &m->s, sizeof *copy);
@@ -238,9 +284,10 @@ fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *state) {
 
 fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate state) {
     ModelInstance *m = (ModelInstance *)c;
-    if (!allowed(m, "fmi2SetFMUstate", M_INST | M_INIT | M_STEP | M_TERM)) return fmi2Error;
+    if (!allowed(m, "fmi2SetFMUstate", M_INST | M_INIT | M_RUN | M_TERM)) return fmi2Error;
     if (!state) return fail(m, "fmi2SetFMUstate: %s", "NULL state");
     memcpy(&m->s, state, sizeof m->s);
+    ME_CHANGED(m);
     return fmi2OK;
 }
 
@@ -361,3 +408,113 @@ fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2Stri
     (void)c; (void)s; (void)value;
     return fmi2Discard;
 }
+
+
+/* ---- model exchange ----------------------------------------------------------------- */
+#ifdef CFMU_MODEL_EXCHANGE
+fmi2Status fmi2EnterEventMode(fmi2Component c) {
+    ModelInstance *m = (ModelInstance *)c;
+    if (!allowed(m, "fmi2EnterEventMode", M_EVENT | M_CONT)) return fmi2Error;
+    m->s.mode = CFMU_EVENT;
+    return fmi2OK;
+}
+
+fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo *info) {
+    ModelInstance *m = (ModelInstance *)c;
+    fmi2Status status;
+    double next = -1.0;
+    if (!allowed(m, "fmi2NewDiscreteStates", M_EVENT)) return fmi2Error;
+    if (ME_REFRESH(m)) return fmi2Error;
+    status = cfmu_me_event(m, &next);
+    if (status > fmi2Warning) { m->s.mode = CFMU_ERROR; return status; }
+    m->me_stale = 1;
+    info->newDiscreteStatesNeeded = fmi2False;
+    info->terminateSimulation = m->s.terminate ? fmi2True : fmi2False;
+    info->nominalsOfContinuousStatesChanged = fmi2False;
+    info->valuesOfContinuousStatesChanged = fmi2False;
+    info->nextEventTimeDefined = next >= 0.0 && next > m->s.time ? fmi2True : fmi2False;
+    info->nextEventTime = info->nextEventTimeDefined ? next : 0.0;
+    return status;
+}
+
+fmi2Status fmi2EnterContinuousTimeMode(fmi2Component c) {
+    ModelInstance *m = (ModelInstance *)c;
+    if (!allowed(m, "fmi2EnterContinuousTimeMode", M_EVENT)) return fmi2Error;
+    m->s.mode = CFMU_CONTINUOUS;
+    return fmi2OK;
+}
+
+fmi2Status fmi2CompletedIntegratorStep(fmi2Component c, fmi2Boolean noSetFMUStatePriorToCurrentPoint,
+                                       fmi2Boolean *enterEventMode, fmi2Boolean *terminateSimulation) {
+    ModelInstance *m = (ModelInstance *)c;
+    (void)noSetFMUStatePriorToCurrentPoint;
+    if (!allowed(m, "fmi2CompletedIntegratorStep", M_CONT)) return fmi2Error;
+    *enterEventMode = fmi2False;   /* no step events: every discontinuity is a time or state event */
+    *terminateSimulation = m->s.terminate ? fmi2True : fmi2False;
+    return fmi2OK;
+}
+
+fmi2Status fmi2SetTime(fmi2Component c, fmi2Real time) {
+    ModelInstance *m = (ModelInstance *)c;
+    if (!allowed(m, "fmi2SetTime", M_EVENT | M_CONT)) return fmi2Error;
+    if (time != m->s.time) m->me_stale = 1;
+    m->s.time = time;
+    return fmi2OK;
+}
+
+static int states_count_ok(ModelInstance *m, const char *function, size_t n, size_t expected) {
+    char text[96];
+    if (n == expected) return 1;
+    snprintf(text, sizeof text, "%s: %zu values, the model has %zu", function, n, expected);
+    fail(m, "%s", text);
+    return 0;
+}
+
+fmi2Status fmi2SetContinuousStates(fmi2Component c, const fmi2Real x[], size_t nx) {
+    ModelInstance *m = (ModelInstance *)c;
+    size_t k;
+    if (!allowed(m, "fmi2SetContinuousStates", M_CONT)) return fmi2Error;
+    if (!states_count_ok(m, "fmi2SetContinuousStates", nx, CFMU_N_STATES)) return fmi2Error;
+    for (k = 0; k < nx; k++) {
+        if (m->s.v.r[CFMU_STATE_SLOT[k]] != x[k]) m->me_stale = 1;
+        m->s.v.r[CFMU_STATE_SLOT[k]] = x[k];
+    }
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetContinuousStates(fmi2Component c, fmi2Real x[], size_t nx) {
+    ModelInstance *m = (ModelInstance *)c;
+    size_t k;
+    if (!allowed(m, "fmi2GetContinuousStates", M_ANY)) return fmi2Error;
+    if (!states_count_ok(m, "fmi2GetContinuousStates", nx, CFMU_N_STATES)) return fmi2Error;
+    for (k = 0; k < nx; k++) x[k] = m->s.v.r[CFMU_STATE_SLOT[k]];
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetDerivatives(fmi2Component c, fmi2Real dx[], size_t nx) {
+    ModelInstance *m = (ModelInstance *)c;
+    size_t k;
+    if (!allowed(m, "fmi2GetDerivatives", M_EVENT | M_CONT | M_TERM | M_ERR)) return fmi2Error;
+    if (!states_count_ok(m, "fmi2GetDerivatives", nx, CFMU_N_STATES)) return fmi2Error;
+    if (ME_REFRESH(m)) return fmi2Error;
+    for (k = 0; k < nx; k++) dx[k] = m->s.v.r[CFMU_DERIVATIVE_SLOT[k]];
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetEventIndicators(fmi2Component c, fmi2Real z[], size_t nz) {
+    ModelInstance *m = (ModelInstance *)c;
+    if (!allowed(m, "fmi2GetEventIndicators", M_EVENT | M_CONT | M_TERM | M_ERR)) return fmi2Error;
+    if (!states_count_ok(m, "fmi2GetEventIndicators", nz, CFMU_N_EVENT_INDICATORS)) return fmi2Error;
+    if (ME_REFRESH(m)) return fmi2Error;
+    if (nz > 0) cfmu_me_event_indicators(m, z);
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetNominalsOfContinuousStates(fmi2Component c, fmi2Real x_nominal[], size_t nx) {
+    ModelInstance *m = (ModelInstance *)c;
+    if (!allowed(m, "fmi2GetNominalsOfContinuousStates", M_ANY)) return fmi2Error;
+    if (!states_count_ok(m, "fmi2GetNominalsOfContinuousStates", nx, CFMU_N_STATES)) return fmi2Error;
+    if (nx > 0) cfmu_me_nominals(m, x_nominal);
+    return fmi2OK;
+}
+#endif

@@ -6,6 +6,9 @@
  * theta [rad] joint angle; the torque opposes the bend. The bracket is evaluated exactly
  * as units.coupling.bend_bracket does (bend_bracket.h: same series threshold, coefficients
  * and order of operations) so the two FMUs agree to rounding.
+ *
+ * Model exchange (same binary): no states, the torques from the inputs whenever read
+ * (direct feedthrough from theta and p, declared for both interfaces).
  */
 #include <math.h>
 
@@ -41,3 +44,11 @@ fmi2Status cfmu_advance(ModelInstance *m, double t, double h) {
     update(m);  /* algebraic: the torque at the end of the step from the inputs held over it */
     return fmi2OK;
 }
+
+#ifdef CFMU_MODEL_EXCHANGE
+fmi2Status cfmu_me_start(ModelInstance *m) { (void)m; return fmi2OK; }
+fmi2Status cfmu_me_evaluate(ModelInstance *m) { update(m); return fmi2OK; }
+void cfmu_me_event_indicators(ModelInstance *m, fmi2Real z[]) { (void)m; (void)z; }
+fmi2Status cfmu_me_event(ModelInstance *m, double *next_event_time) { (void)m; *next_event_time = -1.0; return fmi2OK; }
+void cfmu_me_nominals(ModelInstance *m, fmi2Real nominal[]) { (void)m; (void)nominal; }
+#endif

@@ -34,6 +34,11 @@
  * follows the same tolerances with another method: the two agree to the tolerance, not to
  * rounding (tests: 1e-5 relative over the test runs; steady pressures to 1e-6).
  *
+ * Model exchange (same binary): the states P_r, P_1, V_in, their derivatives from the
+ * right-hand side rhs() the nonlinear step integrates (the circuit's flows of flows(), for
+ * every resistance model); for the nonlinear model two event indicators at the yield
+ * drops, where the flows start (cfmu_me_event_indicators).
+ *
  * Units: SI (Pa, m, m^3, m^3/s, s).
  */
 #include <float.h>
@@ -222,10 +227,24 @@ static int nonlinear_outlet(ModelInstance *m, double p_1, double *q_out, double 
 }
 
 /* ---- states and outputs ----------------------------------------------------------------- */
+/* the circuit at the pressures P_r, P_1 [Pa]: Q' [m^3/s] through nozzle 1's first half, the
+ * outlet flow Q_out [m^3/s] and the junction pressure P_2 [Pa], in the resistance model in use;
+ * 0 if the nonlinear outlet did not converge (logged) */
+static int flows(ModelInstance *m, double p_r, double p_1, double *q_prime, double *q_out, double *p_2) {
+    const TwinState *s = &m->s.v.x;
+    if (s->model == EXTRUDER_NONLINEAR) {
+        *q_prime = hb_flow_rate(p_r - p_1, pipe11(m), rheology(m));
+        return nonlinear_outlet(m, p_1, q_out, p_2);
+    }
+    *q_prime = (p_r - p_1 - s->e11) / R(R_11);
+    *q_out = (p_1 - s->e12 - s->e2) / (R(R_12) + R(R_2));
+    *p_2 = s->e2 + *q_out * R(R_2);
+    return 1;
+}
+
 /* states (P_r, P_1 [Pa], V_in [m^3]) and the outputs that follow from them */
 static fmi2Status set_state(ModelInstance *m, double p_r, double p_1, double v_in) {
-    const TwinState *s = &m->s.v.x;
-    double q, p2;
+    double q_prime, q, p2;
     if (!isfinite(p_r) || !isfinite(p_1) || !isfinite(v_in)) {
         cfmu_log(m, fmi2Error, "logStatusError", "extruder state must be finite: P_r = %g, P_1 = %g, V_in = %g",
                  p_r, p_1, v_in);
@@ -233,17 +252,10 @@ static fmi2Status set_state(ModelInstance *m, double p_r, double p_1, double v_i
     }
     if (check_volume(m, v_in) != fmi2OK) return fmi2Error;
     R(P_r) = p_r; R(P_1) = p_1; R(V_in) = v_in;
-    if (s->model == EXTRUDER_NONLINEAR) {
-        R(Q_prime) = hb_flow_rate(p_r - p_1, pipe11(m), rheology(m));
-        if (!nonlinear_outlet(m, p_1, &q, &p2)) return fmi2Error;
-        R(Q_out) = q;
-        R(P_2) = p2;
-        return fmi2OK;
-    }
-    R(Q_prime) = (p_r - p_1 - s->e11) / R(R_11);
-    q = (p_1 - s->e12 - s->e2) / (R(R_12) + R(R_2));
+    if (!flows(m, p_r, p_1, &q_prime, &q, &p2)) return fmi2Error;
+    R(Q_prime) = q_prime;
     R(Q_out) = q;
-    R(P_2) = s->e2 + q * R(R_2);
+    R(P_2) = p2;
     return fmi2OK;
 }
 
@@ -373,12 +385,14 @@ typedef struct { double q_in, v_in0, kr0, k1; } Ode;   /* kr(t) = beta / (V0r - 
 
 static double kr_at(ModelInstance *m, const Ode *o, double t) { return R(beta) / (R(V0r) - o->v_in0 - o->q_in * t); }
 
-/* f(t, y) and its Jacobian J (row-major) */
+/* f(t, y) of the pressures y = (P_r, P_1) for the held Q_in, the reservoir volume moving
+ * with it (any resistance model: the right-hand side of model exchange too), and for the
+ * nonlinear model its Jacobian J (row-major) when jac is not NULL */
 static int rhs(ModelInstance *m, const Ode *o, double t, const double y[2], double f[2], double jac[4]) {
     const Rheology fl = rheology(m);
     const Pipe p11 = pipe11(m);
-    double q1 = hb_flow_rate(y[0] - y[1], p11, fl), q_out, p_2, kr = kr_at(m, o, t);
-    if (!nonlinear_outlet(m, y[1], &q_out, &p_2)) return 0;
+    double q1, q_out, p_2, kr = kr_at(m, o, t);
+    if (!flows(m, y[0], y[1], &q1, &q_out, &p_2)) return 0;
     f[0] = kr * (o->q_in - q1);
     f[1] = o->k1 * (q1 - q_out);
     if (jac) {
@@ -487,3 +501,46 @@ fmi2Status cfmu_advance(ModelInstance *m, double t, double h) {
     }
     return set_state(m, p_r, p_1, v_end);
 }
+
+/* ---- model exchange: the states P_r, P_1, V_in, their derivatives by rhs() -------------- */
+#ifdef CFMU_MODEL_EXCHANGE
+fmi2Status cfmu_me_start(ModelInstance *m) { (void)m; return fmi2OK; }   /* the states are outputs, set */
+
+fmi2Status cfmu_me_evaluate(ModelInstance *m) {
+    Ode o;
+    double y[2], f[2];
+    if (!isfinite(R(Q_in))) {
+        cfmu_log(m, fmi2Error, "logStatusError", "extruder input Q_in must be finite [m3/s], got %g", R(Q_in));
+        return fmi2Error;
+    }
+    if (set_state(m, R(P_r), R(P_1), R(V_in)) != fmi2OK) return fmi2Error;
+    o.q_in = R(Q_in); o.v_in0 = R(V_in); o.k1 = R(beta) / volume_v1(m); o.kr0 = 0.0;
+    y[0] = R(P_r); y[1] = R(P_1);
+    if (!rhs(m, &o, 0.0, y, f, NULL)) return fmi2Error;
+    R(der_P_r) = f[0];
+    R(der_P_1) = f[1];
+    R(der_V_in) = R(Q_in);
+    return fmi2OK;
+}
+
+/* nonlinear: the yield of nozzle 1's first half (|P_r - P_1| at its yield drop) and of the
+ * outlet (|P_1| at the yield drops of nozzle 1's second half and nozzle 2): the flows
+ * leave 0 there, a kink of the right-hand side the integrator should not step across.
+ * The linear and affine models have none (1). */
+void cfmu_me_event_indicators(ModelInstance *m, fmi2Real z[]) {
+    const Rheology f = rheology(m);
+    if (m->s.v.x.model != EXTRUDER_NONLINEAR) { z[0] = z[1] = 1.0; return; }
+    z[0] = fabs(R(P_r) - R(P_1)) - yield_drop(pipe11(m), f.tau0);
+    z[1] = fabs(R(P_1)) - (yield_drop(pipe12(m), f.tau0) + yield_drop(pipe2(m), f.tau0));
+}
+
+fmi2Status cfmu_me_event(ModelInstance *m, double *next_event_time) { (void)m; *next_event_time = -1.0; return fmi2OK; }
+
+/* the pressures' scale: the steady P_r at the nominal flow; the volume's: the reservoir */
+void cfmu_me_nominals(ModelInstance *m, fmi2Real nominal[]) {
+    double p_r = 0.0, p_1 = 0.0;
+    if (!steady_state(m, R(Q_nominal), &p_r, &p_1) || !(p_r > 1.0)) p_r = 1.0;
+    nominal[0] = nominal[1] = p_r;
+    nominal[2] = R(V0r);
+}
+#endif

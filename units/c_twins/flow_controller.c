@@ -26,6 +26,11 @@
  * when h changes or the displaced volume has moved by OBSERVER_VOLUME_TOLERANCE of the
  * free volume. No direct feedthrough in this mode: at fmi2DoStep Q_in is computed from the
  * estimate at the step start and held over the step while the observer advances.
+ *
+ * Model exchange (same binary): mode 'flow' algebraic (its three states unused); mode
+ * 'observer' integrates the observer's ODE itself, x_hat and its displaced volume as the
+ * states P_r_est, P_1_est, V_in_est, F, B, L at the current volume (observer_system,
+ * which the co-simulation step discretises). One event indicator: the unclipped Q_in.
  */
 #include <math.h>
 #include <string.h>
@@ -66,13 +71,14 @@ static void model_matrices(double v_in, double a[4], double *b0) {
     *b0 = 1.0 / cr;
 }
 
-static void discretise(ModelInstance *m, double h) {
-    TwinState *s = &m->s.v.x;
+/* the observer x_hat' = F x_hat + B Q_in + L y with v_in displaced: F (row-major), L and
+ * B[0] (B[1] = 0) */
+static void observer_system(ModelInstance *m, double v_in, double f[4], double l[2], double *b0) {
+    const TwinState *s = &m->s.v.x;
     const double p1 = -R(observer_omega), p2 = -2.0 * R(observer_omega), *c = s->c;
-    double a[4], b0, aa[4], phi_a[4], o[4], det, v[2], l[2], f[4], tr, dt, disc, l_fast, l_slow, d;
-    double e1, e2, rho, r, es, sint[4];
+    double a[4], aa[4], phi_a[4], o[4], det, v[2];
     int i;
-    model_matrices(s->v_in, a, &b0);
+    model_matrices(v_in, a, b0);
     /* Ackermann: L = phi(A) O^-1 [0, 1]^T, phi(s) = (s - p1)(s - p2), O = [C; C A] */
     aa[0] = a[0] * a[0] + a[1] * a[2]; aa[1] = a[0] * a[1] + a[1] * a[3];
     aa[2] = a[2] * a[0] + a[3] * a[2]; aa[3] = a[2] * a[1] + a[3] * a[3];
@@ -83,9 +89,18 @@ static void discretise(ModelInstance *m, double h) {
     v[0] = -o[1] / det; v[1] = o[0] / det;
     l[0] = phi_a[0] * v[0] + phi_a[1] * v[1];
     l[1] = phi_a[2] * v[0] + phi_a[3] * v[1];
-    /* F = A - L C and its real eigenvalues */
+    /* F = A - L C */
     f[0] = a[0] - l[0] * c[0]; f[1] = a[1] - l[0] * c[1];
     f[2] = a[2] - l[1] * c[0]; f[3] = a[3] - l[1] * c[1];
+}
+
+static void discretise(ModelInstance *m, double h) {
+    TwinState *s = &m->s.v.x;
+    double b0, l[2], f[4], tr, dt, disc, l_fast, l_slow, d;
+    double e1, e2, rho, r, es, sint[4];
+    int i;
+    observer_system(m, s->v_in, f, l, &b0);
+    /* F's real eigenvalues */
     tr = f[0] + f[3];
     dt = f[0] * f[3] - f[1] * f[2];
     disc = 0.25 * tr * tr - dt;
@@ -184,3 +199,52 @@ fmi2Status cfmu_inputs_set(ModelInstance *m) {
     if (!m->s.v.x.observer) update(m);   /* mode 'flow' only: direct feedthrough */
     return fmi2OK;
 }
+
+/* ---- model exchange: the observer's estimate and displaced volume as states -------------- */
+#ifdef CFMU_MODEL_EXCHANGE
+fmi2Status cfmu_me_start(ModelInstance *m) {
+    const TwinState *s = &m->s.v.x;
+    R(P_r_est) = s->observer ? s->x[0] : 0.0;
+    R(P_1_est) = s->observer ? s->x[1] : 0.0;
+    R(V_in_est) = s->observer ? s->v_in : 0.0;
+    return fmi2OK;
+}
+
+/* mode 'flow': Q_in from the inputs, the states unused (derivatives 0); mode 'observer':
+ * the estimate from the states, Q_in from it, x_hat' = F x_hat + B Q_in + L y (F, B, L
+ * those the co-simulation step discretises, at the current displaced volume) */
+fmi2Status cfmu_me_evaluate(ModelInstance *m) {
+    TwinState *s = &m->s.v.x;
+    double f[4], l[2], b0, y = R(P_meas);
+    if (!s->observer) {
+        update(m);
+        R(der_P_r_est) = R(der_P_1_est) = R(der_V_in_est) = 0.0;
+        return fmi2OK;
+    }
+    s->x[0] = R(P_r_est);
+    s->x[1] = R(P_1_est);
+    s->v_in = R(V_in_est);
+    update(m);
+    observer_system(m, s->v_in, f, l, &b0);
+    R(der_P_r_est) = f[0] * s->x[0] + f[1] * s->x[1] + b0 * R(Q_in) + l[0] * y;
+    R(der_P_1_est) = f[2] * s->x[0] + f[3] * s->x[1] + l[1] * y;
+    R(der_V_in_est) = R(Q_in);
+    return fmi2OK;
+}
+
+/* the unclipped Q_in [m^3/s]: where it crosses 0 the clip (no retraction) bends the law */
+void cfmu_me_event_indicators(ModelInstance *m, fmi2Real z[]) {
+    z[0] = B(allow_retraction) ? 1.0 : R(feedforward) * R(Q_ref) + R(gain) * (R(Q_ref) - R(Q_out_hat));
+}
+
+fmi2Status cfmu_me_event(ModelInstance *m, double *next_event_time) { (void)m; *next_event_time = -1.0; return fmi2OK; }
+
+/* pressures in Pa with the reservoir's pressure for a flow of 1e-9 m^3/s as scale; the volume: the
+ * observer's reservoir */
+void cfmu_me_nominals(ModelInstance *m, fmi2Real nominal[]) {
+    double p = 1e-9 * (OBSERVER_R_11 + OBSERVER_R_OUT);
+    (void)m;
+    nominal[0] = nominal[1] = p > 1.0 ? p : 1.0;
+    nominal[2] = OBSERVER_V0R;
+}
+#endif

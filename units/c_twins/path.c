@@ -19,6 +19,10 @@
  * The first build is not thread-safe: instantiate and initialise concurrently running
  * instances from one thread.
  *
+ * Model exchange (same binary): no states; the outputs at the time set, the flow value
+ * and the end of the motion (path_done, the commands at rest) discrete, changed at their
+ * time events (fmi2NewDiscreteStates gives the next jump or the end as nextEventTime).
+ *
  * Units: SI (m, s, rad, m^3/s).
  */
 #include <math.h>
@@ -418,7 +422,8 @@ static PathKey key_of(ModelInstance *m) {
 }
 
 /* ---- outputs ------------------------------------------------------------------------- */
-static void update(ModelInstance *m, const Plan *p, double t) {
+/* the commands and the pose at t from the spline (at_end: the end values, at rest) */
+static void trajectory_outputs(ModelInstance *m, const Plan *p, double t, int at_end) {
     static const int cmd[NQ] = {V_theta1_cmd, V_theta2_cmd, V_theta3_cmd, V_theta4_cmd, V_theta5_cmd, V_d6_cmd,
                                 V_theta7_cmd, V_theta8_cmd, V_theta9_cmd};
     static const int dot[NQ] = {V_theta1_dot_cmd, V_theta2_dot_cmd, V_theta3_dot_cmd, V_theta4_dot_cmd,
@@ -428,9 +433,8 @@ static void update(ModelInstance *m, const Plan *p, double t) {
     static const int pose[15] = {V_x_des, V_y_des, V_z_des, V_R11_des, V_R12_des, V_R13_des, V_R21_des, V_R22_des,
                                  V_R23_des, V_R31_des, V_R32_des, V_R33_des, V_n_x, V_n_y, V_n_z};
     double value[NCH], rate[NCH], accel[NCH];
-    long lo = 0, hi = p->njumps;
     int j;
-    if (t >= p->duration) {
+    if (at_end) {
         memcpy(value, p->end, sizeof value);
         for (j = 0; j < NCH; j++) rate[j] = accel[j] = 0.0;
     } else {
@@ -452,13 +456,27 @@ static void update(ModelInstance *m, const Plan *p, double t) {
     for (j = 0; j < NQ; j++) { m->s.v.r[cmd[j]] = value[j]; m->s.v.r[dot[j]] = rate[j]; }
     for (j = 0; j < 6; j++) m->s.v.r[ddot[j]] = accel[j];
     for (j = 0; j < 15; j++) m->s.v.r[pose[j]] = value[9 + j];
-    while (lo < hi) {                                   /* bisect_right(jump_times, t) */
+}
+
+/* index of the flow schedule's value at t: bisect_right(jump_times, t) */
+static long flow_index(const Plan *p, double t) {
+    long lo = 0, hi = p->njumps;
+    while (lo < hi) {
         long mid = (lo + hi) / 2;
         if (t < p->jump_times[mid]) hi = mid; else lo = mid + 1;
     }
-    R(Q_ref) = p->jump_values[lo];
+    return lo;
+}
+
+static void flow_outputs(ModelInstance *m, const Plan *p, long index, int done) {
+    R(Q_ref) = p->jump_values[index];
     R(path_duration) = p->duration;
-    I(path_done) = t >= p->duration;
+    I(path_done) = done;
+}
+
+static void update(ModelInstance *m, const Plan *p, double t) {
+    trajectory_outputs(m, p, t, t >= p->duration);
+    flow_outputs(m, p, flow_index(p, t), t >= p->duration);
 }
 
 fmi2Status cfmu_initialize(ModelInstance *m) {
@@ -510,3 +528,45 @@ fmi2Status cfmu_advance(ModelInstance *m, double t, double h) {
     update(m, p, t + h);
     return fmi2OK;
 }
+
+/* ---- model exchange: outputs from time; Q_ref's jumps and the end of the motion are time
+ * events (their values change in event mode only, so an integrator sees each piece whole) */
+#ifdef CFMU_MODEL_EXCHANGE
+static const Plan *plan_of(ModelInstance *m) {
+    PathKey key = key_of(m);
+    const Plan *p = find_plan(&key);
+    if (!p) cfmu_log(m, fmi2Error, "logStatusError", "path: no plan for the parameters (not initialised)");
+    return p;
+}
+
+fmi2Status cfmu_me_start(ModelInstance *m) {
+    m->s.v.x.flow_index = 0;
+    m->s.v.x.done = 0;
+    return fmi2OK;
+}
+
+fmi2Status cfmu_me_evaluate(ModelInstance *m) {
+    const Plan *p = plan_of(m);
+    if (!p) return fmi2Error;
+    trajectory_outputs(m, p, m->s.time, m->s.v.x.done);
+    flow_outputs(m, p, m->s.v.x.flow_index, m->s.v.x.done);
+    return fmi2OK;
+}
+
+void cfmu_me_event_indicators(ModelInstance *m, fmi2Real z[]) { (void)m; (void)z; }
+
+fmi2Status cfmu_me_event(ModelInstance *m, double *next_event_time) {
+    const Plan *p = plan_of(m);
+    const double t = m->s.time;
+    long index;
+    if (!p) return fmi2Error;
+    index = flow_index(p, t);
+    m->s.v.x.flow_index = index;
+    m->s.v.x.done = t >= p->duration;
+    *next_event_time = index < p->njumps ? p->jump_times[index] : -1.0;
+    if (!m->s.v.x.done && (*next_event_time < 0.0 || p->duration < *next_event_time)) *next_event_time = p->duration;
+    return fmi2OK;
+}
+
+void cfmu_me_nominals(ModelInstance *m, fmi2Real nominal[]) { (void)m; (void)nominal; }
+#endif
