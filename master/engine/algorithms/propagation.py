@@ -13,8 +13,9 @@ not depend on the inputs fed forward. :func:`plan` orders the graph's strongly c
 components topologically and turns them into :class:`Visit` s: set a unit's inputs from the
 current outputs, read its outputs. A component with more than one node (or a node that
 feeds itself) is an algebraic loop: its units are swept until no output changes by more
-than ``rtol`` relative, at most ``max_sweeps`` times, else the step fails with a message
-naming the loop. Last, every visited unit whose inputs changed after its last visit gets
+than ``rtol`` relative (or the sweeps alternate between two sets of outputs within
+:data:`LOOP_CYCLE_RTOL`: the fixed point reached to rounding), at most ``max_sweeps``
+times, else the step fails with a message naming the loop. Last, every visited unit whose inputs changed after its last visit gets
 them set once more, so that its recorded outputs are consistent too.
 
 :func:`plan` is pure (names in, visits out); :class:`Propagation` runs a plan on a
@@ -33,6 +34,10 @@ from master.engine.graph import dependency_order
 #: an algebraic loop of feedthrough units converged: no output changed by more than this, relative
 LOOP_RTOL = 1e-12
 LOOP_MAX_SWEEPS = 100
+#: ... or the sweeps alternate between two sets of outputs this close (relative): the
+#: fixed point reached to rounding, where an output computed with cancellation (a small
+#: difference of large terms) flips in its last digits with its inputs' last bit
+LOOP_CYCLE_RTOL = 1e-9
 
 Node = Tuple[str, str]   # (unit, output)
 
@@ -124,6 +129,7 @@ class Propagation:
         self._visits = tuple((tuple(unit(n) for n in v.units), v.loop, "+".join(v.units)) for v in the_plan.visits)
         self._final = tuple(unit(n) for n in the_plan.final_sets)
         self._before = {k: np.empty_like(b) for k, b in system.out_bank.items()}
+        self._before2 = {k: np.empty_like(b) for k, b in system.out_bank.items()}
         #: loop label -> sweeps of its latest propagation, and the most any step needed
         self.sweeps: Dict[str, int] = {}
         self.max_sweeps: Dict[str, int] = {}
@@ -154,15 +160,19 @@ class Propagation:
             s.set_inputs(u, t)
 
     def _sweep(self, units, label: str, t: float) -> None:
-        s, before = self.system, self._before
+        s, before, before2 = self.system, self._before, self._before2
         for sweep in range(1, LOOP_MAX_SWEEPS + 1):
             for kind, bank in s.out_bank.items():
+                np.copyto(before2[kind], before[kind])
                 np.copyto(before[kind], bank)
             for u in units:
                 s.gather_unit(u)
                 s.set_inputs(u, t)
                 s.get_outputs(u, t)
-            if all(np.allclose(s.out_bank[k], before[k], rtol=LOOP_RTOL, atol=0.0) for k in before):
+            if (all(np.allclose(s.out_bank[k], before[k], rtol=LOOP_RTOL, atol=0.0) for k in before)
+                    or (sweep > 2 and all(np.array_equal(s.out_bank[k], before2[k]) for k in before)
+                        and all(np.allclose(s.out_bank[k], before[k], rtol=LOOP_CYCLE_RTOL, atol=0.0)
+                                for k in before))):
                 self.sweeps[label] = sweep
                 self.max_sweeps[label] = max(sweep, self.max_sweeps.get(label, 0))
                 return
