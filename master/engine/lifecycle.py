@@ -76,13 +76,20 @@ def phase(units, name: str) -> str:
     return " / ".join(labels) or name
 
 
+def _setup(u, scenario: Scenario) -> None:
+    spec = scenario.unit(u.name)
+    u.inst.setup_experiment(scenario.start, scenario.stop, spec.tolerance)
+    configure = getattr(u.inst, "set_integrator", None)  # a model-exchange unit: the master's integrator
+    if configure is not None:
+        configure(spec.atol, spec.solver)
+
+
 def initialize(system: System, scenario: Scenario) -> Dict[str, int]:
     """Steps 2-7 of the call order; returns the number of sweeps per loop component."""
     units = system.units
     _each(units, phase(units, "instantiate"), lambda u: u.inst.instantiate())
     system.bind()
-    _each(units, phase(units, "setup"),
-          lambda u: u.inst.setup_experiment(scenario.start, scenario.stop, scenario.unit(u.name).tolerance))
+    _each(units, phase(units, "setup"), lambda u: _setup(u, scenario))
 
     def set_values(u):
         spec = scenario.unit(u.name)

@@ -1,7 +1,8 @@
 """A group of model-exchange units integrated together inside a co-simulation system
 (scenario key ``model_exchange_groups``): one integrator over the members' concatenated
 states, the connections between members resolved inside every derivative evaluation,
-the inputs from outside the group held over the step as every unit's are. The integrator
+the inputs from outside the group held over the step as every unit's are; the smallest
+relative and absolute tolerances of the members and their solver (one for all). The integrator
 runs on across a communication point unless those inputs changed there, a member's state
 was restored or the step starts elsewhere.
 
@@ -24,7 +25,7 @@ from typing import Dict, List, Tuple
 
 import numpy as np
 
-from master.engine.fmi.me import Integration, same_time
+from master.engine.fmi.me import Integration, integrator_options, same_time
 
 LOOP_RTOL = 1e-12
 LOOP_MAX_SWEEPS = 100
@@ -115,6 +116,7 @@ class MeGroup:
             return 0  # integrated with the group's last member
         insts = self.integration.members
         self.integration.tolerance = min([m.tolerance for m in insts if m.tolerance is not None], default=None)
+        self.integration.atol, self.integration.solver_name = integrator_options(insts)
         events = [m.next_event for m in insts if m.next_event is not None]
         self.integration.next_event = min(events) if events else None
         self.exchange.time = t

@@ -11,7 +11,8 @@ read, the outputs propagated through the units with direct feedthrough in depend
 order (:mod:`.propagation`: an algebraic loop is swept to convergence or refused with a
 message naming it), then every unit's inputs set. The integration and its events are
 :class:`master.engine.fmi.me.Integration`'s; the relative tolerance is the smallest of the
-units' tolerances. The integrator runs on across communication points (nothing from
+units' tolerances, the absolute one the smallest ``atol`` given, the solver theirs
+(``solver``, one for all). The integrator runs on across communication points (nothing from
 outside changes there) and restarts after an event and when a step starts where it did
 not stop (a repeated step).
 """
@@ -22,7 +23,7 @@ import numpy as np
 from master.engine.algorithms.base import Algorithm, UnitEnded
 from master.engine.algorithms.propagation import Propagation
 from master.engine.fmi.common import ME_STEP
-from master.engine.fmi.me import Integration, same_time
+from master.engine.fmi.me import Integration, integrator_options, same_time
 
 
 class Exchange:
@@ -82,8 +83,10 @@ class Monolithic(Algorithm):
         self._reached = None  # where the integrator stopped: a step from elsewhere restarts it
 
     def initialize(self, t0, h):
-        events = [m.next_event for m in self.integration.members if m.next_event is not None]
+        members = self.integration.members
+        events = [m.next_event for m in members if m.next_event is not None]
         self.integration.next_event = min(events) if events else None
+        self.integration.atol, self.integration.solver_name = integrator_options(members)
 
     def step(self, k, t, h):
         end = t + h

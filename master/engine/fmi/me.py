@@ -23,10 +23,13 @@ One communication step (:meth:`MeStepping.do_step`):
    asks to terminate with lastSuccessfulTime the event time (the run ends at t, as for a
    co-simulation FMU returning early).
 
-Tolerances. The relative tolerance is the unit's ``tolerance`` (unit, scenario or the
-FMU's DefaultExperiment, :mod:`master.engine.scenario`), else :data:`DEFAULT_RTOL`; the
-absolute tolerance of each state is the relative one times the state's nominal value
-(fmi2GetNominalsOfContinuousStates), as fmpy's CVodeSolver sets it.
+Tolerances and solver. The relative tolerance is the unit's ``tolerance`` (unit, scenario
+or the FMU's DefaultExperiment, :mod:`master.engine.scenario`), else :data:`DEFAULT_RTOL`;
+the absolute tolerance of each state is ``atol`` (unit or scenario) times the state's
+nominal value (fmi2GetNominalsOfContinuousStates), without ``atol`` the relative
+tolerance times it, as fmpy's CVodeSolver sets it. ``solver`` (unit or scenario):
+``cvode`` (the default) or ``rk45``, the explicit Dormand-Prince 5(4) of
+:mod:`master.engine.fmi.rk45` with the same events.
 
 State get/set (rollback) is the FMU's own (canGetAndSetFMUstate) plus the one thing the
 master keeps between steps, the FMU's next time event; the integrator needs nothing
@@ -54,10 +57,21 @@ MAX_EVENT_ITERATIONS = 1000
 #: two times closer than this relative distance are the same instant (time event at a
 #: communication point, the end of a step)
 TIME_EPS = 1e-12
+#: the integrators a model-exchange unit, group or monolithic system can be given (``solver``)
+SOLVERS = ("cvode", "rk45")
+DEFAULT_SOLVER = "cvode"
 
 
 def same_time(a: float, b: float) -> bool:
     return abs(a - b) <= TIME_EPS * max(1.0, abs(a), abs(b))
+
+
+def integrator_options(members):
+    """(atol, solver) of one integration over ``members``: the smallest absolute tolerance
+    given (None: none) and the members' solver (the scenario check makes them agree)."""
+    atols = [m.atol for m in members if getattr(m, "atol", None) is not None]
+    solvers = {getattr(m, "solver", DEFAULT_SOLVER) for m in members}
+    return (min(atols) if atols else None), (solvers.pop() if len(solvers) == 1 else DEFAULT_SOLVER)
 
 
 class MeState:
@@ -78,10 +92,15 @@ class Integration:
     the states are set and before derivatives or event indicators are read, resolves the
     connections between the members (a group; none for a single unit)."""
 
-    def __init__(self, members, exchange=None, tolerance: Optional[float] = None):
+    def __init__(self, members, exchange=None, tolerance: Optional[float] = None, atol: Optional[float] = None,
+                 solver: str = DEFAULT_SOLVER):
         self.members = list(members)
         self.exchange = exchange if exchange is not None else _nothing
         self.tolerance = tolerance
+        #: absolute tolerance relative to the states' nominals (None: the relative tolerance)
+        self.atol = atol
+        #: one of SOLVERS
+        self.solver_name = solver
         self.nx = sum(m.nx for m in self.members)
         self.nz = sum(m.nz for m in self.members)
         self._x_at, self._z_at = _offsets(m.nx for m in self.members), _offsets(m.nz for m in self.members)
@@ -141,13 +160,22 @@ class Integration:
                 self.callback_error = ("the exchange between the units", -1, self.members[0]._t_cb, exc)
 
     def _make_solver(self, t: float):
+        rtol = self.tolerance if self.tolerance is not None else DEFAULT_RTOL
+        callbacks = dict(nx=self.nx, nz=self.nz, get_x=self._cb_get_x, set_x=self._cb_set_x, get_dx=self._cb_get_dx,
+                         get_z=self._cb_get_z, get_nominals=self._cb_get_nominals, set_time=self._cb_set_time,
+                         startTime=t, relativeTolerance=rtol, maxNumSteps=MAX_INTERNAL_STEPS)
+        if self.solver_name == "rk45":
+            from master.engine.fmi.rk45 import DormandPrinceSolver
+
+            return DormandPrinceSolver(absoluteTolerance=self.atol, **callbacks)
+        if self.solver_name != "cvode":
+            raise ValueError(f"solver '{self.solver_name}' is not one of {', '.join(SOLVERS)}")
         from fmpy.sundials import CVodeSolver  # loads the SUNDIALS libraries on first use
 
-        rtol = self.tolerance if self.tolerance is not None else DEFAULT_RTOL
-        return CVodeSolver(nx=self.nx, nz=self.nz, get_x=self._cb_get_x, set_x=self._cb_set_x,
-                           get_dx=self._cb_get_dx, get_z=self._cb_get_z, get_nominals=self._cb_get_nominals,
-                           set_time=self._cb_set_time, input=_HELD, startTime=t,
-                           relativeTolerance=rtol, maxNumSteps=MAX_INTERNAL_STEPS)
+        solver = CVodeSolver(input=_HELD, **callbacks)
+        if self.atol is not None and self.nx:
+            _absolute_tolerance(solver, rtol, self.atol)
+        return solver
 
     def reinit(self, t: float) -> None:
         self.stats["reinits"] += 1
@@ -284,6 +312,16 @@ def _nothing() -> None:
     return None
 
 
+def _absolute_tolerance(solver, rtol: float, atol: float) -> None:
+    """CVODE's absolute tolerances: atol times the nominals (fmpy set rtol times them)."""
+    from fmpy.sundials import CVodeSVtolerances
+
+    solver.npabstol *= atol / rtol
+    code = CVodeSVtolerances(solver.cvode_mem, rtol, solver.abstol)
+    if code < 0:
+        raise RuntimeError(f"CVodeSVtolerances failed (code {code}) for atol {atol:g}")
+
+
 class _Held:
     """The inputs are held over the step: the system set them at t."""
 
@@ -330,6 +368,17 @@ class MeStepping:
         self._inputs_then = np.full(len(self._held_inputs), np.nan)
         self._restored = True
         self._reached: Optional[float] = None
+        #: the integrator options of the scenario (set_integrator); a group's or a monolithic
+        #: system's integration takes them from its members
+        self.atol: Optional[float] = None
+        self.solver: str = DEFAULT_SOLVER
+
+    def set_integrator(self, atol: Optional[float], solver: Optional[str]) -> None:
+        """The scenario's absolute tolerance (relative to the nominals; None: the relative
+        tolerance) and solver (None: :data:`DEFAULT_SOLVER`) of this unit."""
+        self.atol = atol
+        self.solver = solver or DEFAULT_SOLVER
+        self.integration.atol, self.integration.solver_name = self.atol, self.solver
 
     @property
     def stats(self) -> dict:

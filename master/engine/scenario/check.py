@@ -19,11 +19,13 @@ from master.engine.scenario.check_run import (check_algorithm, check_on_discard,
 from master.engine.scenario.check_instances import check_tolerance, check_units, resolve_tolerance
 from master.engine.graph import dependency_order
 from master.engine.scenario.check_groups import check_groups
+from master.engine.scenario.check_integrator import resolve_integrator
 from master.engine.scenario.check_tables import check_table_ranges
 from master.engine.scenario.model import CheckContext, LoadOptions, Problem, Scenario, ScenarioError, UnitSpec
 
 TOP_KEYS = ("name", "description", "extends", "units", "connections", "algorithm", "start", "stop", "step",
-            "recording", "output", "plots", "allow_non_finite", "on_discard", "tolerance", "model_exchange_groups")
+            "recording", "output", "plots", "allow_non_finite", "on_discard", "tolerance", "model_exchange_groups",
+            "atol", "solver")
 
 
 class Checker:
@@ -97,12 +99,13 @@ def parse(data: Any, source: Path, base_dir: Optional[Path] = None, options: Loa
         ck.error("allow_non_finite", f"must be true or false, got {allow_non_finite!r}")
     on_discard = check_on_discard(ck, data.get("on_discard", "stop"), algo, context)
     groups = check_groups(ck, data.get("model_exchange_groups"), units, algo)
+    integrator = resolve_integrator(ck, data, units, algo, groups)
     if ck.problems:
         raise ScenarioError(ck.problems, ck.warnings)
     specs = tuple(UnitSpec(u["name"], u["fmu"], MappingProxyType(u["parameters"]),
                            MappingProxyType(u["start"]), *resolve_tolerance(u, ck.infos.get(u["name"]), tolerance),
                            MappingProxyType(u["table"]) if u.get("table") is not None else None,
-                           u.get("process", "same"))
+                           u.get("process", "same"), *integrator.get(u["name"], (None, None)))
                   for u in units)
     return Scenario(ck.source, str(name), str(data.get("description", "") or ""), specs,
                     tuple(connections), algo, t0, t1, h, n, recording, out, plots,

@@ -10,12 +10,13 @@ from typing import List
 
 from master.engine.fmi import INTERFACES, FmiLoadError, FmuInfo
 from master.engine.patterns import hint as _hint
+from master.engine.scenario.check_integrator import check_atol, check_solver
 from master.engine.scenario.check_tables import check_table_unit, is_table_spec
 from master.engine.scenario.names import coerce_value, positive_number
 from master.engine.separate import wine_problem
 from master.engine.tables import is_table
 
-UNIT_KEYS = ("fmu", "parameters", "start", "description", "tolerance", "process", "interface")
+UNIT_KEYS = ("fmu", "parameters", "start", "description", "tolerance", "process", "interface", "atol", "solver")
 #: where a unit's FMU runs: in the stepping process, or in a host process of its own
 PROCESSES = ("same", "separate", "wine")
 
@@ -117,6 +118,8 @@ def check_units(ck, raw) -> List[dict]:
         ck.infos[name] = info
         unit = {"name": name, "fmu": fmu, "parameters": {}, "start": {},
                 "tolerance": check_tolerance(ck, f"{key}.tolerance", spec.get("tolerance")),
+                "atol": check_atol(ck, f"{key}.atol", spec.get("atol")),
+                "solver": check_solver(ck, f"{key}.solver", spec.get("solver")),
                 "process": process}
         if unit["process"] not in PROCESSES:
             ck.error(f"{key}.process", f"must be one of {', '.join(PROCESSES)}, got {unit['process']!r}")

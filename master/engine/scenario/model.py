@@ -42,7 +42,9 @@ class UnitSpec:
     DefaultExperiment). A table unit (:mod:`master.engine.tables`): ``fmu`` is its table
     file and ``table`` its options (interpolation, extrapolate, units, matrix); None for
     an FMU. ``process``: 'same' (the FMU is loaded into the stepping process) or
-    'separate' (a host process of its own, :mod:`master.engine.separate`)."""
+    'separate' (a host process of its own, :mod:`master.engine.separate`). ``atol``,
+    ``solver``: a model-exchange unit's integrator options (``units.<name>.atol``, top-level
+    ``atol``; the same for ``solver``)."""
 
     name: str
     fmu: Path
@@ -52,6 +54,10 @@ class UnitSpec:
     tolerance_from: Optional[str] = None
     table: Optional[Mapping[str, Any]] = None
     process: str = "same"
+    #: a model-exchange unit: the absolute tolerance of the master's integrator (times each
+    #: state's nominal; None: the relative tolerance) and its solver (None: cvode)
+    atol: Optional[float] = None
+    solver: Optional[str] = None
 
 
 @dataclass(frozen=True)
