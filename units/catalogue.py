@@ -31,8 +31,9 @@ ARM_ME = ModelExchange(
             *(State(f"wrist{k}_rate", "rad/s", f"rate of wrist{k} (model-exchange state)") for k in (7, 8, 9))),
     event_indicators=6,  # torque saturation of theta1..d6
     feedthrough={"theta7": ("theta7_cmd",), "theta8": ("theta8_cmd", "tau_dis8"), "theta9": ("theta9_cmd", "tau_dis9"),
-                 **{n: _WRIST_POSE for n in ("x_tip", "y_tip", "z_tip", "R11", "R12", "R13", "R21", "R22", "R23",
-                                             "R31", "R32", "R33")}})
+                 **{n: _WRIST_POSE for n in ("x_tip", "y_tip", "z_tip", "R12", "R13", "R22", "R23", "R32", "R33")},
+                 # the tool axis (R's first column) is theta9's axis: it does not turn with theta9
+                 **{n: _WRIST_POSE[:2] + ("tau_dis8",) for n in ("R11", "R21", "R31")}})
 EXTRUDER_ME = ModelExchange(states=(State("P_r"), State("P_1"), State("V_in")),
                             event_indicators=2)  # yield of nozzle 1's first half and of the outlet (nonlinear)
 FLOW_CONTROLLER_ME = ModelExchange(
