@@ -388,7 +388,16 @@ def _variables(path: Path):
 
 @pytest.mark.parametrize("role", TWINS)
 def test_c_twin_has_the_python_variables(role, fmu_dir):
-    assert _variables(fmu(f"{role}_c", fmu_dir)) == _variables(fmu(role, fmu_dir))
+    """The Python unit's variables first, then its model-exchange states that the Python unit
+    has no variable for and one der(state) per state (locals)."""
+    twin, python = _variables(fmu(f"{role}_c", fmu_dir)), _variables(fmu(role, fmu_dir))
+    assert twin[:len(python)] == python
+    spec = unit_fmus.CATALOGUE.twins[f"{role}_c"].model_exchange
+    names = {attrs["name"] for attrs, _ in python}
+    added = [s.name for s in spec.states if s.name not in names] if spec else []
+    derivatives = [f"der({s.name})" for s in spec.states] if spec else []
+    assert [attrs["name"] for attrs, _ in twin[len(python):]] == added + derivatives
+    assert all(attrs["causality"] == "local" for attrs, _ in twin[len(python):])
 
 
 @pytest.mark.parametrize("role", TWINS)
@@ -403,9 +412,12 @@ def test_c_twin_model_description(role, fmu_dir):
     if MINGW:
         assert f"binaries/win64/{role}_c.dll" in names
     feedthrough = unit_fmus.CATALOGUE.feedthrough(role)
+    spec = unit_fmus.CATALOGUE.twins[f"{role}_c"].model_exchange
+    me_feedthrough = spec.feedthrough if spec else {}
     for out in md.outputs:  # dependencies="" (no direct feedthrough) reads as []
         deps = sorted(d.name for d in (out.dependencies or []))
-        assert deps == sorted(feedthrough.get(out.variable.name, ())), out.variable.name
+        name = out.variable.name  # both interfaces' (model exchange may feed more through)
+        assert deps == sorted({*feedthrough.get(name, ()), *me_feedthrough.get(name, ())}), name
 
 
 # -- (3) validation ---------------------------------------------------------------------------

@@ -6,7 +6,11 @@ in step mode, each input is perturbed alone (fmi2SetXxx, then fmi2GetXxx of ever
 output, no fmi2DoStep in between); exactly the outputs whose ``dependencies`` in
 ModelStructure/Outputs list that input change. The FMU's behaviour is the oracle for
 what it declares (the adapter's ``FEEDTHROUGH`` is where both come from, so comparing
-the two would compare the code with itself). An output that does not feed through must
+the two would compare the code with itself). A twin with a model-exchange interface
+declares what feeds through in either interface; its co-simulation behaviour here shows
+the declared dependencies but those only model exchange has (the catalogue's
+``ModelExchange.feedthrough``; the continuous-time behaviour is checked in
+test_c_twins_model_exchange.py). An output that does not feed through must
 come back bit for bit; one that does must differ. Each input is tried with a perturbation up and one down (of 10 %
 of its value plus one unit of 1e-6), so a clipped law (the flow controller keeps
 Q_in >= 0) still shows its dependence in one of the two directions.
@@ -71,5 +75,15 @@ def test_perturbing_one_input_changes_exactly_its_dependent_outputs(fmu, unit, f
             changed |= {name for name in before if after[name] != before[name]}
             slave.setReal(vr, [value])
             assert _outputs(slave, outputs) == before, f"{fmu}: outputs do not return with {variable.name}"
-        expected = {name for name, deps in declared.items() if variable.name in deps}
+        expected = {name for name, deps in declared.items() if variable.name in deps
+                    and variable.name not in _model_exchange_only(fmu, name)}
         assert changed == expected, f"{fmu}: perturbing {variable.name} changed {sorted(changed)}"
+
+
+def _model_exchange_only(fmu: str, output: str) -> set:
+    """Inputs ``output`` of the twin ``fmu`` depends on through model exchange only."""
+    twin = unit_fmus.CATALOGUE.twins.get(fmu)
+    if twin is None or twin.model_exchange is None:
+        return set()
+    return set(twin.model_exchange.feedthrough.get(output, ())) - set(unit_fmus.CATALOGUE.feedthrough(twin.role)
+                                                                     .get(output, ()))
