@@ -11,7 +11,10 @@ shared ``fmukit/c/fmi2_slave.c`` (FMI 2.0) or ``fmukit/c/fmi3_slave.c`` with
 which variables may be set in which mode, the GUID or instantiation token) from the
 model description, compiles the slave and the model with gcc against the FMI headers
 shipped by fmpy, and zips ``modelDescription.xml``, ``binaries/linux64/<id>.so`` (FMI
-3.0: ``binaries/x86_64-linux/<id>.so``) and the resources.
+3.0: ``binaries/x86_64-linux/<id>.so``) and the resources. An FMI 2.0 description that
+also has ``<ModelExchange>`` makes the same binary a model-exchange FMU (cfmu_vars.h then
+defines ``CFMU_MODEL_EXCHANGE`` and the states' slots; the model adds the ``cfmu_me_*``
+hooks); a variable ``der(x)`` is ``R(der_x)`` in C.
 """
 from __future__ import annotations
 

@@ -6,7 +6,10 @@ variability, units, descriptions, start values) and the same physics, written in
 ``<c_dir>/<role>.c`` on the hooks of ``fmukit/c/cfmu.h``. The same C file is also built
 as the FMI 3.0 FMU ``<role>_c3``: its model description is the FMI 2.0 twin's converted
 by :func:`fmukit.model_description.to_fmi3`, its binary the model compiled with
-``fmukit/c/fmi3_slave.c``, its ``sources/`` described by ``buildDescription.xml``. One
+``fmukit/c/fmi3_slave.c``, its ``sources/`` described by ``buildDescription.xml``. An FMI
+2.0 twin with a :class:`~fmukit.catalogue.ModelExchange` is a model-exchange FMU too, from
+the same binary (the ``cfmu_me_*`` hooks of its C file; :mod:`fmukit.me_description`
+adds the interface, its states and their derivatives to the description). One
 source of truth:
 
 * the model description is generated from the Python adapter (its ``PORTS``, through
