@@ -4,7 +4,8 @@ integrator against the hand-written scipy model.
     python benchmarks/bench_monolithic.py [--stop 112] [--solver cvode|rk45]
 
 ``scenarios/case1_monolithic.yaml`` (every C twin through its model-exchange interface,
-CVODE at rtol 1e-10 over the 24 states, connections resolved at every evaluation) and
+CVODE at rtol 1e-10 over the 24 states, connections resolved at every evaluation,
+results taken every 10 ms) and
 ``master reference scenarios/case1_native.yaml`` (master.endo_am.reference: the units'
 Python physics, scipy's LSODA at rtol 1e-10, the wrist's root solved exactly), both over
 the first STOP seconds (default: the whole raster) on the scenario's 10 ms grid. Printed:
@@ -66,8 +67,11 @@ def main(argv=None) -> int:
         ref, wall_ref = hand_written(Path(tmp) / "ref", args.stop)
     standoff = np.max(np.abs(standoff_error(mono) - standoff_error(ref))) * 1e3
     columns = [c for c in ref if c != "time"]
-    worst = max(columns, key=lambda c: np.max(np.abs(mono[c] - ref[c])) / max(np.max(np.abs(ref[c])), 1e-300))
-    rel = np.max(np.abs(mono[worst] - ref[worst])) / max(np.max(np.abs(ref[worst])), 1e-300)
+    # relative to each column's scale (a column that is 0 but for rounding, such as a pose entry
+    # of the dome's apex, on a scale of 1e-9)
+    relative = {c: np.max(np.abs(mono[c] - ref[c])) / max(np.max(np.abs(ref[c])), 1e-9) for c in columns}
+    worst = max(relative, key=relative.get)
+    rel = relative[worst]
     print(f"case I, 0 -> {args.stop:g} s, {len(ref['time'])} rows")
     print(f"model exchange, one integrator ({args.solver}): wall {wall_mono:.1f} s, {stats}")
     print(f"hand-written reference (scipy LSODA): wall {wall_ref:.1f} s")

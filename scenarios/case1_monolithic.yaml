@@ -15,4 +15,6 @@ units:
   arm: {interface: model-exchange}
 algorithm: monolithic                    # replaces quick.yaml's gauss-seidel and its order
 tolerance: 1.0e-10                       # relative; absolute: this times each state's nominal
+step: 0.01                               # where results are taken (no coupling error at any step) ...
+recording: {interval: 1}                 # ... on the 10 ms grid of case1_native
 output: ../results/case1_monolithic

@@ -227,3 +227,30 @@ def test_in_continuous_time_exactly_the_declared_outputs_follow_each_input(unit,
             twin.set(**{variable.name: value})
         expected = {o.name for o in outputs if variable.name in declared[o.name]}
         assert changed == expected, f"{unit}: perturbing {variable.name} changed {sorted(changed)}"
+
+
+@pytest.mark.parametrize("measured", ["P_2", "P_r"])
+def test_flow_controller_observer_derivatives_are_the_luenberger_observer(measured, me_twin):
+    """Mode observer: x_hat' = (A - L C) x_hat + B Q_in + L y with A, B, L of
+    units/flow_controller.py's FlowObserver at the displaced volume, Q_in the control law
+    on the estimate; the displaced volume's rate is Q_in."""
+    from units import flow_controller as fc
+
+    twin = me_twin("flow_controller_c")
+    twin.set(mode="observer", measured=measured, P_meas=1.0e5)
+    twin.open()
+    gain, feedforward, omega = twin.get("gain"), twin.get("feedforward"), twin.get("observer_omega")
+    observer = fc.FlowObserver(measured, omega, 1.0e5)
+    assert twin.states()[:2] == pytest.approx(observer.x, rel=1e-12)
+    q_ref, y = 1.2e-8, 1.3e5
+    twin.set(Q_ref=q_ref, P_meas=y)
+    for x in ([1.0e5, 0.8e5, 0.0], [2.0e5, 1.9e5, 3e-7]):
+        twin.set_states(x)
+        a, b = observer.matrices(x[2])
+        l_gain = fc.observer_gain(a, observer.c, (-omega, -2.0 * omega))
+        q_in = max(feedforward * q_ref + gain * (q_ref - x[1] / observer.R_out), 0.0)
+        expected = (a - np.outer(l_gain, observer.c)) @ np.array(x[:2]) + b * q_in + l_gain * y
+        dx = twin.derivatives()
+        assert twin.get("Q_in") == pytest.approx(q_in, rel=1e-12)
+        assert dx[:2] == pytest.approx(expected, rel=1e-9, abs=1e-9 * np.abs(expected).max())
+        assert dx[2] == pytest.approx(q_in, rel=1e-12)
