@@ -30,6 +30,7 @@ from fmpy.fmi3 import FMU3Slave
 from fmpy.validation import validate_fmu
 
 from fmukit import c_slave, twins
+from units.catalogue import TWINS as TWINS_BY_ID
 from tests.fmukit.test_c_host import series_torque
 from tests.helpers import C_DIR, HOST_SOURCE, unit_fmus
 from tests.units.test_c_twins import ROLES, TWINS, Case, Driven
@@ -136,21 +137,33 @@ def _attributes(v, fmi2: bool) -> tuple:
 
 @pytest.mark.parametrize("role", TWINS)
 def test_c3_twin_has_the_c_twin_variables(role, fmu_dir):
+    """The FMI 2.0 twin's co-simulation variables (its model-exchange states and derivatives,
+    appended after them, are not part of the co-simulation-only FMI 3.0 twin)."""
     two = read_model_description(str(fmu(f"{role}_c", fmu_dir)))
     three = read_model_description(str(fmu(f"{role}_c3", fmu_dir)))
+    spec = TWINS_BY_ID[f"{role}_c"].model_exchange
+    python_names = {v.name for v in read_model_description(str(fmu(role, fmu_dir))).modelVariables}
+    added = {f"der({s.name})" for s in spec.states} | {s.name for s in spec.states} - python_names if spec else set()
+    cosimulation = [v for v in two.modelVariables if v.name not in added]
     (time,) = [v for v in three.modelVariables if v.causality == "independent"]
     assert (time.name, time.type, time.variability, time.unit) == ("time", "Float64", "continuous", "s")
-    assert time.valueReference == 1 + max(v.valueReference for v in two.modelVariables)
+    assert time.valueReference == 1 + max(v.valueReference for v in cosimulation)
     assert [_attributes(v, False) for v in three.modelVariables if v is not time] == \
-        [_attributes(v, True) for v in two.modelVariables]
-    units = {u.name: (u.baseUnit.kg, u.baseUnit.m, u.baseUnit.s, u.baseUnit.rad) for u in two.unitDefinitions}
+        [_attributes(v, True) for v in cosimulation]
+    units = {u.name: (u.baseUnit.kg, u.baseUnit.m, u.baseUnit.s, u.baseUnit.rad) for u in two.unitDefinitions
+             if any(v.unit == u.name for v in cosimulation)}
     assert {u.name: (u.baseUnit.kg, u.baseUnit.m, u.baseUnit.s, u.baseUnit.rad) for u in three.unitDefinitions} \
         == {**units, "s": (0, 0, 1, 0)}
     for attr in ("startTime", "stopTime", "stepSize", "tolerance"):
         assert getattr(three.defaultExperiment, attr) == getattr(two.defaultExperiment, attr), attr
-    deps = {o.variable.name: sorted(d.name for d in o.dependencies or []) for o in two.outputs}
+    # the dependencies of co-simulation: the FMI 2.0 twin declares those of model exchange too
+    feedthrough = unit_fmus.CATALOGUE.feedthrough(role)
+    me_only = {o: set(i) - set(feedthrough.get(o, ())) for o, i in (spec.feedthrough if spec else {}).items()}
+    deps = {o.variable.name: sorted({d.name for d in o.dependencies or []} - me_only.get(o.variable.name, set()))
+            for o in two.outputs}
     assert {o.variable.name: sorted(d.name for d in o.dependencies or []) for o in three.outputs} == deps
-    assert [u.variable.name for u in three.initialUnknowns] == [u.variable.name for u in two.initialUnknowns]
+    assert [u.variable.name for u in three.initialUnknowns] == \
+        [u.variable.name for u in two.initialUnknowns if u.variable.name not in added]
 
 
 @pytest.mark.parametrize("role", TWINS)
