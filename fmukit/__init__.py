@@ -17,7 +17,8 @@ Generic: the kit knows no project; a project describes its FMUs in a
   (``c/cfmu.h``, ``c/fmi2_slave.c``, ``c/fmi3_slave.c``) and the generator of their
   variable table;
 * :mod:`fmukit.twins`: C twins of Python adapters (same variables, physics in C), as
-  FMI 2.0 and FMI 3.0 FMUs;
+  FMI 2.0 and FMI 3.0 FMUs; :mod:`fmukit.me_description`: the model-exchange interface an
+  FMI 2.0 twin offers from the same binary;
 * :mod:`fmukit.catalogue`, :mod:`fmukit.build`: a project's FMUs, built into a folder.
 
 This file imports nothing: every Python FMU packs it.
