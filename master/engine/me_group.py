@@ -2,7 +2,8 @@
 (scenario key ``model_exchange_groups``): one integrator over the members' concatenated
 states, the connections between members resolved inside every derivative evaluation,
 the inputs from outside the group held over the step as every unit's are; the smallest
-relative and absolute tolerances of the members and their solver (one for all). The integrator
+relative and absolute tolerances of the members and their solver (one for all), unless the
+group gives its own ``atol`` and ``solver``. The integrator
 runs on across a communication point unless those inputs changed there, a member's state
 was restored or the step starts elsewhere.
 
@@ -78,8 +79,10 @@ class GroupExchange:
 class MeGroup:
     """One group: collects its members' steps and integrates them together."""
 
-    def __init__(self, system, members):
+    def __init__(self, system, members, options=(None, None)):
         self.units = list(members)
+        #: the group's own (atol, solver); None: its members'
+        self.options = tuple(options)
         self.exchange = GroupExchange(system, self.units)
         insts = [u.inst for u in self.units]
         tolerances = [m.tolerance for m in insts if m.tolerance is not None]
@@ -116,7 +119,10 @@ class MeGroup:
             return 0  # integrated with the group's last member
         insts = self.integration.members
         self.integration.tolerance = min([m.tolerance for m in insts if m.tolerance is not None], default=None)
-        self.integration.atol, self.integration.solver_name = integrator_options(insts)
+        atol, solver = integrator_options(insts)
+        own_atol, own_solver = self.options
+        self.integration.atol = own_atol if own_atol is not None else atol
+        self.integration.solver_name = own_solver or solver
         events = [m.next_event for m in insts if m.next_event is not None]
         self.integration.next_event = min(events) if events else None
         self.exchange.time = t
@@ -138,7 +144,8 @@ class MeGroup:
 def make_groups(system) -> Dict[str, MeGroup]:
     """The scenario's groups on a system: group label -> MeGroup."""
     out = {}
-    for names in system.scenario.model_exchange_groups:
-        group = MeGroup(system, [system.unit(n) for n in names])
+    options = system.scenario.model_exchange_group_options
+    for k, names in enumerate(system.scenario.model_exchange_groups):
+        group = MeGroup(system, [system.unit(n) for n in names], options[k] if k < len(options) else (None, None))
         out[group.exchange.label] = group
     return out

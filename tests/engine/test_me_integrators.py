@@ -134,3 +134,36 @@ def test_one_integration_takes_one_solver(me_fmus, tmp_path):
     with pytest.raises(ScenarioError) as err:
         run_recorded(path)
     assert "solver" in str(err.value) and "cvode" in str(err.value) and "rk45" in str(err.value)
+
+
+def _group(folder, me_fmus, group, m1=None):
+    from tests.engine.test_model_exchange import two_mass
+
+    folder.mkdir()
+    path = two_mass(folder, me_fmus, 0.5, model_exchange_groups={"g": group})
+    if m1 is not None:  # a member's own solver
+        import yaml
+        data = yaml.safe_load(path.read_text())
+        data["units"]["m1"].update(m1)
+        path.write_text(yaml.safe_dump(data))
+    return path
+
+
+def test_a_group_takes_its_own_solver_and_absolute_tolerance(me_fmus, tmp_path):
+    """Two masses in one group (no coupling error: the analytic solution): the group's own
+    solver settles members that differ; its own atol (1e-1, on nominals 1) loosens the
+    integration far beyond the members' tolerance."""
+    from tests.engine.test_model_exchange import two_mass_exact
+
+    with pytest.raises(ScenarioError, match="model_exchange_groups"):
+        run_recorded(_group(tmp_path / "mixed", me_fmus, ["m1", "m2"], m1={"solver": "rk45"}))
+    errors = {}
+    for label, atol in (("tight", None), ("loose", 1e-1)):
+        group = {"units": ["m1", "m2"], "solver": "rk45", **({"atol": atol} if atol else {})}
+        result, _, cols = run_recorded(_group(tmp_path / label, me_fmus, group, m1={"solver": "rk45"}))
+        assert result.status == RunStatus.OK
+        x1, _ = two_mass_exact(cols["time"])
+        errors[label] = np.max(np.abs(cols["m1.x"] - x1))
+    assert errors["tight"] < 1e-7 < errors["loose"]
+    with pytest.raises(ScenarioError, match="model_exchange_groups.g.solver"):
+        run_recorded(_group(tmp_path / "unknown", me_fmus, {"units": ["m1", "m2"], "solver": "euler"}))

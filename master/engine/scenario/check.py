@@ -98,8 +98,9 @@ def parse(data: Any, source: Path, base_dir: Optional[Path] = None, options: Loa
     if not isinstance(allow_non_finite, bool):
         ck.error("allow_non_finite", f"must be true or false, got {allow_non_finite!r}")
     on_discard = check_on_discard(ck, data.get("on_discard", "stop"), algo, context)
-    groups = check_groups(ck, data.get("model_exchange_groups"), units, algo)
-    integrator = resolve_integrator(ck, data, units, algo, groups)
+    groups, group_options = check_groups(ck, data.get("model_exchange_groups"), units, algo)
+    integrator = resolve_integrator(ck, data, units, algo,
+                                    [g for g, (_, solver) in zip(groups, group_options) if solver is None])
     if ck.problems:
         raise ScenarioError(ck.problems, ck.warnings)
     specs = tuple(UnitSpec(u["name"], u["fmu"], MappingProxyType(u["parameters"]),
@@ -110,4 +111,4 @@ def parse(data: Any, source: Path, base_dir: Optional[Path] = None, options: Loa
     return Scenario(ck.source, str(name), str(data.get("description", "") or ""), specs,
                     tuple(connections), algo, t0, t1, h, n, recording, out, plots,
                     tuple(str(w) for w in ck.warnings), MappingProxyType(dict(ck.infos)), allow_non_finite is True,
-                    on_discard, groups)
+                    on_discard, groups, group_options)

@@ -122,6 +122,8 @@ class Scenario:
     on_discard: str = "stop"
     #: groups of model-exchange units integrated together (unit names; master.engine.me_group)
     model_exchange_groups: Tuple[Tuple[str, ...], ...] = ()
+    #: each group's own (atol, solver) (None: its members')
+    model_exchange_group_options: Tuple[tuple, ...] = ()
 
     def time(self, k: int) -> float:
         """Communication point k: t0 + k h (never accumulated)."""
