@@ -254,3 +254,27 @@ def test_flow_controller_observer_derivatives_are_the_luenberger_observer(measur
         assert twin.get("Q_in") == pytest.approx(q_in, rel=1e-12)
         assert dx[:2] == pytest.approx(expected, rel=1e-9, abs=1e-9 * np.abs(expected).max())
         assert dx[2] == pytest.approx(q_in, rel=1e-12)
+
+
+def test_extruder_integrated_through_model_exchange_follows_its_exact_step(fmu_dir, tmp_path):
+    """The linear extruder with a held Q_in: its co-simulation step is the matrix-exponential
+    solution with the reservoir volume frozen in substeps (about 1e-6 relative here), its
+    model exchange integrated by the master's CVODE at rtol 1e-10; the pressures agree to
+    the step's volume freezing."""
+    import yaml
+
+    from tests.helpers import run_recorded
+
+    fmu = str(unit_fmus.fmu_path("extruder_c", fmu_dir))
+    units = {name: {"fmu": fmu, "start": {"Q_in": 1.0e-9}, **extra}
+             for name, extra in (("me", {"interface": "model-exchange", "tolerance": 1e-10}), ("cs", {}))}
+    data = {"name": "extruders", "units": units, "connections": [], "algorithm": "jacobi", "start": 0.0,
+            "stop": 20.0, "step": 0.5, "recording": {"variables": ["*.P_r", "*.P_1", "*.P_2"]},
+            "output": str(tmp_path / "out")}
+    (tmp_path / "s.yaml").write_text(yaml.safe_dump(data))
+    result, _, cols = run_recorded(tmp_path / "s.yaml")
+    assert result.status == "ok"
+    for name in ("P_r", "P_1", "P_2"):
+        exact = cols[f"cs.{name}"]
+        assert exact[-1] > 1e4  # pressurised
+        assert np.max(np.abs(cols[f"me.{name}"] - exact)) < 1e-5 * np.max(np.abs(exact)), name
