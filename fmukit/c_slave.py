@@ -59,7 +59,7 @@ def slave_sources(fmi_version: int = 2) -> List[Path]:
     unit's source hash)."""
     if fmi_version == 3:
         return [C_DIR / "cfmu.h", C_DIR / "cfmu_slave.h", C_DIR / "fmi3_slave.c", C_DIR / "fmi3_unsupported.c"]
-    return [C_DIR / "cfmu.h", C_DIR / "cfmu_slave.h", C_DIR / "fmi2_slave.c"]
+    return [C_DIR / "cfmu.h", C_DIR / "cfmu_slave.h", C_DIR / "fmi2_model_exchange.h", C_DIR / "fmi2_slave.c"]
 
 
 def _c_identifier(name: str) -> str:
