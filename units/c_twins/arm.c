@@ -551,3 +551,5 @@ fmi2Status cfmu_advance(ModelInstance *m, double t, double h) {
     publish(m);
     return fmi2OK;
 }
+
+#include "arm_me.h"  /* model exchange: the same functions, another interface */

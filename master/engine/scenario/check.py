@@ -19,11 +19,13 @@ from master.engine.scenario.check_run import (check_algorithm, check_on_discard,
 from master.engine.scenario.check_instances import check_tolerance, check_units, resolve_tolerance
 from master.engine.graph import dependency_order
 from master.engine.scenario.check_groups import check_groups
+from master.engine.scenario.check_integrator import resolve_integrator
 from master.engine.scenario.check_tables import check_table_ranges
 from master.engine.scenario.model import CheckContext, LoadOptions, Problem, Scenario, ScenarioError, UnitSpec
 
 TOP_KEYS = ("name", "description", "extends", "units", "connections", "algorithm", "start", "stop", "step",
-            "recording", "output", "plots", "allow_non_finite", "on_discard", "tolerance", "model_exchange_groups", "loop")
+            "recording", "output", "plots", "allow_non_finite", "on_discard", "tolerance", "model_exchange_groups",
+            "atol", "solver", "loop")
 
 
 class Checker:
@@ -96,7 +98,9 @@ def parse(data: Any, source: Path, base_dir: Optional[Path] = None, options: Loa
     if not isinstance(allow_non_finite, bool):
         ck.error("allow_non_finite", f"must be true or false, got {allow_non_finite!r}")
     on_discard = check_on_discard(ck, data.get("on_discard", "stop"), algo, context)
-    groups = check_groups(ck, data.get("model_exchange_groups"), units, algo)
+    groups, group_options = check_groups(ck, data.get("model_exchange_groups"), units, algo)
+    integrator = resolve_integrator(ck, data, units, algo,
+                                    [g for g, (_, solver) in zip(groups, group_options) if solver is None])
     loop = data.get("loop", "compiled")
     if loop not in ("compiled", "python"):
         ck.error("loop", f"must be compiled or python, got {loop!r}")
@@ -105,9 +109,9 @@ def parse(data: Any, source: Path, base_dir: Optional[Path] = None, options: Loa
     specs = tuple(UnitSpec(u["name"], u["fmu"], MappingProxyType(u["parameters"]),
                            MappingProxyType(u["start"]), *resolve_tolerance(u, ck.infos.get(u["name"]), tolerance),
                            MappingProxyType(u["table"]) if u.get("table") is not None else None,
-                           u.get("process", "same"))
+                           u.get("process", "same"), *integrator.get(u["name"], (None, None)))
                   for u in units)
     return Scenario(ck.source, str(name), str(data.get("description", "") or ""), specs,
                     tuple(connections), algo, t0, t1, h, n, recording, out, plots,
                     tuple(str(w) for w in ck.warnings), MappingProxyType(dict(ck.infos)), allow_non_finite is True,
-                    on_discard, groups, loop)
+                    on_discard, groups, group_options, loop)
