@@ -233,7 +233,7 @@ def _model_exchange_lines(root: ET.Element, variables: List[_Variable], tables: 
         states.append(slot_of[int(state.get("valueReference"))])
         derivatives.append(slot_of[int(sv.get("valueReference"))])
     n_z = int(root.get("numberOfEventIndicators") or 0)
-    return [f"#define CFMU_MODEL_EXCHANGE 1  /* the binary offers model exchange too */",
+    return ["#define CFMU_MODEL_EXCHANGE 1  /* the binary offers model exchange too */",
             f"#define CFMU_N_STATES {len(states)}",
             f"#define CFMU_N_EVENT_INDICATORS {n_z}",
             f"static const unsigned CFMU_STATE_SLOT[] = {{{', '.join(map(str, states or [0]))}}};",
