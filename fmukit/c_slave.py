@@ -204,6 +204,7 @@ def generate_vars_header(model_description: str) -> str:
     lines += ["} ModelValues;", *defines, *me_lines[:3], "#ifdef CFMU_TABLES"]
     for kind in _TYPES:
         lines += _table_lines(kind, tables[kind] or [(0, None, 0, "")], fmi3)
+        lines += _slot_lines(kind, tables[kind])
     lines += [*me_lines[3:], "#endif", "#endif", ""]
     return "\n".join(lines)
 
@@ -259,6 +260,25 @@ def _table_lines(kind: str, rows: list, fmi3: bool = False) -> List[str]:
         f"static const unsigned char CFMU_{table}_SET[] = {{{', '.join(str(r[2]) for r in rows)}}};",
         f"static const char *const CFMU_{table}_NAME[] = {{{', '.join(_c_string(r[3]) for r in rows)}}};",
     ]
+
+
+#: value references below this are looked up in a table indexed by the reference (one load
+#: per get/set); an FMU with a larger one is searched through its type's references
+DENSE_VR_LIMIT = 1 << 16
+
+
+def _slot_lines(kind: str, rows: list) -> List[str]:
+    """The slot of every value reference of one FMI type, indexed by the reference (-1:
+    none of this type), and CFMU_<TYPE>_VR_LIMIT, the references it covers (0: none; the
+    slave then searches CFMU_<TYPE>_VR)."""
+    table = _TABLE[kind]
+    refs = [int(r[0]) for r in rows]
+    limit = max(refs) + 1 if refs and max(refs) < DENSE_VR_LIMIT else 0
+    slot_of = [-1] * max(limit, 1)
+    for slot, vr in enumerate(refs if limit else ()):
+        slot_of[vr] = slot
+    return [f"#define CFMU_{table}_VR_LIMIT {limit}u",
+            f"static const long CFMU_{table}_SLOT_OF[] = {{{', '.join(map(str, slot_of))}}};"]
 
 
 def with_input_hook(header: str) -> str:

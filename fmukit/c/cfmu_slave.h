@@ -84,11 +84,15 @@ static void reset_values(ModelInstance *m) {
     m->s.mode = CFMU_INSTANTIATED;
 }
 
-/* slot of a value reference in one type's table, or -1 */
-static long find_slot(const unsigned int *vrs, size_t n, unsigned int vr) {
+/* slot of a value reference in one type's table, or -1: one load from the table indexed
+ * by the reference (slot_of, covering references below limit; fmukit/c_slave.py), else a
+ * search of the type's references (an FMU whose references are too large for a table) */
+static long find_slot_in(const unsigned int *vrs, size_t n, const long *slot_of, unsigned limit, unsigned int vr) {
     size_t k;
+    if (limit) return vr < limit ? slot_of[vr] : -1;
     for (k = 0; k < n; k++) if (vrs[k] == vr) return (long)k;
     return -1;
 }
+#define find_slot(TABLE, vr) find_slot_in(CFMU_##TABLE##_VR, CFMU_N_##TABLE, CFMU_##TABLE##_SLOT_OF, CFMU_##TABLE##_VR_LIMIT, vr)
 
 #endif

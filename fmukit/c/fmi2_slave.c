@@ -204,7 +204,7 @@ fmi2Status fmi2Get##Type(fmi2Component c, const fmi2ValueReference vr[], size_t 
     if (m->outputs_stale && refresh_initial_outputs(m) > fmi2Warning) return fmi2Error;       \
     if (ME_REFRESH(m)) return fmi2Error;                                                       \
     for (k = 0; k < nvr; k++) {                                                                \
-        long slot = find_slot(CFMU_##TABLE##_VR, CFMU_N_##TABLE, vr[k]);                       \
+        long slot = find_slot(TABLE, vr[k]);                       \
         if (slot < 0) {                                                                        \
             char text[32]; snprintf(text, sizeof text, "%u", (unsigned)vr[k]);                 \
             return fail(m, "fmi2Get" #Type ": unknown value reference %s", text);              \
@@ -219,7 +219,7 @@ fmi2Status fmi2Set##Type(fmi2Component c, const fmi2ValueReference vr[], size_t 
     size_t k;                                                                                  \
     if (!allowed(m, "fmi2Set" #Type, M_INST | M_INIT | M_RUN)) return fmi2Error;              \
     for (k = 0; k < nvr; k++) {                                                                \
-        long slot = find_slot(CFMU_##TABLE##_VR, CFMU_N_##TABLE, vr[k]);                       \
+        long slot = find_slot(TABLE, vr[k]);                       \
         unsigned need = IN_RUN(m->s.mode) ? SET_IN_STEP : SET_BEFORE_STEP;                     \
         if (slot < 0) {                                                                        \
             char text[32]; snprintf(text, sizeof text, "%u", (unsigned)vr[k]);                 \
@@ -247,7 +247,7 @@ fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
     size_t k;
     if (!allowed(m, "fmi2GetString", M_ANY)) return fmi2Error;
     for (k = 0; k < nvr; k++) {
-        long slot = find_slot(CFMU_STRING_VR, CFMU_N_STRING, vr[k]);
+        long slot = find_slot(STRING, vr[k]);
         if (slot < 0) return fail(m, "fmi2GetString: unknown value reference %s", "");
         value[k] = m->s.v.s[slot];
     }
@@ -259,7 +259,7 @@ fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
     size_t k;
     if (!allowed(m, "fmi2SetString", M_INST | M_INIT | M_RUN)) return fmi2Error;
     for (k = 0; k < nvr; k++) {
-        long slot = find_slot(CFMU_STRING_VR, CFMU_N_STRING, vr[k]);
+        long slot = find_slot(STRING, vr[k]);
         unsigned need = IN_RUN(m->s.mode) ? SET_IN_STEP : SET_BEFORE_STEP;
         if (slot < 0) return fail(m, "fmi2SetString: unknown value reference %s", "");
         if (!(CFMU_STRING_SET[slot] & need)) return fail(m, "fmi2SetString: variable %s cannot be set now", CFMU_STRING_NAME[slot]);

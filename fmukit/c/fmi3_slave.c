@@ -208,7 +208,7 @@ fmi3Status fmi3Get##Type(fmi3Instance instance, const fmi3ValueReference vr[], s
     if (!counts_match(m, "fmi3Get" #Type, nvr, nValues)) return fmi3Error;                     \
     if (m->outputs_stale) refresh_initial_outputs(m);                                          \
     for (k = 0; k < nvr; k++) {                                                                \
-        long slot = find_slot(CFMU_##TABLE##_VR, CFMU_N_##TABLE, vr[k]);                       \
+        long slot = find_slot(TABLE, vr[k]);                       \
         if (GET_TIME_##TABLE(vr[k])) { values[k] = (fmiType)m->s.time; continue; }             \
         if (slot < 0) return unknown_vr(m, "fmi3Get" #Type, vr[k]);                            \
         values[k] = m->s.v.field[slot];                                                        \
@@ -222,7 +222,7 @@ fmi3Status fmi3Set##Type(fmi3Instance instance, const fmi3ValueReference vr[], s
     if (!allowed(m, "fmi3Set" #Type, M_INST | M_INIT | M_STEP)) return fmi3Error;              \
     if (!counts_match(m, "fmi3Set" #Type, nvr, nValues)) return fmi3Error;                     \
     for (k = 0; k < nvr; k++) {                                                                \
-        long slot = find_slot(CFMU_##TABLE##_VR, CFMU_N_##TABLE, vr[k]);                       \
+        long slot = find_slot(TABLE, vr[k]);                       \
         if (slot < 0) return unknown_vr(m, "fmi3Set" #Type, vr[k]);                            \
         if (!settable(m, "fmi3Set" #Type, CFMU_##TABLE##_SET[slot], CFMU_##TABLE##_NAME[slot])) \
             return fmi3Error;                                                                  \
@@ -248,7 +248,7 @@ fmi3Status fmi3GetString(fmi3Instance instance, const fmi3ValueReference vr[], s
     if (!allowed(m, "fmi3GetString", M_ANY)) return fmi3Error;
     if (!counts_match(m, "fmi3GetString", nvr, nValues)) return fmi3Error;
     for (k = 0; k < nvr; k++) {
-        long slot = find_slot(CFMU_STRING_VR, CFMU_N_STRING, vr[k]);
+        long slot = find_slot(STRING, vr[k]);
         if (slot < 0) return unknown_vr(m, "fmi3GetString", vr[k]);
         values[k] = m->s.v.s[slot];
     }
@@ -262,7 +262,7 @@ fmi3Status fmi3SetString(fmi3Instance instance, const fmi3ValueReference vr[], s
     if (!allowed(m, "fmi3SetString", M_INST | M_INIT | M_STEP)) return fmi3Error;
     if (!counts_match(m, "fmi3SetString", nvr, nValues)) return fmi3Error;
     for (k = 0; k < nvr; k++) {
-        long slot = find_slot(CFMU_STRING_VR, CFMU_N_STRING, vr[k]);
+        long slot = find_slot(STRING, vr[k]);
         if (slot < 0) return unknown_vr(m, "fmi3SetString", vr[k]);
         if (!settable(m, "fmi3SetString", CFMU_STRING_SET[slot], CFMU_STRING_NAME[slot])) return fmi3Error;
         if (!values[k] || strlen(values[k]) >= CFMU_STRING_MAX)
