@@ -98,6 +98,8 @@ def test_every_bundled_scenario_gives_the_same_results_both_ways(tmp_path, path)
     tables = [u.name for u in sc.units if u.table is not None]
     if tables:
         pytest.skip(f"table units ({', '.join(tables)}) keep the Python loop")
+    if sc.algorithm.cls not in (fixed_step.Jacobi, fixed_step.GaussSeidel):
+        pytest.skip(f"algorithm {sc.algorithm.name} keeps the Python loop")
     result, _ = both_ways(sc, tmp_path)
     assert result.status == "ok"
 
