@@ -8,6 +8,9 @@ modelDescription.xml is written here from :data:`MODELS`.
 * ``me2_step``: a discrete output y stepping from 0 to ``amplitude`` at the time event
   ``t_step``; x' = y + u.
 * ``me2_mass``: one mass of a two-mass oscillator, the other mass's position an input.
+* ``me2_vdp``: the Van der Pol oscillator of the Reference FMU VanDerPol.
+* ``me2_stair``: the counter of the Reference FMU Stair (1, then one more at every whole
+  second: time events), and x' = counter.
 
 ``build_me3_fmu`` builds the same models as FMI 3.0 model-exchange FMUs (``me3_<model>``,
 the slave ``helpers/c/me3_slave.c``, the functions it lacks in ``me3_stubs.c``); their event indicators are declared on the first
@@ -42,6 +45,11 @@ MODELS: Dict[str, Tuple[int, Tuple[Var, ...]]] = {  # name -> (event indicators,
                      ("der(x)", "local", "continuous", None, 1), ("der(v)", "local", "continuous", None, 2),
                      ("m", "parameter", "fixed", 1.0, None), ("k", "parameter", "fixed", 1.0, None),
                      ("kc", "parameter", "fixed", 0.5, None), ("x_other", "input", "continuous", 0.0, None))),
+    "me2_vdp": (0, (("x0", "output", "continuous", 2.0, None), ("x1", "output", "continuous", 0.0, None),
+                    ("der(x0)", "local", "continuous", None, 1), ("der(x1)", "local", "continuous", None, 2),
+                    ("mu", "parameter", "fixed", 1.0, None))),
+    "me2_stair": (0, (("x", "output", "continuous", 0.0, None), ("der(x)", "local", "continuous", None, 1),
+                      ("counter", "output", "discrete", None, None))),
 }
 
 
