@@ -163,41 +163,40 @@ def run_libcosim(fmu: Path, n: int, steps: int, width: int = 3) -> float:
     return elapsed
 
 
-def best(timings: dict, results: dict, per) -> None:
-    for name, seconds in timings.items():
-        results[name] = min(results.get(name, float("inf")), per(seconds))
+def best_of(repeat: int, runs: dict, unit_steps: int) -> dict:
+    """name -> the least microseconds per unit-step of ``repeat`` rounds of every run in
+    ``runs`` (name -> a call returning its seconds), the runs interleaved in each round."""
+    results: dict = {}
+    for _ in range(repeat):
+        for name, run in runs.items():
+            results[name] = min(results.get(name, float("inf")), run() / unit_steps * 1e6)
+    return results
 
 
 def python_ring(folder: Path, n: int, steps: int, repeat: int, libcosim: bool) -> dict:
     fmu = build(folder)
-    results: dict = {}
-    for _ in range(repeat):
-        timings = {
-            "master jacobi, python loop": run_master(folder, fmu, n, steps, "jacobi", "python"),
-            "master jacobi, compiled": run_master(folder, fmu, n, steps, "jacobi"),
-            "master gauss-seidel, compiled": run_master(folder, fmu, n, steps, "gauss-seidel"),
-            "bare fmpy loop": run_fmpy(fmu, n, steps),
-        }
-        if libcosim:
-            timings["libcosim fixed-step"] = run_libcosim(fmu, n, steps)
-        best(timings, results, lambda seconds: seconds / (n * steps) * 1e6)
-    return results
+    runs = {
+        "master jacobi, python loop": lambda: run_master(folder, fmu, n, steps, "jacobi", "python"),
+        "master jacobi, compiled": lambda: run_master(folder, fmu, n, steps, "jacobi"),
+        "master gauss-seidel, compiled": lambda: run_master(folder, fmu, n, steps, "gauss-seidel"),
+        "bare fmpy loop": lambda: run_fmpy(fmu, n, steps),
+    }
+    if libcosim:
+        runs["libcosim fixed-step"] = lambda: run_libcosim(fmu, n, steps)
+    return best_of(repeat, runs, n * steps)
 
 
 def c_ring(folder: Path, n: int, steps: int, repeat: int, libcosim: bool) -> dict:
     fmu = build_c(folder)
-    results: dict = {}
-    for _ in range(repeat):
-        timings = {
-            "master jacobi, python loop": run_master(folder, fmu, n, steps, "jacobi", "python"),
-            "master jacobi, compiled": run_master(folder, fmu, n, steps, "jacobi"),
-            "bare fmpy loop": run_fmpy(fmu, n, steps, width=2),
-            "plain C loop": run_plain_c(folder, fmu, n, steps),
-        }
-        if libcosim:
-            timings["libcosim fixed-step"] = run_libcosim(fmu, n, steps, width=2)
-        best(timings, results, lambda seconds: seconds / (n * steps) * 1e6)
-    return results
+    runs = {
+        "master jacobi, python loop": lambda: run_master(folder, fmu, n, steps, "jacobi", "python"),
+        "master jacobi, compiled": lambda: run_master(folder, fmu, n, steps, "jacobi"),
+        "bare fmpy loop": lambda: run_fmpy(fmu, n, steps, width=2),
+        "plain C loop": lambda: run_plain_c(folder, fmu, n, steps),
+    }
+    if libcosim:
+        runs["libcosim fixed-step"] = lambda: run_libcosim(fmu, n, steps, width=2)
+    return best_of(repeat, runs, n * steps)
 
 
 def show(title: str, results: dict) -> None:
