@@ -14,7 +14,7 @@ import numpy as np
 
 from master.engine.algorithms.propagation import LOOP_MAX_SWEEPS, LOOP_RTOL
 
-ABI = 1
+ABI = 2
 JACOBI, GAUSS_SEIDEL = 0, 1
 REAL, INT, BOOL = 0, 1, 2
 KINDS = {"real": REAL, "int": INT, "bool": BOOL}
@@ -66,7 +66,8 @@ class CoreSystem(Structure):
     _fields_ = [("abi", c_int32), ("algorithm", c_int32), ("units", POINTER(Unit)), ("n_units", c_int32),
                 ("order", c_void_p), ("n_order", c_int32), ("plan", POINTER(Plan)), ("banks", Banks),
                 ("screen", c_int32), ("beacon_ints", c_void_p), ("beacon_reals", c_void_p),
-                ("stop_flag", c_void_p), ("clock_origin_ns", c_int64), ("clock_origin_ticks", c_int64)]
+                ("stop_flag", c_void_p), ("clock_origin_ns", c_int64), ("clock_origin_ticks", c_int64),
+                ("steps_entered", c_int64), ("steps_timed", c_int64)]
 
 
 class Stop(Structure):

@@ -181,7 +181,10 @@ static int transfer_call(const core_unit *u, const core_transfer *tr)
 /* the time since *mark into *counter, and *mark to now */
 static void tick(int64_t *counter, int64_t *mark)
 {
-    int64_t now = ticks();
+    int64_t now;
+    if (mark == NULL)   /* a step that is not timed */
+        return;
+    now = ticks();
     *counter += now - *mark;
     *mark = now;
 }
@@ -313,17 +316,26 @@ static int converged(const core_banks *b, double rtol)
     return 1;
 }
 
-static int visit_unit(core_system *s, int32_t ui, double t, core_stop *st)
+/* the mark of a timed step (now), NULL for one that is not timed */
+static int64_t *start_mark(int64_t *mark, int timed)
 {
-    int64_t mark;
-    gather_unit(s, &s->units[ui]);
-    mark = ticks();
-    if (set_inputs(s, ui, t, &mark, st))
-        return 1;
-    return get_outputs(s, ui, t, &mark, st);
+    if (!timed)
+        return NULL;
+    *mark = ticks();
+    return mark;
 }
 
-static int sweep(core_system *s, core_visit *v, int32_t vi, double t, core_stop *st)
+static int visit_unit(core_system *s, int32_t ui, double t, int timed, core_stop *st)
+{
+    int64_t mark, *m;
+    gather_unit(s, &s->units[ui]);
+    m = start_mark(&mark, timed);
+    if (set_inputs(s, ui, t, m, st))
+        return 1;
+    return get_outputs(s, ui, t, m, st);
+}
+
+static int sweep(core_system *s, core_visit *v, int32_t vi, double t, int timed, core_stop *st)
 {
     core_banks *b = &s->banks;
     const core_plan *p = s->plan;
@@ -333,7 +345,7 @@ static int sweep(core_system *s, core_visit *v, int32_t vi, double t, core_stop 
         memcpy(b->before_int, b->out_int, (size_t)b->n_out[CORE_INT] * sizeof(int32_t));
         memcpy(b->before_bool, b->out_bool, (size_t)b->n_out[CORE_BOOL] * sizeof(int32_t));
         for (j = 0; j < v->n; j++)
-            if (visit_unit(s, p->units[v->first + j], t, st))
+            if (visit_unit(s, p->units[v->first + j], t, timed, st))
                 return 1;
         if (converged(b, p->rtol)) {
             v->sweeps = n_sweep;
@@ -346,16 +358,16 @@ static int sweep(core_system *s, core_visit *v, int32_t vi, double t, core_stop 
     return stop_at(st, CORE_STOP_LOOP, -1, CORE_CALL_NONE, -1, 0, t);
 }
 
-static int propagate(core_system *s, double t, core_stop *st)
+static int propagate(core_system *s, double t, int timed, core_stop *st)
 {
     const core_plan *p = s->plan;
     int32_t i;
     for (i = 0; i < p->n_visits; i++) {
         core_visit *v = &p->visits[i];
         if (v->loop) {
-            if (sweep(s, v, i, t, st))
+            if (sweep(s, v, i, t, timed, st))
                 return 1;
-        } else if (visit_unit(s, p->units[v->first], t, st)) {
+        } else if (visit_unit(s, p->units[v->first], t, timed, st)) {
             return 1;
         }
     }
@@ -363,55 +375,54 @@ static int propagate(core_system *s, double t, core_stop *st)
         int32_t ui = p->final_sets[i];
         int64_t mark;
         gather_unit(s, &s->units[ui]);
-        mark = ticks();
-        if (set_inputs(s, ui, t, &mark, st))
+        if (set_inputs(s, ui, t, start_mark(&mark, timed), st))
             return 1;
     }
     return 0;
 }
 
 /* ------------------------------------------------------------------ one step */
-static int jacobi_step(core_system *s, double t, double h, int32_t resume, core_stop *st)
+static int jacobi_step(core_system *s, double t, double h, int32_t resume, int timed, core_stop *st)
 {
     int32_t i;
-    int64_t mark;
+    int64_t mark, *m;
     if (resume == 0)
         for (i = 0; i < s->n_units; i++)
             gather_unit(s, &s->units[i]);
-    mark = ticks();
+    m = start_mark(&mark, timed);
     for (i = resume; i < s->n_units; i++) {
-        if (set_inputs(s, i, t, &mark, st))
+        if (set_inputs(s, i, t, m, st))
             return 1;
-        if (step_unit(s, i, t, h, &mark, st)) {
+        if (step_unit(s, i, t, h, m, st)) {
             st->resume = i + 1;
             return 1;
         }
     }
     for (i = 0; i < s->n_units; i++)
-        if (get_outputs(s, i, t + h, &mark, st))
+        if (get_outputs(s, i, t + h, m, st))
             return 1;
-    if (s->plan != NULL && propagate(s, t + h, st))
+    if (s->plan != NULL && propagate(s, t + h, timed, st))
         return 1;
     return 0;
 }
 
-static int gauss_seidel_step(core_system *s, double t, double h, int32_t resume, core_stop *st)
+static int gauss_seidel_step(core_system *s, double t, double h, int32_t resume, int timed, core_stop *st)
 {
     int32_t i;
-    int64_t mark = ticks();
+    int64_t mark, *m = start_mark(&mark, timed);
     for (i = resume > 0 ? resume - 1 : 0; i < s->n_order; i++) {
         int32_t ui = s->order[i];
         if (!(resume > 0 && i == resume - 1)) {
             gather_unit(s, &s->units[ui]);
-            mark = ticks();
-            if (set_inputs(s, ui, t, &mark, st))
+            m = start_mark(&mark, timed);
+            if (set_inputs(s, ui, t, m, st))
                 return 1;
-            if (step_unit(s, ui, t, h, &mark, st)) {
+            if (step_unit(s, ui, t, h, m, st)) {
                 st->resume = i + 1;
                 return 1;
             }
         }
-        if (get_outputs(s, ui, t + h, &mark, st))
+        if (get_outputs(s, ui, t + h, m, st))
             return 1;
     }
     return 0;
@@ -474,8 +485,10 @@ static int64_t block(core_system *s, double t0, double h, int64_t k_first, int64
     }
     for (k = k_first; k < k_end; k++) {
         double t = t0 + (double)k * h;
-        int failed = s->algorithm == CORE_JACOBI ? jacobi_step(s, t, h, resume, stop)
-                                                 : gauss_seidel_step(s, t, h, resume, stop);
+        int timed = s->steps_entered++ % CORE_TIME_EVERY == 0, failed;
+        s->steps_timed += timed;
+        failed = s->algorithm == CORE_JACOBI ? jacobi_step(s, t, h, resume, timed, stop)
+                                             : gauss_seidel_step(s, t, h, resume, timed, stop);
         resume = 0;
         if (failed) {
             stop->k = k;

@@ -69,7 +69,9 @@
  * Timers: step_ns accumulates the time inside each doStep, io_ns inside the gets and sets
  * (counted in ticks of the time-stamp counter on x86-64, else of the monotonic clock, and
  * added in nanoseconds when core_run_block returns; the nanosecond clock is
- * CLOCK_MONOTONIC on POSIX, QueryPerformanceCounter on Windows).
+ * CLOCK_MONOTONIC on POSIX, QueryPerformanceCounter on Windows). Only every
+ * CORE_TIME_EVERY-th step entered is timed (a clock read costs about as much as a get
+ * of a C FMU): a caller scales the timers by steps_entered / steps_timed.
  */
 #ifndef MASTER_CORE_H
 #define MASTER_CORE_H
@@ -77,6 +79,9 @@
 #include <stddef.h>
 #include <stdint.h>
 #include <stdbool.h>
+
+/* one step in this many is timed (core_system.steps_timed) */
+#define CORE_TIME_EVERY 8
 
 #ifdef __cplusplus
 extern "C" {
@@ -93,7 +98,7 @@ extern "C" {
 #endif
 
 /* the version of the structures below; core_abi_version() returns it */
-#define CORE_ABI 1
+#define CORE_ABI 2
 
 /* ---- element types of a transfer's `values` (the FMU's side) ---- */
 enum core_elem {
@@ -242,6 +247,10 @@ typedef struct core_system {
      * to start again) */
     int64_t clock_origin_ns;
     int64_t clock_origin_ticks;
+    /* the core's: the steps entered and those of them timed (every CORE_TIME_EVERY-th);
+     * the timers hold the timed steps' time: scale by steps_entered / steps_timed */
+    int64_t steps_entered;
+    int64_t steps_timed;
 } core_system;
 
 typedef struct core_stop {

@@ -106,10 +106,14 @@ class CompiledLoop:
     def collect(self) -> None:
         """The core's timers, Warning counts and loop sweeps into the system's units and
         the propagation (they then count from zero again): once, when the loop ends (only
-        the report reads them)."""
+        the report reads them). The core times one step in CORE_TIME_EVERY: its timers are
+        scaled by the steps entered over the steps timed."""
+        s = self.bound.system
+        scale = s.steps_entered / s.steps_timed if s.steps_timed else 1.0
+        s.steps_entered = s.steps_timed = 0
         for cu, u in zip(self.bound.units, self.python.units):
-            u.step_ns += cu.step_ns
-            u.io_ns += cu.io_ns
+            u.step_ns += round(cu.step_ns * scale)
+            u.io_ns += round(cu.io_ns * scale)
             u.inst.warnings += cu.warnings
             cu.step_ns = cu.io_ns = cu.warnings = 0
         if self.propagation is None:
