@@ -387,9 +387,7 @@ class JsonReport(Observer):
             "discarded_steps": result.discarded_steps,
             "loop": {"ran": result.loop, "why": result.loop_reason or "the run ended before its stepping loop"},
             "warnings": result.warnings + ([self.plotter.error] if self.plotter and self.plotter.error else []),
-            "units": {u.name: {"fmu": str(u.fmu), "parameters": dict(u.parameters), "start": dict(u.start),
-                               "tolerance": u.tolerance, "tolerance_from": u.tolerance_from}
-                      for u in sc.units},
+            "units": {u.name: _unit_entry(u, sc.infos.get(u.name)) for u in sc.units},
             "connections": [str(c) + (f" (x {c.scale:g} + {c.offset:g})" if c.converts else "")
                             for c in sc.connections],
             "results": {"file": RESULTS, "units_file": UNITS,
@@ -435,6 +433,16 @@ class JsonReport(Observer):
             return True
         except OSError:
             return False
+
+
+def _unit_entry(u, info) -> dict:
+    """report.json's entry of one unit; a model-exchange unit's with its integrator options
+    (atol null: the relative tolerance times each state's nominal)."""
+    entry = {"fmu": str(u.fmu), "parameters": dict(u.parameters), "start": dict(u.start),
+             "tolerance": u.tolerance, "tolerance_from": u.tolerance_from}
+    if getattr(info, "interface", None) == "model-exchange":
+        entry.update(interface="model-exchange", atol=u.atol, solver=u.solver or "cvode")
+    return entry
 
 
 class Progress(Observer):

@@ -89,6 +89,7 @@ def test_the_bouncing_ball_bounces_at_its_closed_form_times_with_rk45(me_fmus, t
     seen = sorted(set(cols["b.t_bounce"]) - {-1.0})
     assert np.allclose(seen, bounce_times(4), rtol=0, atol=1e-7)
     assert cols["b.bounces"][-1] == 4
+    assert report["units"]["b"]["interface"] == "model-exchange" and report["units"]["b"]["solver"] == "rk45"
     t4, v4 = bounce_times(4)[3], E ** 4 * 9.81 * bounce_times(1)[0]
     assert cols["b.h"][-1] == pytest.approx(v4 * (2.0 - t4) - 9.81 * (2.0 - t4) ** 2 / 2, abs=1e-7)
 
