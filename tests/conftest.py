@@ -5,6 +5,7 @@ from __future__ import annotations
 import contextlib
 import fcntl
 import os
+import shutil
 
 import pytest
 
@@ -69,9 +70,14 @@ def shared_tmp(tmp_path_factory):
 def fmu_dir(shared_tmp):
     """A temporary folder with every unit's FMU built from the current sources, built once
     for the session by the first worker to take the lock (the others find them up to date).
+    The checkout's fmus/ are copied in first: the kit rebuilds every one whose sources'
+    hash differs from the one it holds, so only the stale ones are built again.
     Pass it as RunRequest(..., fmu_dir=...) or --fmu-dir to run the checkout's scenarios
     (whose units say ../fmus/x.fmu) on these FMUs."""
     with shared_tmp("unit_fmus") as folder:
+        if not any(folder.glob("*.fmu")):
+            for fmu in unit_fmus.CHECKOUT_FMUS.glob("*.fmu"):
+                shutil.copy2(fmu, folder / fmu.name)
         unit_fmus.build(dest=folder, log=lambda *_: None)
     return folder
 
