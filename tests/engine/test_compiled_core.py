@@ -329,11 +329,12 @@ def test_the_loop_is_chosen_by_the_scenario_and_the_command_line(tmp_path, fmus,
 
 def test_the_sampled_timers_account_for_every_step(tmp_path, fmus):
     """The core times one step in eight and scales: a unit whose every doStep waits 2 ms
-    of wall time over 44 steps spends at least 88 ms inside doStep, and the report says
-    about that (the wait is a lower bound; a loaded machine only adds to it)."""
+    of wall time (or more: it sleeps in 10 ms pauses) over 44 steps spends at least 88 ms
+    inside doStep, and the report says so; the estimate of a sample may exceed the
+    stepping loop's own time by a little, not by an eighth of it."""
     path = write(tmp_path, {"units": {"s": {"fmu": str(fmus / "slow.fmu"), "parameters": {"seconds": 0.002}}},
                             "stop": 0.44, "step": 0.01, "recording": {"variables": ["s.y"], "interval": 11}})
     result = execution.run(scenario.load(path), [])
     assert result.status == "ok" and result.loop == core.COMPILED
     inside = result.dostep_ns["s"] * 1e-9
-    assert 0.088 * 0.9 <= inside <= result.stepping_time
+    assert 0.088 * 0.9 <= inside <= 1.1 * result.stepping_time
