@@ -12,7 +12,7 @@ from typing import List, Optional
 
 import numpy as np
 
-from master.engine.algorithms.propagation import LOOP_MAX_SWEEPS, LOOP_RTOL
+from master.engine.algorithms.propagation import LOOP_CYCLE_RTOL, LOOP_MAX_SWEEPS, LOOP_RTOL
 
 ABI = 2
 JACOBI, GAUSS_SEIDEL = 0, 1
@@ -49,7 +49,8 @@ class Unit(Structure):
 class Banks(Structure):
     _fields_ = [("out_real", c_void_p), ("out_int", c_void_p), ("out_bool", c_void_p), ("in_real", c_void_p),
                 ("in_int", c_void_p), ("in_bool", c_void_p), ("n_out", c_int64 * 3), ("before_real", c_void_p),
-                ("before_int", c_void_p), ("before_bool", c_void_p)]
+                ("before_int", c_void_p), ("before_bool", c_void_p), ("before2_real", c_void_p),
+                ("before2_int", c_void_p), ("before2_bool", c_void_p)]
 
 
 class Visit(Structure):
@@ -59,7 +60,7 @@ class Visit(Structure):
 
 class Plan(Structure):
     _fields_ = [("visits", POINTER(Visit)), ("n_visits", c_int32), ("units", c_void_p), ("final_sets", c_void_p),
-                ("n_final", c_int32), ("rtol", c_double), ("max_sweeps", c_int32)]
+                ("n_final", c_int32), ("rtol", c_double), ("max_sweeps", c_int32), ("cycle_rtol", c_double)]
 
 
 class CoreSystem(Structure):
@@ -169,8 +170,10 @@ class Bound:
         b.out_real, b.out_int, b.out_bool = (out[k].ctypes.data for k in ("real", "int", "bool"))
         b.in_real, b.in_int, b.in_bool = (inp[k].ctypes.data for k in ("real", "int", "bool"))
         before = [np.empty_like(out[k]) for k in ("real", "int", "bool")]
-        self.keep += before
+        before2 = [np.empty_like(out[k]) for k in ("real", "int", "bool")]
+        self.keep += before + before2
         b.before_real, b.before_int, b.before_bool = (a.ctypes.data for a in before)
+        b.before2_real, b.before2_int, b.before2_bool = (a.ctypes.data for a in before2)
         b.n_out[:] = [len(out[k]) for k in ("real", "int", "bool")]
 
     def _plan(self, propagation, index) -> Plan:
@@ -184,4 +187,5 @@ class Bound:
         self.visits = visits
         return Plan(visits=visits, n_visits=len(the_plan.visits), units=self._ints(members),
                     final_sets=self._ints([index[n] for n in the_plan.final_sets]),
-                    n_final=len(the_plan.final_sets), rtol=LOOP_RTOL, max_sweeps=LOOP_MAX_SWEEPS)
+                    n_final=len(the_plan.final_sets), rtol=LOOP_RTOL, max_sweeps=LOOP_MAX_SWEEPS,
+                    cycle_rtol=LOOP_CYCLE_RTOL)

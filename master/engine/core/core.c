@@ -335,19 +335,30 @@ static int visit_unit(core_system *s, int32_t ui, double t, int timed, core_stop
     return get_outputs(s, ui, t, m, st);
 }
 
+/* every output equals its value two sweeps before (before2) */
+static int repeats(const core_banks *b)
+{
+    return memcmp(b->out_real, b->before2_real, (size_t)b->n_out[CORE_REAL] * sizeof(double)) == 0
+        && memcmp(b->out_int, b->before2_int, (size_t)b->n_out[CORE_INT] * sizeof(int32_t)) == 0
+        && memcmp(b->out_bool, b->before2_bool, (size_t)b->n_out[CORE_BOOL] * sizeof(int32_t)) == 0;
+}
+
 static int sweep(core_system *s, core_visit *v, int32_t vi, double t, int timed, core_stop *st)
 {
     core_banks *b = &s->banks;
     const core_plan *p = s->plan;
     int32_t n_sweep, j;
     for (n_sweep = 1; n_sweep <= p->max_sweeps; n_sweep++) {
+        memcpy(b->before2_real, b->before_real, (size_t)b->n_out[CORE_REAL] * sizeof(double));
+        memcpy(b->before2_int, b->before_int, (size_t)b->n_out[CORE_INT] * sizeof(int32_t));
+        memcpy(b->before2_bool, b->before_bool, (size_t)b->n_out[CORE_BOOL] * sizeof(int32_t));
         memcpy(b->before_real, b->out_real, (size_t)b->n_out[CORE_REAL] * sizeof(double));
         memcpy(b->before_int, b->out_int, (size_t)b->n_out[CORE_INT] * sizeof(int32_t));
         memcpy(b->before_bool, b->out_bool, (size_t)b->n_out[CORE_BOOL] * sizeof(int32_t));
         for (j = 0; j < v->n; j++)
             if (visit_unit(s, p->units[v->first + j], t, timed, st))
                 return 1;
-        if (converged(b, p->rtol)) {
+        if (converged(b, p->rtol) || (n_sweep > 2 && repeats(b) && converged(b, p->cycle_rtol))) {
             v->sweeps = n_sweep;
             if (n_sweep > v->max_sweeps)
                 v->max_sweeps = n_sweep;

@@ -42,7 +42,9 @@
  *        a loop: sweep = copy every output bank aside, then for each of its units:
  *          gather, sets, gets; repeated until every output bank entry a satisfies
  *          |a - b| <= rtol * |b| against its copy b (a NaN never does, equal infinities
- *          do), at most max_sweeps times, else CORE_STOP_LOOP;
+ *          do), or, from the third sweep, every entry equals its value two sweeps
+ *          before and lies within cycle_rtol of b (a two-cycle at rounding level), at
+ *          most max_sweeps times, else CORE_STOP_LOOP;
  *      then for each unit of final_sets: gather, sets.
  * CORE_GAUSS_SEIDEL: for each unit of `order`: gather, sets (time t), doStep(t, h),
  *   gets (time t + h).
@@ -210,6 +212,10 @@ typedef struct core_banks {
     double *before_real;
     int32_t *before_int;
     int32_t *before_bool;
+    /* the same, of the sweep before that (a two-cycle at rounding level) */
+    double *before2_real;
+    int32_t *before2_int;
+    int32_t *before2_bool;
 } core_banks;
 
 typedef struct core_visit {
@@ -228,6 +234,9 @@ typedef struct core_plan {
     int32_t n_final;
     double rtol;
     int32_t max_sweeps;
+    /* also converged: from the third sweep, outputs equal to those two sweeps before and
+     * within cycle_rtol of the last (the fixed point reached to rounding) */
+    double cycle_rtol;
 } core_plan;
 
 typedef struct core_system {

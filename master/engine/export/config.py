@@ -16,8 +16,9 @@ of their ``unit`` lines; bank indices count per kind (real, int, bool) from 0. R
 ``time START STOP STEP``                   the scenario's start and stop, the inner step h
 ``algorithm jacobi PROPAGATE``             PROPAGATE 1: with the propagation plan below
 ``algorithm gauss-seidel``                 with the ``order`` record
-``sweeps IRTOL IMAX LRTOL LMAX``           loops: initialisation (relative tolerance, most
-                                           sweeps), propagation (the same)
+``sweeps IRTOL IMAX LRTOL LMAX LCYCLE``    loops: initialisation (relative tolerance, most
+                                           sweeps), propagation (the same, and the two-cycle
+                                           tolerance)
 ``screen 1|0``                             stop at a non-finite exchanged Real (0: allow_non_finite)
 ``unit NAME FMI ID TOKEN FOLDER TOL``      an embedded FMU: FMI major version, model
                                            identifier, GUID / instantiation token, its
@@ -43,7 +44,7 @@ from __future__ import annotations
 
 from typing import List
 
-from master.engine.algorithms.propagation import LOOP_MAX_SWEEPS, LOOP_RTOL
+from master.engine.algorithms.propagation import LOOP_CYCLE_RTOL, LOOP_MAX_SWEEPS, LOOP_RTOL
 from master.engine.export.plan import ContainerPlan
 from master.engine.lifecycle import INIT_MAX_SWEEPS, INIT_RTOL
 
@@ -80,7 +81,7 @@ def text(p: ContainerPlan) -> str:
         lines.append(f"algorithm jacobi {1 if p.propagation is not None else 0}")
     else:
         lines.append("algorithm gauss-seidel")
-    lines.append(f"sweeps {INIT_RTOL!r} {INIT_MAX_SWEEPS} {LOOP_RTOL!r} {LOOP_MAX_SWEEPS}")
+    lines.append(f"sweeps {INIT_RTOL!r} {INIT_MAX_SWEEPS} {LOOP_RTOL!r} {LOOP_MAX_SWEEPS} {LOOP_CYCLE_RTOL!r}")
     lines.append(f"screen {0 if sc.allow_non_finite else 1}")
     for u in p.units:
         token = u.info.md.instantiationToken if u.info.fmi_major == 3 else u.info.md.guid

@@ -253,11 +253,12 @@ static void record(reader *r, cx_container *c, char **f, int n, int *counters, i
         } else {
             fail(r, "unknown algorithm '%s' (jacobi PROPAGATE, gauss-seidel)", f[1]);
         }
-    } else if (strcmp(w, "sweeps") == 0 && n == 5) {
+    } else if (strcmp(w, "sweeps") == 0 && n == 6) {
         c->init_rtol = real_field(r, f[1]);
         c->init_max_sweeps = (int)int_field(r, f[2], 1, 1000000);
         c->plan.rtol = real_field(r, f[3]);
         c->plan.max_sweeps = (int32_t)int_field(r, f[4], 1, 1000000);
+        c->plan.cycle_rtol = real_field(r, f[5]);
     } else if (strcmp(w, "screen") == 0 && n == 2) {
         c->screen = (int)int_field(r, f[1], 0, 1);
     } else if (strcmp(w, "unit") == 0) {

@@ -116,6 +116,9 @@ int cx_build_core(cx_container *c) {
     b->out_bool = (int32_t *)calloc((size_t)c->n_out[CORE_BOOL] + 1, sizeof(int32_t));
     b->in_bool = (int32_t *)calloc((size_t)c->n_in[CORE_BOOL] + 1, sizeof(int32_t));
     b->before_bool = (int32_t *)calloc((size_t)c->n_out[CORE_BOOL] + 1, sizeof(int32_t));
+    b->before2_real = (double *)calloc((size_t)c->n_out[CORE_REAL] + 1, sizeof(double));
+    b->before2_int = (int32_t *)calloc((size_t)c->n_out[CORE_INT] + 1, sizeof(int32_t));
+    b->before2_bool = (int32_t *)calloc((size_t)c->n_out[CORE_BOOL] + 1, sizeof(int32_t));
     for (kind = 0; kind < CORE_KINDS; kind++) {
         b->n_out[kind] = c->n_out[kind];
         fed[kind] = (int64_t *)malloc(((size_t)c->n_in[kind] + 1) * sizeof(int64_t));
@@ -174,6 +177,7 @@ void cx_free_core(cx_container *c) {
     free(s->banks.out_real); free(s->banks.in_real); free(s->banks.before_real);
     free(s->banks.out_int); free(s->banks.in_int); free(s->banks.before_int);
     free(s->banks.out_bool); free(s->banks.in_bool); free(s->banks.before_bool);
+    free(s->banks.before2_real); free(s->banks.before2_int); free(s->banks.before2_bool);
     memset(s, 0, sizeof *s);
 }
 
